@@ -1,0 +1,1 @@
+"""Pure numpy/scipy kernels: no MPI, no PETSc."""

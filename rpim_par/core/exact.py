@@ -1,0 +1,51 @@
+"""Exact solutions used for boundary data and verification."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TimoshenkoCantilever:
+    """Cantilever of length L and depth D, clamped (in the exact sense) at x = 0,
+    loaded at x = L by a parabolic shear traction of total P pointing in -y
+    (Timoshenko & Goodier).  y is measured from the mid-line.  E and nu are the
+    plane-stress constants; plane strain uses E/(1-nu^2) and nu/(1-nu)."""
+
+    L: float
+    D: float
+    E: float
+    nu: float
+    P: float
+    plane_strain: bool = False
+
+    @property
+    def _constants(self):
+        if self.plane_strain:
+            return self.E / (1.0 - self.nu**2), self.nu / (1.0 - self.nu)
+        return self.E, self.nu
+
+    @property
+    def inertia(self):
+        return self.D**3 / 12.0
+
+    def displacement(self, points):
+        """(npoints, 2)."""
+        E, nu = self._constants
+        x, y = points[:, 0], points[:, 1]
+        L, D, P, I = self.L, self.D, self.P, self.inertia
+        ux = P * y / (6 * E * I) * ((6 * L - 3 * x) * x + (2 + nu) * (y * y - D * D / 4))
+        uy = -P / (6 * E * I) * (3 * nu * y * y * (L - x) + (4 + 5 * nu) * D * D * x / 4 + (3 * L - x) * x * x)
+        return np.column_stack([ux, uy])
+
+    def stress(self, points):
+        """In-plane Voigt stress [xx, yy, xy] (npoints, 3)."""
+        x, y = points[:, 0], points[:, 1]
+        L, D, P, I = self.L, self.D, self.P, self.inertia
+        sxx = P * (L - x) * y / I
+        sxy = -P / (2 * I) * (D * D / 4 - y * y)
+        return np.column_stack([sxx, np.zeros_like(x), sxy])
+
+    def tip_deflection(self):
+        """u_y(L, 0)."""
+        return float(self.displacement(np.array([[self.L, 0.0]]))[0, 1])

@@ -1,0 +1,42 @@
+"""Linear isotropic elasticity matrices D (Voigt order [xx, yy, xy], engineering shear)."""
+
+import numpy as np
+
+MODELS = ("plane_stress", "plane_strain")
+
+
+def elasticity_matrix(model, E, nu):
+    """D (3, 3) in stress units, for 'plane_stress' or 'plane_strain'."""
+    if model == "plane_stress":
+        c = E / (1.0 - nu * nu)
+        return c * np.array([[1.0, nu, 0.0], [nu, 1.0, 0.0], [0.0, 0.0, 0.5 * (1.0 - nu)]])
+    if model == "plane_strain":
+        c = E / ((1.0 + nu) * (1.0 - 2.0 * nu))
+        return c * np.array([[1.0 - nu, nu, 0.0], [nu, 1.0 - nu, 0.0], [0.0, 0.0, 0.5 - nu]])
+    raise ValueError(f"unknown model {model!r}")
+
+
+def stress_components(model):
+    """Names of the stored stress components, in storage order."""
+    if model == "plane_strain":
+        return ("xx", "yy", "zz", "xy")
+    return ("xx", "yy", "xy")
+
+
+def full_stress(model, nu, sigma):
+    """Stored stress (npoints, k) from in-plane Voigt stress (npoints, 3): adds
+    sigma_zz = nu (sigma_xx + sigma_yy) in plane strain."""
+    if model == "plane_strain":
+        szz = nu * (sigma[:, 0] + sigma[:, 1])
+        return np.column_stack([sigma[:, 0], sigma[:, 1], szz, sigma[:, 2]])
+    return sigma.copy()
+
+
+def von_mises(model, stress):
+    """Von Mises stress (npoints,) from stored stress (npoints, k)."""
+    if model == "plane_strain":
+        sxx, syy, szz, sxy = stress.T
+    else:
+        sxx, syy, sxy = stress.T
+        szz = np.zeros_like(sxx)
+    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy**2)

@@ -1,0 +1,76 @@
+"""Node-set generators on a rectangle and node-file readers.  Every generator is
+deterministic (seeded), so all ranks build the same node set in the same order."""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def grid(rectangle, n):
+    """Regular n[0] x n[1] grid (x varies fastest within a row of constant y)."""
+    x = np.linspace(rectangle.x0, rectangle.x1, n[0])
+    y = np.linspace(rectangle.y0, rectangle.y1, n[1])
+    gx, gy = np.meshgrid(x, y, indexing="xy")
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def graded(rectangle, n, ratio, toward):
+    """Tensor grid whose spacing shrinks geometrically toward the sides named in
+    `toward` (e.g. ('right', 'top')): along axis i the spacing next to that side is
+    1/ratio[i] times the spacing at the opposite side."""
+    axes = []
+    for axis, (lo, hi) in enumerate(((rectangle.x0, rectangle.x1), (rectangle.y0, rectangle.y1))):
+        count, r = n[axis], ratio[axis]
+        low_side, high_side = ("left", "right") if axis == 0 else ("bottom", "top")
+        t = np.linspace(0.0, 1.0, count)
+        if r != 1.0 and count > 2 and (low_side in toward or high_side in toward):
+            g = r ** (-1.0 / (count - 2))  # ratio of successive spacings
+            h = g ** np.arange(count - 1)
+            t = np.concatenate([[0.0], np.cumsum(h)]) / h.sum()
+            if low_side in toward:
+                t = 1.0 - t[::-1]
+        axes.append(lo + (hi - lo) * t)
+    gx, gy = np.meshgrid(axes[0], axes[1], indexing="xy")
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def jittered(rectangle, n, jitter, seed):
+    """Regular grid with every node moved by a uniform random offset of up to
+    `jitter` times the local spacing; boundary nodes move only along their side
+    and corners stay put, so the boundary is still sampled exactly."""
+    pts = grid(rectangle, n)
+    hx = (rectangle.x1 - rectangle.x0) / (n[0] - 1)
+    hy = (rectangle.y1 - rectangle.y0) / (n[1] - 1)
+    rng = np.random.default_rng(seed)
+    offset = rng.uniform(-jitter, jitter, size=pts.shape) * np.array([hx, hy])
+    tol = 1e-12 * rectangle.size
+    on_x = (np.abs(pts[:, 0] - rectangle.x0) < tol) | (np.abs(pts[:, 0] - rectangle.x1) < tol)
+    on_y = (np.abs(pts[:, 1] - rectangle.y0) < tol) | (np.abs(pts[:, 1] - rectangle.y1) < tol)
+    offset[on_x, 0] = 0.0
+    offset[on_y, 1] = 0.0
+    return pts + offset
+
+
+def read_csv(path):
+    """Nodes (N, 2) from a CSV file with two numeric columns (an optional header line)."""
+    with open(path) as f:
+        first = f.readline()
+    try:
+        [float(v) for v in first.replace(";", ",").split(",")[:2]]
+        skip = 0
+    except ValueError:
+        skip = 1
+    data = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2)
+    return data[:, :2].astype(float)
+
+
+def read_hdf5(path, dataset):
+    """Nodes (N, 2) from an HDF5 dataset."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return np.asarray(f[dataset][...], dtype=float)[:, :2]
+
+
+def coincident_pairs(nodes, tol):
+    """Pairs (k, 2) of node ids closer than tol."""
+    return np.array(sorted(cKDTree(nodes).query_pairs(tol)), dtype=np.int64).reshape(-1, 2)

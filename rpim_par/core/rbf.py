@@ -1,0 +1,62 @@
+"""Radial basis functions R(r) written as functions of s = r^2 in dimensionless
+coordinates (distances divided by the characteristic length d_c).
+
+Each basis returns f(s) and f'(s) = df/ds, so that for xi = (x - x_i) / d_c
+    R = f(|xi|^2),   dR/dxi = 2 f'(|xi|^2) xi.
+Multiplying R by a constant does not change RPIM shape functions, so the
+dimensionless form gives the same shape functions as the paper's Eq. (6),
+R = (r^2 + (a_c d_c)^2)^q, while keeping the moment matrix well scaled.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Multiquadric:
+    """R = (r^2 + (alpha_c d_c)^2)^q (paper Eq. 6); alpha_c >= 0, q not a non-negative integer."""
+
+    alpha_c: float = 2.0
+    q: float = 1.03
+
+    def __call__(self, s):
+        base = s + self.alpha_c**2
+        value = base**self.q
+        return value, self.q * value / base
+
+
+@dataclass(frozen=True)
+class Gaussian:
+    """R = exp(-alpha_c (r / d_c)^2)."""
+
+    alpha_c: float = 0.3
+
+    def __call__(self, s):
+        value = np.exp(-self.alpha_c * s)
+        return value, -self.alpha_c * value
+
+
+@dataclass(frozen=True)
+class ThinPlateSpline:
+    """R = (r / d_c)^eta with eta > 2 (not an even integer), e.g. 4.001."""
+
+    eta: float = 4.001
+
+    def __call__(self, s):
+        half = 0.5 * self.eta
+        safe = np.where(s > 0.0, s, 1.0)
+        value = np.where(s > 0.0, safe**half, 0.0)
+        deriv = np.where(s > 0.0, half * safe ** (half - 1.0), 0.0)
+        return value, deriv
+
+
+def make_basis(name, alpha_c=None, q=None, eta=None):
+    """The basis called `name` ('multiquadric', 'gaussian', 'thin_plate_spline')."""
+    if name == "multiquadric":
+        return Multiquadric(alpha_c=2.0 if alpha_c is None else alpha_c, q=1.03 if q is None else q)
+    if name == "gaussian":
+        return Gaussian(alpha_c=0.3 if alpha_c is None else alpha_c)
+    if name == "thin_plate_spline":
+        return ThinPlateSpline(eta=4.001 if eta is None else eta)
+    raise ValueError(f"unknown radial basis {name!r}")

@@ -1,0 +1,80 @@
+"""Support domains: which nodes enter the interpolation at each evaluation point.
+
+Two rules, both with a k-d tree:
+- 'nearest': the n_support nearest nodes;
+- 'radius':  every node within r_s = alpha_s * h(x), at least n_support of them,
+  where h(x) is the local nodal spacing from Eq. (7) of the paper applied to the
+  9 nearest nodes.
+The characteristic length d_c of each point follows Eq. (7) on its support:
+d_c = sqrt(A_s) / (sqrt(n) - 1), with A_s = pi r_s^2 the area of the support circle.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SPACING_NEIGHBOURS = 9
+
+
+@dataclass(frozen=True)
+class Supports:
+    """Supports of npoints evaluation points.
+
+    index:  (npoints, nmax) int64 node ids, padded with -1
+    count:  (npoints,) number of nodes in each support
+    radius: (npoints,) support radius r_s (length)
+    dc:     (npoints,) characteristic length d_c (length)
+    """
+
+    index: np.ndarray
+    count: np.ndarray
+    radius: np.ndarray
+    dc: np.ndarray
+
+    def __len__(self):
+        return self.index.shape[0]
+
+    def subset(self, rows):
+        """Supports of the points `rows` (index array or slice), padding trimmed."""
+        count = self.count[rows]
+        width = int(count.max()) if count.size else 1
+        return Supports(self.index[rows, :width], count, self.radius[rows], self.dc[rows])
+
+
+def characteristic_length(radius, count):
+    """Eq. (7): d_c = sqrt(A_s) / (sqrt(n) - 1) with A_s = pi r^2."""
+    return np.sqrt(np.pi) * radius / (np.sqrt(count) - 1.0)
+
+
+def find_supports(tree, points, rule, n_support, alpha_s=None):
+    """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`."""
+    points = np.asarray(points, dtype=float)
+    nnodes = tree.n
+    k_min = min(n_support, nnodes)
+    if rule == "nearest":
+        dist, index = tree.query(points, k=k_min)
+        dist = dist.reshape(len(points), -1)
+        index = index.reshape(len(points), -1).astype(np.int64)
+        count = np.full(len(points), index.shape[1], dtype=np.int64)
+        radius = dist[:, -1]
+    elif rule == "radius":
+        d_near, _ = tree.query(points, k=min(SPACING_NEIGHBOURS, nnodes))
+        d_near = d_near.reshape(len(points), -1)
+        spacing = characteristic_length(d_near[:, -1], d_near.shape[1])
+        r_s = alpha_s * spacing
+        inside = tree.query_ball_point(points, r_s, return_length=True)
+        k = int(min(max(int(np.max(inside, initial=0)), k_min), nnodes))
+        dist, index = tree.query(points, k=k)
+        dist = dist.reshape(len(points), -1)
+        index = index.reshape(len(points), -1).astype(np.int64)
+        keep = (dist <= r_s[:, None]) | (np.arange(k)[None, :] < k_min)
+        index = np.where(keep, index, -1)
+        count = keep.sum(axis=1)
+        radius = np.where(keep, dist, 0.0).max(axis=1)
+        radius = np.maximum(radius, r_s)
+    else:
+        raise ValueError(f"unknown support rule {rule!r}")
+    # Radius of a support that is a single node is zero; keep d_c finite.
+    radius = np.where(radius > 0.0, radius, 1.0)
+    dc = characteristic_length(radius, np.maximum(count, 2))
+    return Supports(index, count, radius, dc)

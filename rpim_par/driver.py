@@ -1,0 +1,277 @@
+"""One case, start to end: nodes -> partition -> supports -> shape functions and
+assembly -> boundary conditions -> solve -> stresses and reactions -> output.
+
+Every step runs inside a collective `Stage`, which times it, shows it in PETSc's
+-log_view, and turns an error on any rank into the same error on every rank.
+"""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .core import assembly, elasticity, materials, nodes as node_gen
+from .core.exact import TimoshenkoCantilever
+from .core.geometry import select_nodes
+from .core.partition import make_partition
+from .core.quadrature import cell_quadrature, side_quadrature
+from .core.rbf import make_basis
+from .core.shape import shape_functions
+from .core.support import find_supports
+from .errors import CaseError
+from .io import output
+from .parallel import bcs, comm, linalg, solver
+
+STAGES = (
+    "nodes", "partition", "support_search", "shape_functions", "local_matrices", "assembly",
+    "boundary_conditions", "solver_setup", "solve", "stress_recovery", "output",
+)
+
+
+def build_nodes(case):
+    """Node coordinates (N, 2) of the case, in the case's fixed order."""
+    spec, rect = case.nodes, case.geometry
+    if spec.generator == "grid":
+        pts = node_gen.grid(rect, spec.n)
+    elif spec.generator == "jittered":
+        pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
+    elif spec.generator == "graded":
+        pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward)
+    else:
+        try:
+            if spec.file.endswith(".csv"):
+                pts = node_gen.read_csv(spec.file)
+            else:
+                pts = node_gen.read_hdf5(spec.file, spec.dataset)
+        except (OSError, ValueError, KeyError, IndexError) as e:
+            raise CaseError(f"{case.path}: [nodes] file {spec.file!r} could not be read ({e})") from None
+    pts = np.ascontiguousarray(pts, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3:
+        raise CaseError(f"{case.path}: [nodes] must give at least 3 points with 2 coordinates each")
+    if not np.all(np.isfinite(pts)):
+        raise CaseError(f"{case.path}: [nodes] contains non-finite coordinates")
+    tol = 1e-6 * case.geometry.size
+    outside = ~case.geometry.contains(pts, tol)
+    if np.any(outside):
+        i = int(np.flatnonzero(outside)[0])
+        raise CaseError(f"{case.path}: [nodes] node {i} at ({pts[i, 0]:.6g}, {pts[i, 1]:.6g}) lies outside [geometry]")
+    pairs = node_gen.coincident_pairs(pts, 1e-10 * case.geometry.size)
+    if len(pairs):
+        i, j = pairs[0]
+        raise CaseError(
+            f"{case.path}: [nodes] nodes {i} and {j} coincide at ({pts[i, 0]:.6g}, {pts[i, 1]:.6g}); "
+            "RPIM needs distinct nodes"
+        )
+    return pts
+
+
+def node_sets(case, pts):
+    """{name: sorted node ids}; an empty set is a CaseError."""
+    sets = {}
+    for name, rule in case.sets.items():
+        ids = select_nodes(pts, rule, case.geometry)
+        if ids.size == 0:
+            raise CaseError(f"{case.path}: [sets.{name}] selects no node")
+        sets[name] = ids
+    return sets
+
+
+def exact_solution(case):
+    if case.exact is None:
+        return None
+    g = case.geometry
+    return TimoshenkoCantilever(
+        L=g.x1 - g.x0, D=g.y1 - g.y0, E=case.material.E, nu=case.material.nu,
+        P=case.exact.P, plane_strain=case.model == "plane_strain",
+    )
+
+
+def _shift(points, case):
+    """Coordinates of the exact solution: x from the clamped end, y from the mid-line."""
+    g = case.geometry
+    return points - np.array([g.x0, 0.5 * (g.y0 + g.y1)])
+
+
+def prescribed_dofs(case, pts, sets, exact):
+    """Constrained node DOFs (case order, 2*node + c) and their values; conflicting
+    values for one DOF are a CaseError."""
+    values = {}
+    origin = {}
+    for bc in case.displacements:
+        ids = sets[bc.set]
+        if bc.exact:
+            u = exact.displacement(_shift(pts[ids], case))
+            comps = ((0, u[:, 0]), (1, u[:, 1]))
+        else:
+            comps = [(c, np.full(ids.size, v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]
+        for c, vals in comps:
+            for node, v in zip(ids, vals):
+                dof = 2 * int(node) + c
+                if dof in values and abs(values[dof] - v) > 1e-12 * max(1.0, abs(v)):
+                    raise CaseError(
+                        f"{case.path}: [[displacement]] sets {origin[dof]!r} and {bc.set!r} prescribe "
+                        f"different values for u_{'xy'[c]} of node {node}"
+                    )
+                values[dof] = float(v)
+                origin[dof] = bc.set
+    dofs = np.fromiter(values.keys(), dtype=np.int64, count=len(values))
+    vals = np.fromiter(values.values(), dtype=float, count=len(values))
+    keep = np.argsort(dofs)
+    return dofs[keep], vals[keep]
+
+
+def traction_loads(case, pts, tree, basis, exact, order):
+    """Load vector f (2N,) in solver numbering from the [[traction]] conditions."""
+    f = np.zeros(2 * len(pts))
+    g, q = case.geometry, case.quadrature
+    for tr in case.tractions:
+        axis = 1 if tr.side in ("left", "right") else 0
+        quad = side_quadrature(g, tr.side, q.cells[axis], q.edge_order)
+        if tr.exact:
+            s = exact.stress(_shift(quad.points, case))
+            n = quad.normals
+            t = np.column_stack([s[:, 0] * n[:, 0] + s[:, 2] * n[:, 1], s[:, 2] * n[:, 0] + s[:, 1] * n[:, 1]])
+        else:
+            t = np.tile(np.asarray(tr.value, dtype=float), (len(quad), 1))
+        sup = find_supports(tree, quad.points, case.rpim.support, case.rpim.n_support, case.rpim.alpha_s)
+        f += assembly.load_vector(pts, quad, sup, basis, case.rpim.polynomial, t, order)
+    return f
+
+
+def run(case, output_dir=None, log=None):
+    """Run `case` (an io.case.Case) on all ranks of COMM_WORLD; returns the results
+    dict on every rank (fields only on rank 0).  `log(msg)` prints progress on rank 0."""
+    rank, nranks = comm.rank(), comm.size()
+    say = (lambda msg: log(msg)) if (log is not None and rank == 0) else (lambda msg: None)
+    timings = {}
+    rp = case.rpim
+    basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
+    D = materials.elasticity_matrix(case.model, case.material.E, case.material.nu)
+    exact = exact_solution(case)
+
+    def stage(name):
+        return comm.Stage(name, timings)
+
+    with stage("nodes"):
+        pts = build_nodes(case)
+        sets = node_sets(case, pts)
+        n_nodes, n_dofs = len(pts), 2 * len(pts)
+    say(f"nodes: {n_nodes}  DOFs: {n_dofs}  ranks: {nranks}")
+
+    with stage("partition"):
+        part = make_partition(pts, nranks)
+        order = part.order
+        owned = part.owned_nodes(rank)
+        quad_all = cell_quadrature(case.geometry, case.quadrature.cells, case.quadrature.order)
+        mine = part.owner_of_points(quad_all.points) == rank
+        quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
+        n_quad = comm.sum_over_ranks(len(quad))
+
+    with stage("support_search"):
+        tree = cKDTree(pts)
+        supports = find_supports(tree, quad.points, rp.support, rp.n_support, rp.alpha_s)
+
+    with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
+        triplets, kernel_times = assembly.stiffness_triplets(pts, quad, supports, basis, rp.polynomial, D, order)
+    # the chunked kernel interleaves both; report their shares (max over ranks)
+    timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
+    timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
+    with stage("assembly"):
+        lo, hi = part.ranges[rank], part.ranges[rank + 1]
+        A = linalg.create_matrix(2 * (hi - lo), n_dofs, triplets)
+        del triplets
+        minfo = linalg.matrix_info(A)
+    say(f"quadrature points: {n_quad}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
+
+    with stage("boundary_conditions"):
+        c_dofs_case, c_vals = prescribed_dofs(case, pts, sets, exact)
+        c_dofs = 2 * order[c_dofs_case // 2] + c_dofs_case % 2  # solver numbering
+        owned_mask = (c_dofs >= 2 * lo) & (c_dofs < 2 * hi)
+        c_owned, v_owned = c_dofs[owned_mask], c_vals[owned_mask]
+        sort = np.argsort(c_owned)
+        c_owned, v_owned = c_owned[sort], v_owned[sort]
+        f_full = traction_loads(case, pts, tree, basis, exact, order)
+        b = linalg.vector_from_owned(A, f_full[2 * lo:2 * hi])
+        K_c = bcs.reaction_rows(A, c_owned)
+        bcs.apply_dirichlet(A, b, c_owned, v_owned)
+
+    with stage("solver_setup"):
+        near = linalg.rigid_body_modes(A, pts[owned])
+        ksp = solver.make_ksp(A, near)
+        solver.setup(ksp)
+    with stage("solve"):
+        x = A.createVecRight()
+        sinfo = solver.solve(ksp, b, x)
+    say(f"KSP {sinfo['ksp_type']}+{sinfo['pc_type']}: {sinfo['iterations']} iterations, "
+        f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
+
+    with stage("stress_recovery"):
+        u_solver = linalg.gather_to_all(x).reshape(-1, 2)
+        u = u_solver[order]  # case node order
+        node_sup = find_supports(tree, pts[owned], rp.support, rp.n_support, rp.alpha_s)
+        sf = shape_functions(pts[owned], pts, node_sup, basis, rp.polynomial)
+        eps = elasticity.strain(sf.grad, node_sup.index, u)
+        sigma_owned = materials.full_stress(case.model, case.material.nu, eps @ D.T)
+        sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
+        # reactions R = K u - f at the constrained DOFs (solver numbering)
+        r_vec = K_c.createVecLeft()
+        K_c.mult(x, r_vec)
+        r_local = r_vec.getArray() - f_full[c_owned]
+        gathered = comm.allgather((c_owned, r_local))
+        r_dofs = np.concatenate([g[0] for g in gathered])
+        r_vals = np.concatenate([g[1] for g in gathered])
+        reactions = _reactions(case, sets, order, r_dofs, r_vals)
+
+    results = {
+        "case": case.name, "n_nodes": n_nodes, "n_dofs": n_dofs, "n_ranks": nranks,
+        "n_quadrature_points": int(n_quad), "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
+        **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
+        "reactions": reactions, "timings": timings,
+    }
+    fields = None
+    if rank == 0:
+        stress = np.empty_like(sigma_solver)
+        stress[part.node_of] = sigma_solver
+        fields = {"coordinates": pts, "displacement": u, "stress": stress,
+                  "von_mises": materials.von_mises(case.model, stress)}
+        if exact is not None:
+            results.update(_errors(case, exact, pts, u, stress))
+        if case.output.probes:
+            probes = np.asarray(case.output.probes, dtype=float)
+            psup = find_supports(tree, probes, rp.support, rp.n_support, rp.alpha_s)
+            psf = shape_functions(probes, pts, psup, basis, rp.polynomial)
+            results["probes"] = probes
+            results["probe_displacement"] = elasticity.interpolate(psf.phi, psup.index, u)
+    results["fields"] = fields
+    results["sets"] = sets
+    results["stress_components"] = materials.stress_components(case.model)
+
+    with stage("output"):
+        results["files"] = output.write(case, results, output_dir) if rank == 0 else []
+    for obj in (A, K_c, b, x, ksp, near):
+        obj.destroy()
+    return results
+
+
+def _reactions(case, sets, order, r_dofs, r_vals):
+    """{set: [Rx, Ry]} summed over the set's constrained DOFs (N)."""
+    lookup = dict(zip(r_dofs.tolist(), r_vals.tolist()))
+    out = {}
+    for name in sorted({bc.set for bc in case.displacements}):
+        total = np.zeros(2)
+        for node in sets[name]:
+            for c in (0, 1):
+                total[c] += lookup.get(2 * int(order[node]) + c, 0.0)
+        out[name] = total
+    return out
+
+
+def _errors(case, exact, pts, u, stress):
+    """Relative nodal (discrete l2) errors of displacement and in-plane stress."""
+    p = _shift(pts, case)
+    ue = exact.displacement(p)
+    se = exact.stress(p)
+    s_plane = stress[:, [0, 1, -1]]
+    return {
+        "error_displacement": float(np.linalg.norm(u - ue) / np.linalg.norm(ue)),
+        "error_stress": float(np.linalg.norm(s_plane - se) / np.linalg.norm(se)),
+        "exact_tip_deflection": exact.tip_deflection(),
+    }

@@ -1,0 +1,25 @@
+"""Exceptions that reach the user as one sentence and an exit code (no traceback)."""
+
+
+class RpimError(Exception):
+    """Base class of every error the user can act on."""
+
+    exit_code = 1
+
+
+class CaseError(RpimError):
+    """The case file (or a file it names) is invalid."""
+
+    exit_code = 2
+
+
+class NumericalError(RpimError):
+    """The discretisation is numerically unusable (e.g. a singular moment matrix)."""
+
+    exit_code = 3
+
+
+class SolverError(RpimError):
+    """The linear solver did not converge."""
+
+    exit_code = 4

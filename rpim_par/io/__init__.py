@@ -1,0 +1,1 @@
+"""Input and output: case files, VTK, HDF5, console reporting."""

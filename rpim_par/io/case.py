@@ -1,0 +1,409 @@
+"""Case files: TOML -> validated, frozen dataclasses.
+
+Every problem is reported as a CaseError with one sentence naming the file and
+the key, e.g. "cases/x.toml: [material] E must be > 0 (got -1.0)".
+The full list of keys, with defaults, is in README.md ("Case file reference").
+"""
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+
+from ..core import polynomial
+from ..core.geometry import SIDES, NodeSetRule, Rectangle
+from ..errors import CaseError
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class NodesSpec:
+    generator: str
+    n: tuple = None
+    jitter: float = 0.25
+    seed: int = 0
+    ratio: tuple = (1.0, 1.0)
+    toward: tuple = ()
+    file: str = None
+    dataset: str = "nodes"
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    E: float
+    nu: float
+
+
+@dataclass(frozen=True)
+class RpimSpec:
+    basis: str = "multiquadric"
+    alpha_c: float = None
+    q: float = 1.03
+    eta: float = 4.001
+    polynomial: str = "linear"
+    support: str = "nearest"
+    n_support: int = 16
+    alpha_s: float = 2.5
+
+
+@dataclass(frozen=True)
+class QuadratureSpec:
+    cells: tuple
+    order: int = 4
+    edge_order: int = 4
+
+
+@dataclass(frozen=True)
+class DisplacementBC:
+    set: str
+    ux: float = None
+    uy: float = None
+    exact: bool = False
+
+
+@dataclass(frozen=True)
+class TractionBC:
+    side: str
+    value: tuple = None
+    exact: bool = False
+
+
+@dataclass(frozen=True)
+class ExactSpec:
+    type: str
+    P: float = None
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    ksp_type: str = "cg"
+    pc_type: str = "gamg"
+    rtol: float = 1e-10
+    atol: float = 1e-50
+    max_it: int = 2000
+    petsc_options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    directory: str = None
+    vtk: bool = True
+    hdf5: bool = True
+    probes: tuple = ()
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    path: str
+    model: str
+    geometry: Rectangle
+    nodes: NodesSpec
+    material: MaterialSpec
+    rpim: RpimSpec
+    quadrature: QuadratureSpec
+    sets: dict
+    displacements: tuple
+    tractions: tuple
+    exact: ExactSpec
+    solver: SolverSpec
+    output: OutputSpec
+
+
+class _Reader:
+    """Type-checked access to one TOML table; remembers which keys were read."""
+
+    def __init__(self, fname, where, table):
+        self.fname, self.where = fname, where
+        if not isinstance(table, dict):
+            self.fail(f"{where} must be a table")
+        self.table = table
+        self.seen = set()
+
+    def fail(self, msg):
+        raise CaseError(f"{self.fname}: {msg}")
+
+    def key(self, k):
+        return f"[{self.where}] {k}" if self.where else k
+
+    def get(self, k, kind, default=REQUIRED, choices=None):
+        self.seen.add(k)
+        if k not in self.table:
+            if default is REQUIRED:
+                self.fail(f"missing required key {self.key(k)}")
+            return default
+        v = self.table[k]
+        v = _convert(v, kind, lambda m: self.fail(f"{self.key(k)} {m}"))
+        if choices is not None and v not in choices:
+            self.fail(f"{self.key(k)} must be one of {', '.join(map(repr, choices))} (got {v!r})")
+        return v
+
+    def done(self):
+        unknown = sorted(set(self.table) - self.seen)
+        if unknown:
+            allowed = ", ".join(sorted(self.seen))
+            self.fail(f"unknown key {self.key(unknown[0])} (allowed keys: {allowed})")
+
+
+def _convert(v, kind, fail):
+    if kind is float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            fail(f"must be a number (got {v!r})")
+        if not math.isfinite(v):
+            fail(f"must be finite (got {v!r})")
+        return float(v)
+    if kind is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            fail(f"must be an integer (got {v!r})")
+        return v
+    if kind is bool:
+        if not isinstance(v, bool):
+            fail(f"must be true or false (got {v!r})")
+        return v
+    if kind is str:
+        if not isinstance(v, str):
+            fail(f"must be a string (got {v!r})")
+        return v
+    if isinstance(kind, tuple):  # ("list", item_kind, length or None)
+        _, item, length = kind
+        if not isinstance(v, list):
+            fail(f"must be a list (got {v!r})")
+        if length is not None and len(v) != length:
+            fail(f"must have {length} entries (got {len(v)})")
+        return tuple(_convert(x, item, fail) for x in v)
+    if kind is dict:
+        if not isinstance(v, dict):
+            fail(f"must be a table (got {v!r})")
+        return v
+    raise AssertionError(kind)
+
+
+def _pair(kind):
+    return ("list", kind, 2)
+
+
+def load_case(path):
+    """Read and validate the case file `path`; raises CaseError."""
+    fname = os.fspath(path)
+    if not os.path.isfile(fname):
+        raise CaseError(f"{fname}: case file not found")
+    try:
+        with open(fname, "rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{fname}: not valid TOML ({e})") from None
+    except OSError as e:
+        raise CaseError(f"{fname}: cannot be read ({e.strerror})") from None
+    top = _Reader(fname, "", data)
+    base = os.path.dirname(os.path.abspath(fname))
+
+    name = top.get("name", str, os.path.splitext(os.path.basename(fname))[0])
+    if not name or any(c in name for c in "/\\") or name.startswith("."):
+        top.fail(f"name must be a plain file name (got {name!r})")
+    model = top.get("model", str, choices=("plane_stress", "plane_strain"))
+
+    geometry = _geometry(_Reader(fname, "geometry", top.get("geometry", dict)))
+    nodes = _nodes(_Reader(fname, "nodes", top.get("nodes", dict)), base)
+    material = _material(_Reader(fname, "material", top.get("material", dict)))
+    rpim = _rpim(_Reader(fname, "rpim", top.get("rpim", dict, {})))
+    quadrature = _quadrature(_Reader(fname, "quadrature", top.get("quadrature", dict)))
+    sets = {}
+    for set_name, table in top.get("sets", dict, {}).items():
+        sets[set_name] = _node_set(_Reader(fname, f"sets.{set_name}", table), geometry)
+    exact_table = top.get("exact", dict, None)
+    exact = None if exact_table is None else _exact(_Reader(fname, "exact", exact_table), model)
+    displacements = tuple(
+        _displacement(_Reader(fname, f"displacement #{i + 1}", t), sets, exact)
+        for i, t in enumerate(_array_of_tables(top, "displacement"))
+    )
+    tractions = tuple(
+        _traction(_Reader(fname, f"traction #{i + 1}", t), exact)
+        for i, t in enumerate(_array_of_tables(top, "traction"))
+    )
+    solver = _solver(_Reader(fname, "solver", top.get("solver", dict, {})))
+    output = _output(_Reader(fname, "output", top.get("output", dict, {})), name)
+    top.done()
+    if not displacements:
+        top.fail("no [[displacement]] condition: the stiffness matrix would be singular")
+    m = polynomial.n_terms(rpim.polynomial)
+    if rpim.n_support < max(m + 1, 3):
+        top.fail(
+            f"[rpim] n_support = {rpim.n_support} cannot hold the {m} '{rpim.polynomial}' "
+            f"polynomial terms (needs at least {max(m + 1, 3)})"
+        )
+    return Case(name, fname, model, geometry, nodes, material, rpim, quadrature, sets,
+                displacements, tractions, exact, solver, output)
+
+
+def _array_of_tables(top, key):
+    value = top.get(key, ("list", dict, None), ())
+    return value
+
+
+def _geometry(r):
+    kind = r.get("type", str, "rectangle", choices=("rectangle",))
+    x = r.get("x", _pair(float))
+    y = r.get("y", _pair(float))
+    r.done()
+    if not (x[1] > x[0] and y[1] > y[0]):
+        r.fail(f"[geometry] x and y must be increasing intervals (got x = {list(x)}, y = {list(y)})")
+    assert kind == "rectangle"
+    return Rectangle(x[0], x[1], y[0], y[1])
+
+
+def _nodes(r, base):
+    gen = r.get("generator", str, choices=("grid", "jittered", "graded", "file"))
+    if gen == "file":
+        path = r.get("file", str)
+        dataset = r.get("dataset", str, "nodes")
+        r.done()
+        full = path if os.path.isabs(path) else os.path.join(base, path)
+        if not os.path.isfile(full):
+            r.fail(f"[nodes] file {path!r} not found (looked for {full})")
+        if not full.endswith((".csv", ".h5", ".hdf5")):
+            r.fail(f"[nodes] file {path!r} must be .csv, .h5 or .hdf5")
+        return NodesSpec(gen, file=full, dataset=dataset)
+    n = r.get("n", _pair(int))
+    if min(n) < 2:
+        r.fail(f"[nodes] n must be at least 2 in each direction (got {list(n)})")
+    jitter, seed, ratio, toward = 0.25, 0, (1.0, 1.0), ()
+    if gen == "jittered":
+        jitter = r.get("jitter", float, 0.25)
+        seed = r.get("seed", int, 0)
+        if not 0.0 <= jitter < 0.5:
+            r.fail(f"[nodes] jitter must be in [0, 0.5) (got {jitter})")
+    if gen == "graded":
+        ratio = r.get("ratio", _pair(float))
+        toward = r.get("toward", ("list", str, None))
+        if min(ratio) <= 0:
+            r.fail(f"[nodes] ratio must be > 0 (got {list(ratio)})")
+        for side in toward:
+            if side not in SIDES:
+                r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
+    r.done()
+    return NodesSpec(gen, n=n, jitter=jitter, seed=seed, ratio=ratio, toward=toward)
+
+
+def _material(r):
+    E = r.get("E", float)
+    nu = r.get("nu", float)
+    r.done()
+    if E <= 0:
+        r.fail(f"[material] E must be > 0 (got {E})")
+    if not -1.0 < nu < 0.5:
+        r.fail(f"[material] nu must lie in (-1, 0.5) (got {nu})")
+    return MaterialSpec(E, nu)
+
+
+def _rpim(r):
+    basis = r.get("basis", str, "multiquadric", choices=("multiquadric", "gaussian", "thin_plate_spline"))
+    alpha_c = r.get("alpha_c", float, 2.0 if basis == "multiquadric" else 0.3)
+    q = r.get("q", float, 1.03)
+    eta = r.get("eta", float, 4.001)
+    poly = r.get("polynomial", str, "linear", choices=tuple(polynomial.TERMS))
+    support = r.get("support", str, "nearest", choices=("nearest", "radius"))
+    n_support = r.get("n_support", int, 16)
+    alpha_s = r.get("alpha_s", float, 2.5)
+    r.done()
+    if alpha_c < 0 or (basis == "gaussian" and alpha_c == 0):
+        r.fail(f"[rpim] alpha_c must be {'> 0' if basis == 'gaussian' else '>= 0'} (got {alpha_c})")
+    if basis == "multiquadric" and q == int(q) and q >= 0:
+        r.fail(f"[rpim] q must not be a non-negative integer (got {q}): the basis would be a polynomial")
+    if basis == "thin_plate_spline" and (eta <= 2 or (eta == int(eta) and int(eta) % 2 == 0)):
+        r.fail(f"[rpim] eta must be > 2 and not an even integer (got {eta})")
+    if alpha_s <= 0:
+        r.fail(f"[rpim] alpha_s must be > 0 (got {alpha_s})")
+    return RpimSpec(basis, alpha_c, q, eta, poly, support, n_support, alpha_s)
+
+
+def _quadrature(r):
+    cells = r.get("cells", _pair(int))
+    order = r.get("order", int, 4)
+    edge_order = r.get("edge_order", int, order)
+    r.done()
+    if min(cells) < 1:
+        r.fail(f"[quadrature] cells must be >= 1 in each direction (got {list(cells)})")
+    for key, v in (("order", order), ("edge_order", edge_order)):
+        if not 1 <= v <= 20:
+            r.fail(f"[quadrature] {key} must be between 1 and 20 (got {v})")
+    return QuadratureSpec(cells, order, edge_order)
+
+
+def _node_set(r, geometry):
+    side = r.get("side", str, None, choices=SIDES + (None,))
+    vals = {k: r.get(k, float, None) for k in ("x", "y", "x_min", "x_max", "y_min", "y_max", "tolerance")}
+    r.done()
+    if side is None and all(v is None for k, v in vals.items() if k != "tolerance"):
+        r.fail(f"[{r.where}] needs at least one condition (side, x, y, x_min, x_max, y_min, y_max)")
+    if vals["tolerance"] is not None and vals["tolerance"] < 0:
+        r.fail(f"[{r.where}] tolerance must be >= 0 (got {vals['tolerance']})")
+    return NodeSetRule(side=side, **vals)
+
+
+def _exact(r, model):
+    kind = r.get("type", str, choices=("timoshenko",))
+    P = r.get("P", float)
+    r.done()
+    return ExactSpec(kind, P)
+
+
+def _displacement(r, sets, exact):
+    set_name = r.get("set", str)
+    ux = r.get("ux", float, None)
+    uy = r.get("uy", float, None)
+    use_exact = r.get("exact", bool, False)
+    r.done()
+    if set_name not in sets:
+        known = ", ".join(sorted(sets)) or "none defined"
+        r.fail(f"[{r.where}] set {set_name!r} is not a node set under [sets] (known: {known})")
+    if use_exact and exact is None:
+        r.fail(f"[{r.where}] exact = true needs an [exact] table")
+    if use_exact and (ux is not None or uy is not None):
+        r.fail(f"[{r.where}] give either exact = true or ux/uy values, not both")
+    if not use_exact and ux is None and uy is None:
+        r.fail(f"[{r.where}] prescribes nothing: give ux, uy or exact = true")
+    return DisplacementBC(set_name, ux, uy, use_exact)
+
+
+def _traction(r, exact):
+    side = r.get("side", str, choices=SIDES)
+    value = r.get("value", _pair(float), None)
+    use_exact = r.get("exact", bool, False)
+    r.done()
+    if use_exact and exact is None:
+        r.fail(f"[{r.where}] exact = true needs an [exact] table")
+    if use_exact == (value is not None):
+        r.fail(f"[{r.where}] give exactly one of value = [tx, ty] or exact = true")
+    return TractionBC(side, value, use_exact)
+
+
+def _solver(r):
+    spec = SolverSpec(
+        ksp_type=r.get("ksp_type", str, "cg"),
+        pc_type=r.get("pc_type", str, "gamg"),
+        rtol=r.get("rtol", float, 1e-10),
+        atol=r.get("atol", float, 1e-50),
+        max_it=r.get("max_it", int, 2000),
+        petsc_options=r.get("petsc_options", dict, {}),
+    )
+    r.done()
+    for k, v in spec.petsc_options.items():
+        if k.startswith("-"):
+            r.fail(f"[solver.petsc_options] write option names without the leading '-' (got {k!r})")
+        if not isinstance(v, (str, int, float, bool)):
+            r.fail(f"[solver.petsc_options] {k} must be a string, number or boolean")
+    if spec.rtol <= 0 or spec.max_it < 1:
+        r.fail("[solver] rtol must be > 0 and max_it >= 1")
+    return spec
+
+
+def _output(r, name):
+    spec = OutputSpec(
+        directory=r.get("directory", str, os.path.join("output", name)),
+        vtk=r.get("vtk", bool, True),
+        hdf5=r.get("hdf5", bool, True),
+        probes=r.get("probes", ("list", _pair(float), None), ()),
+    )
+    r.done()
+    return spec

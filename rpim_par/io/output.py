@@ -1,0 +1,92 @@
+"""Result files of a run (written on rank 0 only, each atomically: temporary name, then rename).
+
+<dir>/<name>.h5   HDF5 in the layout of DESIGN.md ("HDF5 result layout")
+<dir>/<name>.vtu  the same point fields for ParaView / pyvista
+"""
+
+import os
+
+import numpy as np
+
+from ..errors import CaseError
+from . import vtk
+
+
+def _atomic(path, writer):
+    tmp = f"{path}.tmp{os.getpid()}"
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write(case, results, output_dir=None):
+    """Write the enabled outputs of `case`; returns the list of paths written."""
+    directory = output_dir or case.output.directory
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as e:
+        raise CaseError(f"{case.path}: output directory {directory!r} cannot be created ({e.strerror})") from None
+    written = []
+    try:
+        if case.output.hdf5:
+            path = os.path.join(directory, f"{case.name}.h5")
+            _atomic(path, lambda p: write_hdf5(p, case, results))
+            written.append(path)
+        if case.output.vtk:
+            path = os.path.join(directory, f"{case.name}.vtu")
+            _atomic(path, lambda p: write_vtk(p, results))
+            written.append(path)
+    except OSError as e:
+        raise CaseError(f"{case.path}: cannot write results to {directory!r} ({e.strerror})") from None
+    return written
+
+
+def write_vtk(path, results):
+    f = results["fields"]
+    data = {"displacement": f["displacement"], "stress": f["stress"], "von_mises": f["von_mises"]}
+    for name, ids in results["sets"].items():
+        member = np.zeros(len(f["coordinates"]), dtype=np.uint8)
+        member[ids] = 1
+        data[f"set_{name}"] = member
+    vtk.write_vtu(path, f["coordinates"], data, components={"stress": results["stress_components"]})
+
+
+def write_hdf5(path, case, results):
+    import h5py
+
+    f = results["fields"]
+    with h5py.File(path, "w") as h5:
+        nodes = h5.create_group("nodes")
+        nodes.create_dataset("coordinates", data=f["coordinates"])
+        sets = nodes.create_group("sets")
+        for name, ids in results["sets"].items():
+            sets.create_dataset(name, data=np.asarray(ids, dtype=np.int64))
+        fields = h5.create_group("fields")
+        fields.create_dataset("displacement", data=f["displacement"])
+        st = fields.create_dataset("stress", data=f["stress"])
+        st.attrs["components"] = np.array(results["stress_components"], dtype="S")
+        st.attrs["order"] = "Voigt: " + ", ".join(results["stress_components"])
+        fields.create_dataset("von_mises", data=f["von_mises"])
+        res = h5.create_group("results")
+        a = res.attrs
+        a["case"] = case.name
+        a["case_file"] = os.path.abspath(case.path)
+        a["model"] = case.model
+        for key in ("n_nodes", "n_dofs", "n_ranks", "n_quadrature_points", "nonzeros", "iterations"):
+            a[key] = int(results[key])
+        a["residual_norm"] = float(results["residual_norm"])
+        for key in ("converged_reason", "ksp_type", "pc_type"):
+            a[key] = str(results[key])
+        for name, vec in results["reactions"].items():
+            a[f"reaction_{name}"] = np.asarray(vec, dtype=float)
+        for name, seconds in results["timings"].items():
+            a[f"time_{name}"] = float(seconds)
+        for key in ("error_displacement", "error_stress", "exact_tip_deflection"):
+            if key in results:
+                a[key] = float(results[key])
+        if "probes" in results:
+            res.create_dataset("probes", data=results["probes"])
+            res.create_dataset("probe_displacement", data=results["probe_displacement"])

@@ -1,0 +1,86 @@
+"""Communicator helpers and collective error handling.
+
+`Stage` wraps one step of a run: it times it (wall clock, max over ranks), pushes a
+PETSc log stage of the same name (so -log_view breaks a run down the same way), and
+makes failures collective: if any rank raises, every rank raises the same error
+when it leaves the stage, so no rank is left waiting in a later collective call.
+"""
+
+import time
+import traceback
+
+from mpi4py import MPI
+
+from .. import errors
+from .petsc import init
+
+COMM = MPI.COMM_WORLD
+
+
+class InternalError(errors.RpimError):
+    """An unexpected exception (a bug): carries the traceback of the failing rank."""
+
+    exit_code = 1
+
+
+def rank():
+    return COMM.rank
+
+
+def size():
+    return COMM.size
+
+
+def allgather(obj):
+    return COMM.allgather(obj)
+
+
+def bcast(obj, root=0):
+    return COMM.bcast(obj, root=root)
+
+
+def max_over_ranks(value):
+    return COMM.allreduce(value, op=MPI.MAX)
+
+
+def sum_over_ranks(value):
+    return COMM.allreduce(value, op=MPI.SUM)
+
+
+def _describe(exc):
+    if isinstance(exc, errors.RpimError):
+        return (type(exc).__name__, str(exc), exc.exit_code)
+    return ("InternalError", "".join(traceback.format_exception(exc)), 1)
+
+
+def agree(exc=None):
+    """Collective: raise on every rank the error of the lowest failing rank, if any."""
+    reports = COMM.allgather(None if exc is None else _describe(exc))
+    for report in reports:
+        if report is not None:
+            name, message, code = report
+            cls = getattr(errors, name, None) or InternalError
+            err = cls(message)
+            err.exit_code = code
+            raise err
+
+
+class Stage:
+    """Context manager: `with Stage("assembly", timings):` (collective)."""
+
+    def __init__(self, name, timings):
+        self.name, self.timings = name, timings
+        PETSc = init()
+        self._log = PETSc.Log.Stage(name)
+
+    def __enter__(self):
+        self._log.push()
+        self._t0 = MPI.Wtime()
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        self._log.pop()
+        elapsed = MPI.Wtime() - self._t0
+        agree(exc)
+        self.timings[self.name] = self.timings.get(self.name, 0.0) + max_over_ranks(elapsed)
+        return False

@@ -1,0 +1,94 @@
+"""Pure-numpy building blocks: quadrature, orderings and partitions, node generators,
+materials and the exact cantilever solution."""
+
+import numpy as np
+import pytest
+
+from rpim_par.core import nodes as gen
+from rpim_par.core.exact import TimoshenkoCantilever
+from rpim_par.core.geometry import NodeSetRule, Rectangle, select_nodes
+from rpim_par.core.materials import elasticity_matrix
+from rpim_par.core.ordering import hilbert_keys
+from rpim_par.core.partition import make_partition
+from rpim_par.core.quadrature import cell_quadrature, side_quadrature
+
+RECT = Rectangle(0.0, 48.0, -6.0, 6.0)
+
+
+def test_cell_quadrature_integrates_polynomials_exactly():
+    q = cell_quadrature(RECT, (5, 3), 3)
+    assert np.isclose(q.weights.sum(), RECT.area)
+    x, y = q.points.T
+    # int x^5 y^4 over the rectangle, degree 5 per direction is exact with 3 points
+    exact = (48.0**6 / 6) * (2 * 6.0**5 / 5)
+    assert np.isclose(np.sum(q.weights * x**5 * y**4), exact, rtol=1e-12)
+
+
+def test_side_quadrature_lengths_and_normals():
+    for side, length, normal in (("left", 12, (-1, 0)), ("top", 48, (0, 1))):
+        q = side_quadrature(RECT, side, 4, 2)
+        assert np.isclose(q.weights.sum(), length)
+        assert np.allclose(q.normals, normal)
+
+
+def test_hilbert_keys_visit_a_grid_cell_by_neighbouring_cell():
+    n = 16
+    g = np.array([(i, j) for i in range(n) for j in range(n)], dtype=float)
+    keys = hilbert_keys(g, np.zeros(2), np.full(2, n - 1.0))
+    # quantisation maps grid index i to i * (2^16 - 1) / 15: take the order only
+    walk = g[np.argsort(keys)]
+    assert len(np.unique(keys)) == n * n
+    steps = np.abs(np.diff(walk, axis=0)).sum(axis=1)
+    assert np.all(steps == 1)
+
+
+def test_partition_is_balanced_and_consistent():
+    pts = gen.jittered(RECT, (41, 17), 0.3, 1)
+    part = make_partition(pts, 3)
+    assert np.array_equal(np.sort(part.order), np.arange(len(pts)))
+    assert np.array_equal(part.order[part.node_of], np.arange(len(pts)))
+    sizes = np.diff(part.ranges)
+    assert sizes.max() - sizes.min() <= 1
+    # every node belongs to the part that owns it by key
+    owner = part.owner_of_points(pts)
+    for r in range(3):
+        assert np.all(owner[part.owned_nodes(r)] == r)
+
+
+def test_generators_and_node_sets():
+    pts = gen.jittered(RECT, (41, 17), 0.3, 1)
+    left = select_nodes(pts, NodeSetRule(side="left"), RECT)
+    assert len(left) == 17
+    assert np.allclose(pts[left, 0], 0.0)
+    box = select_nodes(pts, NodeSetRule(y=6.0, x_max=5.0), RECT)
+    assert np.all((pts[box, 1] == 6.0) & (pts[box, 0] <= 5.0)) and len(box) > 0
+    g = gen.graded(RECT, (11, 6), (4.0, 1.0), ("right",))
+    x = np.unique(g[:, 0])
+    h = np.diff(x)
+    assert np.isclose(h[0] / h[-1], 4.0) and np.isclose(x[0], 0) and np.isclose(x[-1], 48)
+    assert len(gen.coincident_pairs(np.vstack([pts, pts[:2]]), 1e-9)) == 2
+
+
+def test_plane_strain_matrix_is_plane_stress_with_modified_constants():
+    E, nu = 3e7, 0.3
+    Ds = elasticity_matrix("plane_stress", E / (1 - nu**2), nu / (1 - nu))
+    assert np.allclose(elasticity_matrix("plane_strain", E, nu), Ds)
+
+
+@pytest.mark.parametrize("plane_strain", [False, True])
+def test_timoshenko_solution_satisfies_equilibrium_and_hookes_law(plane_strain):
+    beam = TimoshenkoCantilever(48.0, 12.0, 3e7, 0.3, 1000.0, plane_strain)
+    assert np.isclose(TimoshenkoCantilever(48.0, 12.0, 3e7, 0.3, 1000.0).tip_deflection(), -8.900e-3, rtol=1e-3)
+    rng = np.random.default_rng(0)
+    p = np.column_stack([rng.uniform(1, 47, 20), rng.uniform(-5, 5, 20)])
+    h = 1e-4
+    du = [(beam.displacement(p + h * e) - beam.displacement(p - h * e)) / (2 * h) for e in np.eye(2)]
+    strain = np.column_stack([du[0][:, 0], du[1][:, 1], du[1][:, 0] + du[0][:, 1]])
+    D = elasticity_matrix("plane_strain" if plane_strain else "plane_stress", 3e7, 0.3)
+    assert np.allclose(strain @ D.T, beam.stress(p), rtol=1e-6, atol=1e-6 * 1000)
+    ds = [(beam.stress(p + h * e) - beam.stress(p - h * e)) / (2 * h) for e in np.eye(2)]
+    div = np.column_stack([ds[0][:, 0] + ds[1][:, 2], ds[0][:, 2] + ds[1][:, 1]])
+    assert np.max(np.abs(div)) < 1e-6
+    # the traction at x = L sums to -P
+    q = side_quadrature(Rectangle(0, 48, -6, 6), "right", 4, 4)
+    assert np.isclose(np.sum(q.weights * beam.stress(q.points)[:, 2]), -1000.0)
