@@ -9,10 +9,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .core import assembly, elasticity, materials, nodes as node_gen
-from .core.exact import TimoshenkoCantilever
+from .core.exact import LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.partition import make_partition
 from .core.quadrature import cell_quadrature, side_quadrature
+from .core.smoothing import smoothing_grid
 from .core.rbf import make_basis
 from .core.shape import shape_functions
 from .core.support import find_supports
@@ -74,20 +75,19 @@ def node_sets(case, pts):
     return sets
 
 
-def exact_solution(case):
+def exact_solution(case, D):
+    """The [exact] solution of the case (or None): an object with displacement(points)
+    and stress(points) (in-plane Voigt)."""
     if case.exact is None:
         return None
+    if case.exact.type == "linear":
+        return LinearField(np.array(case.exact.coefficients), D)
     g = case.geometry
     return TimoshenkoCantilever(
         L=g.x1 - g.x0, D=g.y1 - g.y0, E=case.material.E, nu=case.material.nu,
         P=case.exact.P, plane_strain=case.model == "plane_strain",
+        origin=(g.x0, 0.5 * (g.y0 + g.y1)),
     )
-
-
-def _shift(points, case):
-    """Coordinates of the exact solution: x from the clamped end, y from the mid-line."""
-    g = case.geometry
-    return points - np.array([g.x0, 0.5 * (g.y0 + g.y1)])
 
 
 def prescribed_dofs(case, pts, sets, exact):
@@ -98,7 +98,7 @@ def prescribed_dofs(case, pts, sets, exact):
     for bc in case.displacements:
         ids = sets[bc.set]
         if bc.exact:
-            u = exact.displacement(_shift(pts[ids], case))
+            u = exact.displacement(pts[ids])
             comps = ((0, u[:, 0]), (1, u[:, 1]))
         else:
             comps = [(c, np.full(ids.size, v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]
@@ -124,9 +124,12 @@ def traction_loads(case, pts, tree, basis, exact, order):
     g, q = case.geometry, case.quadrature
     for tr in case.tractions:
         axis = 1 if tr.side in ("left", "right") else 0
-        quad = side_quadrature(g, tr.side, q.cells[axis], q.edge_order)
+        # with strain smoothing, the traction points are the outer smoothing-cell edge
+        # points, so that the patch test balances exactly
+        segments = q.cells[axis] * (q.subcells if q.scheme == "smoothed" else 1)
+        quad = side_quadrature(g, tr.side, segments, q.edge_order)
         if tr.exact:
-            s = exact.stress(_shift(quad.points, case))
+            s = exact.stress(quad.points)
             n = quad.normals
             t = np.column_stack([s[:, 0] * n[:, 0] + s[:, 2] * n[:, 1], s[:, 2] * n[:, 0] + s[:, 1] * n[:, 1]])
         else:
@@ -145,7 +148,7 @@ def run(case, output_dir=None, log=None):
     rp = case.rpim
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
     D = materials.elasticity_matrix(case.model, case.material.E, case.material.nu)
-    exact = exact_solution(case)
+    exact = exact_solution(case, D)
 
     def stage(name):
         return comm.Stage(name, timings)
@@ -160,17 +163,32 @@ def run(case, output_dir=None, log=None):
         part = make_partition(pts, nranks)
         order = part.order
         owned = part.owned_nodes(rank)
-        quad_all = cell_quadrature(case.geometry, case.quadrature.cells, case.quadrature.order)
-        mine = part.owner_of_points(quad_all.points) == rank
-        quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
-        n_quad = comm.sum_over_ranks(len(quad))
+        qs = case.quadrature
+        if qs.scheme == "gauss":
+            quad_all = cell_quadrature(case.geometry, qs.cells, qs.order)
+            mine = part.owner_of_points(quad_all.points) == rank
+            quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
+            n_quad = comm.sum_over_ranks(len(quad))
+        else:
+            grid = smoothing_grid(case.geometry, qs.cells, qs.subcells)
+            my_cells = np.flatnonzero(part.owner_of_points(grid.centres()) == rank)
+            n_quad = comm.sum_over_ranks(len(my_cells))
 
     with stage("support_search"):
         tree = cKDTree(pts)
-        supports = find_supports(tree, quad.points, rp.support, rp.n_support, rp.alpha_s)
+
+        def find(points):
+            return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
+
+        if qs.scheme == "gauss":
+            supports = find(quad.points)
 
     with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
-        triplets, kernel_times = assembly.stiffness_triplets(pts, quad, supports, basis, rp.polynomial, D, order)
+        if qs.scheme == "gauss":
+            triplets, kernel_times = assembly.stiffness_triplets(pts, quad, supports, basis, rp.polynomial, D, order)
+        else:
+            triplets, kernel_times = assembly.smoothed_stiffness_triplets(
+                grid, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order)
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
@@ -179,7 +197,8 @@ def run(case, output_dir=None, log=None):
         A = linalg.create_matrix(2 * (hi - lo), n_dofs, triplets)
         del triplets
         minfo = linalg.matrix_info(A)
-    say(f"quadrature points: {n_quad}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
+    what = "Gauss points" if qs.scheme == "gauss" else "smoothing cells"
+    say(f"{what}: {n_quad}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
 
     with stage("boundary_conditions"):
         c_dofs_case, c_vals = prescribed_dofs(case, pts, sets, exact)
@@ -222,7 +241,7 @@ def run(case, output_dir=None, log=None):
 
     results = {
         "case": case.name, "n_nodes": n_nodes, "n_dofs": n_dofs, "n_ranks": nranks,
-        "n_quadrature_points": int(n_quad), "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
+        "n_quadrature_points": int(n_quad), "integration": case.quadrature.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "timings": timings,
     }
@@ -266,12 +285,10 @@ def _reactions(case, sets, order, r_dofs, r_vals):
 
 def _errors(case, exact, pts, u, stress):
     """Relative nodal (discrete l2) errors of displacement and in-plane stress."""
-    p = _shift(pts, case)
-    ue = exact.displacement(p)
-    se = exact.stress(p)
+    ue = exact.displacement(pts)
+    se = exact.stress(pts)
     s_plane = stress[:, [0, 1, -1]]
     return {
         "error_displacement": float(np.linalg.norm(u - ue) / np.linalg.norm(ue)),
         "error_stress": float(np.linalg.norm(s_plane - se) / np.linalg.norm(se)),
-        "exact_tip_deflection": exact.tip_deflection(),
     }

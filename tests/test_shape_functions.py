@@ -66,17 +66,27 @@ def test_kronecker_delta_at_nodes(degree):
 
 @pytest.mark.parametrize("basis", BASES)
 def test_derivatives_match_finite_differences(basis):
+    """Central differences with the support frozen (as RPIM defines the derivative).
+    The difference error must fall like h^2 until round-off (the moment matrices
+    have condition numbers up to ~1e8) takes over near h = 1e-5; measured at
+    h = 1e-4: 2.8e-7 (MQ), 2.5e-7 (Gaussian), 7.3e-7 (TPS), relative to max |grad|."""
     pts = POINTS[:50]
     sup = find_supports(TREE, pts, "nearest", 16)
     _, sf = _sf(pts, basis, supports=sup)
-    h = 1e-6
-    for k in range(2):
-        e = np.zeros(2)
-        e[k] = h
-        _, plus = _sf(pts + e, basis, supports=sup)
-        _, minus = _sf(pts - e, basis, supports=sup)
-        fd = (plus.phi - minus.phi) / (2 * h)
-        assert np.max(np.abs(fd - sf.grad[:, :, k])) < 1e-5 * np.max(np.abs(sf.grad))
+    scale = np.max(np.abs(sf.grad))
+    errors = []
+    for h in (1e-3, 1e-4):
+        err = 0.0
+        for k in range(2):
+            e = np.zeros(2)
+            e[k] = h
+            _, plus = _sf(pts + e, basis, supports=sup)
+            _, minus = _sf(pts - e, basis, supports=sup)
+            fd = (plus.phi - minus.phi) / (2 * h)
+            err = max(err, np.max(np.abs(fd - sf.grad[:, :, k])) / scale)
+        errors.append(err)
+    assert errors[1] < 1e-6
+    assert errors[0] / errors[1] > 50  # second-order convergence of the difference
 
 
 def test_padded_supports_give_zero_shape_functions():

@@ -18,6 +18,7 @@ class TimoshenkoCantilever:
     nu: float
     P: float
     plane_strain: bool = False
+    origin: tuple = (0.0, 0.0)  # (x of the clamped end, y of the mid-line)
 
     @property
     def _constants(self):
@@ -32,7 +33,7 @@ class TimoshenkoCantilever:
     def displacement(self, points):
         """(npoints, 2)."""
         E, nu = self._constants
-        x, y = points[:, 0], points[:, 1]
+        x, y = points[:, 0] - self.origin[0], points[:, 1] - self.origin[1]
         L, D, P, I = self.L, self.D, self.P, self.inertia
         ux = P * y / (6 * E * I) * ((6 * L - 3 * x) * x + (2 + nu) * (y * y - D * D / 4))
         uy = -P / (6 * E * I) * (3 * nu * y * y * (L - x) + (4 + 5 * nu) * D * D * x / 4 + (3 * L - x) * x * x)
@@ -40,7 +41,7 @@ class TimoshenkoCantilever:
 
     def stress(self, points):
         """In-plane Voigt stress [xx, yy, xy] (npoints, 3)."""
-        x, y = points[:, 0], points[:, 1]
+        x, y = points[:, 0] - self.origin[0], points[:, 1] - self.origin[1]
         L, D, P, I = self.L, self.D, self.P, self.inertia
         sxx = P * (L - x) * y / I
         sxy = -P / (2 * I) * (D * D / 4 - y * y)
@@ -48,4 +49,23 @@ class TimoshenkoCantilever:
 
     def tip_deflection(self):
         """u_y(L, 0)."""
-        return float(self.displacement(np.array([[self.L, 0.0]]))[0, 1])
+        tip = np.array([[self.origin[0] + self.L, self.origin[1]]])
+        return float(self.displacement(tip)[0, 1])
+
+
+@dataclass(frozen=True)
+class LinearField:
+    """u(x) = a + G x with a (2,) and G (2, 2); the stress D [G_xx, G_yy, G_xy + G_yx]
+    is constant, so body forces vanish: the field of the linear patch test."""
+
+    coefficients: np.ndarray  # (2, 3): rows [c0, c_x, c_y] of u_x and u_y
+    D: np.ndarray  # (3, 3) elasticity matrix
+
+    def displacement(self, points):
+        c = np.asarray(self.coefficients)
+        return c[:, 0][None, :] + points @ c[:, 1:].T
+
+    def stress(self, points):
+        c = np.asarray(self.coefficients)
+        strain = np.array([c[0, 1], c[1, 2], c[0, 2] + c[1, 1]])
+        return np.tile(self.D @ strain, (len(points), 1))

@@ -47,7 +47,7 @@ class Rectangle:
 class NodeSetRule:
     """Nodes satisfying every given condition (conditions left as None are ignored).
 
-    side: one rectangle side; x, y: coordinate equal to a value (within tolerance);
+    side: one rectangle side, or 'boundary' for all of them; x, y: coordinate equal to a value (within tolerance);
     x_min/x_max/y_min/y_max: bounds (inclusive, within tolerance).
     """
 
@@ -65,7 +65,13 @@ def select_nodes(nodes, rule, rectangle):
     """Ids (sorted int64) of the nodes (N, 2) that satisfy `rule`."""
     tol = rule.tolerance if rule.tolerance is not None else 1e-9 * rectangle.size
     keep = np.ones(len(nodes), dtype=bool)
-    if rule.side is not None:
+    if rule.side == "boundary":
+        on = np.zeros(len(nodes), dtype=bool)
+        for side in SIDES:
+            axis, value = rectangle.side_coordinate(side)
+            on |= np.abs(nodes[:, axis] - value) <= tol
+        keep &= on
+    elif rule.side is not None:
         axis, value = rectangle.side_coordinate(rule.side)
         keep &= np.abs(nodes[:, axis] - value) <= tol
     for axis, value in ((0, rule.x), (1, rule.y)):

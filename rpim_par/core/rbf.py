@@ -1,7 +1,7 @@
 """Radial basis functions R(r) written as functions of s = r^2 in dimensionless
 coordinates (distances divided by the characteristic length d_c).
 
-Each basis returns f(s) and f'(s) = df/ds, so that for xi = (x - x_i) / d_c
+Each basis is called as f(s) -> (f, f' = df/ds), or f.value(s) -> f, so that for xi = (x - x_i) / d_c
     R = f(|xi|^2),   dR/dxi = 2 f'(|xi|^2) xi.
 Multiplying R by a constant does not change RPIM shape functions, so the
 dimensionless form gives the same shape functions as the paper's Eq. (6),
@@ -20,6 +20,9 @@ class Multiquadric:
     alpha_c: float = 2.0
     q: float = 1.03
 
+    def value(self, s):
+        return (s + self.alpha_c**2) ** self.q
+
     def __call__(self, s):
         base = s + self.alpha_c**2
         value = base**self.q
@@ -32,6 +35,9 @@ class Gaussian:
 
     alpha_c: float = 0.3
 
+    def value(self, s):
+        return np.exp(-self.alpha_c * s)
+
     def __call__(self, s):
         value = np.exp(-self.alpha_c * s)
         return value, -self.alpha_c * value
@@ -42,6 +48,9 @@ class ThinPlateSpline:
     """R = (r / d_c)^eta with eta > 2 (not an even integer), e.g. 4.001."""
 
     eta: float = 4.001
+
+    def value(self, s):
+        return self.__call__(s)[0]
 
     def __call__(self, s):
         half = 0.5 * self.eta

@@ -23,6 +23,8 @@ from . import polynomial
 RESIDUAL_TOLERANCE = 1e-8
 # |sum(phi) - 1| above which a basis with a constant term no longer reproduces constants.
 UNITY_TOLERANCE = 1e-6
+# Two support nodes closer than this (in units of d_c) count as coincident.
+COINCIDENT_TOLERANCE = 1e-8
 
 
 @dataclass(frozen=True)
@@ -39,13 +41,18 @@ def _describe(point, count):
 
 
 def shape_functions(points, nodes, supports, basis, degree):
-    """RPIM shape functions at `points` (npoints, 2) for `supports` (core.support.Supports)."""
+    """RPIM shape functions at `points` (npoints, 2) for `supports` (core.support.Supports).
+
+    Supports must be left-packed (valid ids first, then -1 padding).  Points are
+    grouped by support size, so each batched solve is as small as it can be."""
     points = np.asarray(points, dtype=float)
     index = supports.index
-    npts, n = index.shape
+    npts, width = index.shape
     m = polynomial.n_terms(degree)
+    phi = np.zeros((npts, width))
+    grad = np.zeros((npts, width, 2))
     if npts == 0:
-        return ShapeFunctions(np.zeros((0, n)), np.zeros((0, n, 2)))
+        return ShapeFunctions(phi, grad)
     too_small = supports.count < max(m, 1)
     if np.any(too_small):
         i = int(np.flatnonzero(too_small)[0])
@@ -53,68 +60,86 @@ def shape_functions(points, nodes, supports, basis, degree):
             f"the moment matrix is singular at the {_describe(points[i], supports.count[i])}: "
             f"a '{degree}' polynomial needs at least {m} nodes in the support"
         )
-    valid = index >= 0
-    dc = supports.dc[:, None, None]
-    xi = (nodes[np.where(valid, index, 0)] - points[:, None, :]) / dc  # (npts, n, 2)
-    xi = np.where(valid[..., None], xi, 0.0)
+    for n in np.unique(supports.count):
+        rows = np.flatnonzero(supports.count == n)
+        p, g = _fixed_size(points[rows], nodes, index[rows, :n], supports.dc[rows], basis, degree)
+        if p is None:
+            i = int(rows[g])
+            raise NumericalError(
+                f"the moment matrix is singular or ill-conditioned at the "
+                f"{_describe(points[i], n)} "
+                "(coincident or collinear nodes, or too few nodes for the polynomial terms)"
+            )
+        phi[rows, :n] = p
+        grad[rows, :n] = g
+    return ShapeFunctions(phi, grad)
 
-    diff = xi[:, :, None, :] - xi[:, None, :, :]
-    r0, _ = basis(np.einsum("pijk,pijk->pij", diff, diff))
-    pair = valid[:, :, None] & valid[:, None, :]
-    eye = np.eye(n, dtype=bool)[None]
-    r0 = np.where(pair, r0, np.where(eye, 1.0, 0.0))
 
-    s = np.einsum("pik,pik->pi", xi, xi)
-    r_val, r_der = basis(s)
-    r_grad = -2.0 * r_der[..., None] * xi  # d/dx_eval of R(|x_i - x|) in xi units
-    r_val = np.where(valid, r_val, 0.0)
-    r_grad = np.where(valid[..., None], r_grad, 0.0)
-
+def _fixed_size(points, nodes, index, dc, basis, degree):
+    """(phi (npts, n), grad (npts, n, 2)) for supports that all have n nodes, or
+    (None, first bad point) when a moment matrix cannot be trusted."""
+    npts, n = index.shape
+    m = polynomial.n_terms(degree)
+    xs = nodes[index]  # (npts, n, 2)
+    scale = 1.0 / dc[:, None, None]
+    # R0 from node-node differences only: it does not depend on the evaluation point
+    dx = (xs[:, :, None, 0] - xs[:, None, :, 0]) * scale
+    dy = (xs[:, :, None, 1] - xs[:, None, :, 1]) * scale
+    dist2 = dx * dx + dy * dy
+    del dx, dy
+    # coincident nodes make G singular, yet the solve may not notice (the system
+    # stays consistent): find them from the node distances directly
+    diag = np.arange(n)
+    dist2[:, diag, diag] = np.inf
+    coincident = dist2.min(axis=(1, 2)) < COINCIDENT_TOLERANCE**2
+    if np.any(coincident):
+        return None, int(np.flatnonzero(coincident)[0])
+    dist2[:, diag, diag] = 0.0
     g = np.zeros((npts, n + m, n + m))
-    g[:, :n, :n] = r0
+    g[:, :n, :n] = basis.value(dist2)
+    del dist2
+    xi = (xs - points[:, None, :]) * scale  # (npts, n, 2)
+    r_val, r_der = basis(np.einsum("pik,pik->pi", xi, xi))
     rhs = np.zeros((npts, n + m, 3))
     rhs[:, :n, 0] = r_val
-    rhs[:, :n, 1:] = r_grad
+    rhs[:, :n, 1:] = -2.0 * r_der[..., None] * xi  # dR/dx in units of 1/d_c
     if m:
-        p0 = np.where(valid[..., None], polynomial.monomials(xi, degree), 0.0)
+        p0 = polynomial.monomials(xi, degree)
         g[:, :n, n:] = p0
         g[:, n:, :n] = np.swapaxes(p0, 1, 2)
         p_val, p_grad = polynomial.monomials_at_origin(degree)
         rhs[:, n:, 0] = p_val
         rhs[:, n:, 1:] = p_grad
-
     try:
         sol = np.linalg.solve(g, rhs)
     except np.linalg.LinAlgError:
-        sol = None
-    bad = _bad_points(g, rhs, sol, n, m)
+        return None, _first_singular(g, rhs)
+    bad = _untrusted(g, rhs, sol, xi, n, m)
     if bad.size:
-        i = int(bad[0])
-        raise NumericalError(
-            f"the moment matrix is singular or ill-conditioned at the "
-            f"{_describe(points[i], supports.count[i])} "
-            "(coincident or collinear nodes, or too few nodes for the polynomial terms)"
-        )
+        return None, int(bad[0])
+    return sol[:, :n, 0], sol[:, :n, 1:] / dc[:, None, None]
+
+
+def _first_singular(g, rhs):
+    for i in range(g.shape[0]):
+        try:
+            np.linalg.solve(g[i], rhs[i])
+        except np.linalg.LinAlgError:
+            return i
+    return 0
+
+
+def _untrusted(g, rhs, sol, xi, n, m):
+    """Points whose solve is not finite, leaves a large residual, or (with a
+    polynomial basis) fails to reproduce constant and linear fields."""
     phi = sol[:, :n, 0]
-    grad = sol[:, :n, 1:] / dc
-    return ShapeFunctions(phi, grad)
-
-
-def _bad_points(g, rhs, sol, n, m):
-    """Indices of points whose moment-matrix solve cannot be trusted."""
-    if sol is None:  # some matrix in the batch is exactly singular: find which
-        bad = []
-        for i in range(g.shape[0]):
-            try:
-                np.linalg.solve(g[i], rhs[i])
-            except np.linalg.LinAlgError:
-                bad.append(i)
-        return np.asarray(bad, dtype=int)
-    finite = np.all(np.isfinite(sol), axis=(1, 2))
-    resid = np.einsum("pij,pjk->pik", g, np.where(np.isfinite(sol), sol, 0.0)) - rhs
-    scale = np.abs(g).max(axis=(1, 2)) * np.abs(sol).max(axis=(1, 2)) + np.abs(rhs).max(axis=(1, 2))
-    rel = np.abs(resid).max(axis=(1, 2)) / np.where(scale > 0, scale, 1.0)
-    ok = finite & (rel < RESIDUAL_TOLERANCE)
+    ok = np.all(np.isfinite(sol), axis=(1, 2))
+    phi = np.where(ok[:, None], phi, 0.0)
+    resid = np.matmul(g[:, :, :n], phi[:, :, None])[:, :, 0] + np.matmul(
+        g[:, :, n:], np.where(ok[:, None], sol[:, n:, 0], 0.0)[:, :, None])[:, :, 0] - rhs[:, :, 0]
+    scale = np.abs(g[:, :n, :n]).max(axis=(1, 2)) * np.abs(phi).max(axis=1) + np.abs(rhs[:, :, 0]).max(axis=1)
+    ok &= np.abs(resid).max(axis=1) < RESIDUAL_TOLERANCE * scale
     if m:
-        ok &= np.abs(sol[:, :n, 0].sum(axis=1) - 1.0) < UNITY_TOLERANCE
+        ok &= np.abs(phi.sum(axis=1) - 1.0) < UNITY_TOLERANCE
+        ok &= np.abs(np.einsum("pn,pnk->pk", phi, xi)).max(axis=1) < UNITY_TOLERANCE
     return np.flatnonzero(~ok)

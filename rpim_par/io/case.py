@@ -42,15 +42,17 @@ class RpimSpec:
     q: float = 1.03
     eta: float = 4.001
     polynomial: str = "linear"
-    support: str = "nearest"
-    n_support: int = 16
+    support: str = "radius"
+    n_support: int = 9
     alpha_s: float = 2.5
 
 
 @dataclass(frozen=True)
 class QuadratureSpec:
     cells: tuple
+    scheme: str = "gauss"
     order: int = 4
+    subcells: int = 2
     edge_order: int = 4
 
 
@@ -73,6 +75,7 @@ class TractionBC:
 class ExactSpec:
     type: str
     P: float = None
+    coefficients: tuple = None
 
 
 @dataclass(frozen=True)
@@ -302,8 +305,8 @@ def _rpim(r):
     q = r.get("q", float, 1.03)
     eta = r.get("eta", float, 4.001)
     poly = r.get("polynomial", str, "linear", choices=tuple(polynomial.TERMS))
-    support = r.get("support", str, "nearest", choices=("nearest", "radius"))
-    n_support = r.get("n_support", int, 16)
+    support = r.get("support", str, "radius", choices=("nearest", "radius"))
+    n_support = r.get("n_support", int, 9)
     alpha_s = r.get("alpha_s", float, 2.5)
     r.done()
     if alpha_c < 0 or (basis == "gaussian" and alpha_c == 0):
@@ -319,19 +322,25 @@ def _rpim(r):
 
 def _quadrature(r):
     cells = r.get("cells", _pair(int))
-    order = r.get("order", int, 4)
-    edge_order = r.get("edge_order", int, order)
+    scheme = r.get("scheme", str, "gauss", choices=("gauss", "smoothed"))
+    order, subcells = 4, 2
+    if scheme == "gauss":
+        order = r.get("order", int, 4)
+        edge_order = r.get("edge_order", int, order)
+    else:
+        subcells = r.get("subcells", int, 2)
+        edge_order = r.get("edge_order", int, 2)
     r.done()
     if min(cells) < 1:
         r.fail(f"[quadrature] cells must be >= 1 in each direction (got {list(cells)})")
-    for key, v in (("order", order), ("edge_order", edge_order)):
+    for key, v in (("order", order), ("edge_order", edge_order), ("subcells", subcells)):
         if not 1 <= v <= 20:
             r.fail(f"[quadrature] {key} must be between 1 and 20 (got {v})")
-    return QuadratureSpec(cells, order, edge_order)
+    return QuadratureSpec(cells, scheme, order, subcells, edge_order)
 
 
 def _node_set(r, geometry):
-    side = r.get("side", str, None, choices=SIDES + (None,))
+    side = r.get("side", str, None, choices=SIDES + ("boundary",))
     vals = {k: r.get(k, float, None) for k in ("x", "y", "x_min", "x_max", "y_min", "y_max", "tolerance")}
     r.done()
     if side is None and all(v is None for k, v in vals.items() if k != "tolerance"):
@@ -342,10 +351,15 @@ def _node_set(r, geometry):
 
 
 def _exact(r, model):
-    kind = r.get("type", str, choices=("timoshenko",))
-    P = r.get("P", float)
+    kind = r.get("type", str, choices=("timoshenko", "linear"))
+    if kind == "timoshenko":
+        P = r.get("P", float)
+        r.done()
+        return ExactSpec(kind, P=P)
+    ux = r.get("ux", ("list", float, 3))
+    uy = r.get("uy", ("list", float, 3))
     r.done()
-    return ExactSpec(kind, P)
+    return ExactSpec(kind, coefficients=(ux, uy))
 
 
 def _displacement(r, sets, exact):

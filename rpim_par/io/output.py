@@ -84,7 +84,7 @@ def write_hdf5(path, case, results):
             a[f"reaction_{name}"] = np.asarray(vec, dtype=float)
         for name, seconds in results["timings"].items():
             a[f"time_{name}"] = float(seconds)
-        for key in ("error_displacement", "error_stress", "exact_tip_deflection"):
+        for key in ("error_displacement", "error_stress"):
             if key in results:
                 a[key] = float(results[key])
         if "probes" in results:

@@ -12,7 +12,8 @@ def progress(msg):
 
 def summary(results):
     lines = [f"case {results['case']}: {results['n_nodes']} nodes, {results['n_dofs']} DOFs, "
-             f"{results['n_ranks']} rank(s), {results['n_quadrature_points']} quadrature points"]
+             f"{results['n_ranks']} rank(s), {results['n_quadrature_points']} "
+             f"{'Gauss points' if results['integration'] == 'gauss' else 'smoothing cells'}"]
     lines.append(f"solver: {results['ksp_type']} + {results['pc_type']}, {results['iterations']} iterations, "
                  f"{results['converged_reason']}")
     lines.append("time per stage (s, max over ranks):")

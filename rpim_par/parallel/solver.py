@@ -11,6 +11,11 @@ from .linalg import PREFIX
 from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
+# GAMG settings measured on the RPIM matrices (whose graphs are much denser than
+# FEM ones): with PETSc's defaults the 697-node cantilever takes 242 CG iterations
+# to rtol 1e-12, with these 94 (benchmarks/gamg_options.sh reruns the comparison).
+GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 0}
+_from_case = set()  # option names this module wrote (a later case may replace them)
 
 
 def configure_options(spec):
@@ -18,10 +23,10 @@ def configure_options(spec):
     without overriding anything given on the command line."""
     PETSc = init()
     opts = PETSc.Options()
-    given = opts.getAll()
-    for name, value in given.items():  # -ksp_monitor acts like -rpim_ksp_monitor
-        if name.startswith(ALIASED) and (PREFIX + name) not in given:
+    for name, value in opts.getAll().items():  # -ksp_monitor acts like -rpim_ksp_monitor
+        if name.startswith(ALIASED) and not opts.hasName(PREFIX + name):
             opts[PREFIX + name] = value
+    given = opts.getAll()
     case_opts = {
         "ksp_type": spec.ksp_type,
         "pc_type": spec.pc_type,
@@ -29,11 +34,18 @@ def configure_options(spec):
         "ksp_atol": spec.atol,
         "ksp_max_it": spec.max_it,
     }
+    if spec.pc_type == "gamg":
+        case_opts.update(GAMG_DEFAULTS)
     case_opts.update(spec.petsc_options)
-    for name, value in case_opts.items():
-        key = PREFIX + name
-        if not opts.hasName(key):
-            opts[key] = str(value).lower() if isinstance(value, bool) else str(value)
+    wanted = {PREFIX + name: value for name, value in case_opts.items()}
+    for key in _from_case - set(wanted):
+        opts.delValue(key)
+        _from_case.discard(key)
+    for key, value in wanted.items():
+        if key in given and key not in _from_case:
+            continue  # given on the command line: it wins
+        opts[key] = str(value).lower() if isinstance(value, bool) else str(value)
+        _from_case.add(key)
 
 
 def reason_name(reason):

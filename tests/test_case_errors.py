@@ -1,0 +1,89 @@
+"""Malformed case files: one sentence naming the file and key on stderr, exit code 2
+on every rank, no traceback, no hang, no output written."""
+
+import os
+
+import pytest
+
+from helpers import load_toml, run_cli, variant, write_case
+
+BASE = load_toml("cantilever.toml")
+
+
+def _case(tmp_path, **changes):
+    data = variant(BASE, **changes)
+    data["output"] = {"directory": str(tmp_path / "out")}
+    return write_case(tmp_path, data)
+
+
+def _nodes_csv(tmp_path, rows):
+    p = tmp_path / "nodes.csv"
+    p.write_text("x,y\n" + "\n".join(f"{a},{b}" for a, b in rows) + "\n")
+    return str(p)
+
+
+BAD = {
+    "misspelled key": ({"rpim.alpah_c": 2.0}, r"unknown key \[rpim\] alpah_c"),
+    "wrong type": ({"material.E": "soft"}, r"\[material\] E must be a number"),
+    "E not positive": ({"material.E": -1.0}, r"\[material\] E must be > 0"),
+    "nu at 0.5": ({"material.nu": 0.5}, r"\[material\] nu must lie in \(-1, 0.5\)"),
+    "empty node set": ({"sets.clamped": {"x": 50.0}}, r"\[sets.clamped\] selects no node"),
+    "missing node file": ({"nodes": {"generator": "file", "file": "nowhere.csv"}}, r"\[nodes\] file 'nowhere.csv' not found"),
+    "support too small": ({"rpim.n_support": 2}, r"\[rpim\] n_support = 2 cannot hold"),
+    "missing table": ({"geometry": None}, r"missing required key geometry"),
+    "unknown set": ({"displacement": [{"set": "wall", "exact": True}]}, r"set 'wall' is not a node set"),
+    "bad choice": ({"model": "plane_stres"}, r"model must be one of"),
+    "bad list length": ({"nodes.n": [41]}, r"\[nodes\] n must have 2 entries"),
+}
+
+
+def _check(proc, pattern, tmp_path):
+    import re
+
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1, proc.stderr  # one sentence, printed once (by rank 0)
+    assert lines[0].startswith("error: ")
+    assert re.search(pattern, lines[0]), lines[0]
+    assert not os.path.exists(tmp_path / "out")
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_case_one_rank(tmp_path, name):
+    changes, pattern = BAD[name]
+    path = _case(tmp_path, **changes)
+    proc = run_cli(path, 1, timeout=60)
+    _check(proc, pattern, tmp_path)
+    assert "case.toml" in proc.stderr
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("name", ["misspelled key", "nu at 0.5", "empty node set", "missing node file"])
+def test_bad_case_two_ranks(tmp_path, name):
+    changes, pattern = BAD[name]
+    proc = run_cli(_case(tmp_path, **changes), 2, timeout=60)
+    _check(proc, pattern, tmp_path)
+
+
+@pytest.mark.mpi
+def test_coincident_nodes_two_ranks(tmp_path):
+    csv = _nodes_csv(tmp_path, [(x * 4.0, y * 3.0 - 6.0) for x in range(13) for y in range(5)] + [(4.0, -3.0)])
+    path = _case(tmp_path, nodes={"generator": "file", "file": csv}, **{"quadrature.cells": [12, 4]})
+    proc = run_cli(path, 2, timeout=60)
+    _check(proc, r"\[nodes\] nodes \d+ and \d+ coincide at \(4, -3\)", tmp_path)
+
+
+def test_invalid_toml(tmp_path):
+    p = tmp_path / "case.toml"
+    p.write_text("name = 'x'\n[geometry\n")
+    _check(run_cli(str(p), 1, timeout=60), r"case.toml: not valid TOML", tmp_path)
+
+
+def test_missing_case_file(tmp_path):
+    _check(run_cli(str(tmp_path / "absent.toml"), 1, timeout=60), r"absent.toml: case file not found", tmp_path)
+
+
+def test_help():
+    proc = run_cli("--help", 1, timeout=60)
+    assert proc.returncode == 0 and "usage: python -m rpim_par CASE.toml" in proc.stdout

@@ -1,0 +1,86 @@
+"""The CLI on 1 and 2 MPI ranks: identical displacements, the command line
+overriding the case file's solver table, and the output files."""
+
+import os
+
+import numpy as np
+import pytest
+
+from helpers import CASES, read_results, run_cli
+
+pytestmark = pytest.mark.mpi
+
+
+@pytest.fixture(scope="module")
+def cantilever_runs(tmp_path_factory):
+    out = {}
+    for n in (1, 2):
+        d = tmp_path_factory.mktemp(f"np{n}")
+        proc = run_cli(f"{CASES}/cantilever.toml", n, ["--output", str(d)])
+        assert proc.returncode == 0, proc.stderr
+        out[n] = (d, proc)
+    return out
+
+
+def test_one_and_two_ranks_give_the_same_displacements(cantilever_runs):
+    u1, a1 = read_results(cantilever_runs[1][0] / "cantilever.h5")
+    u2, a2 = read_results(cantilever_runs[2][0] / "cantilever.h5")
+    assert a1["n_ranks"] == 1 and a2["n_ranks"] == 2
+    rel = np.linalg.norm(u1 - u2) / np.linalg.norm(u1)
+    print(f"1 vs 2 ranks: relative displacement difference {rel:.2e}")
+    assert rel < 1e-8
+    load = 1000.0  # the reactions balance the tip load P; compare relative to it
+    assert np.allclose(a1["reaction_clamped"], a2["reaction_clamped"], rtol=0, atol=1e-8 * load)
+
+
+def test_summary_reports_stages_iterations_and_reactions(cantilever_runs):
+    text = cantilever_runs[2][1].stdout
+    for word in ("697 nodes", "1394 DOFs", "2 rank(s)", "support_search", "solve", "iterations",
+                 "CONVERGED_RTOL", "clamped", "wrote"):
+        assert word in text, word
+
+
+def test_hdf5_layout(cantilever_runs):
+    import h5py
+
+    with h5py.File(cantilever_runs[2][0] / "cantilever.h5") as f:
+        assert f["nodes/coordinates"].shape == (697, 2)
+        assert f["fields/displacement"].shape == (697, 2)
+        assert f["fields/stress"].shape == (697, 3)
+        assert list(f["fields/stress"].attrs["components"].astype(str)) == ["xx", "yy", "xy"]
+        assert len(f["nodes/sets/clamped"]) == 17
+        attrs = f["results"].attrs
+        assert attrs["reaction_clamped"].shape == (2,)
+        for key in ("iterations", "residual_norm", "n_ranks", "case", "time_solve", "time_assembly"):
+            assert key in attrs, key
+
+
+def test_vtu_opens_in_pyvista_with_the_fields(cantilever_runs):
+    pv = pytest.importorskip("pyvista")
+    d = cantilever_runs[2][0]
+    mesh = pv.read(str(d / "cantilever.vtu"))
+    u, _ = read_results(d / "cantilever.h5")
+    assert mesh.n_points == 697
+    assert np.allclose(mesh.point_data["displacement"][:, :2], u)
+    assert mesh.point_data["stress"].shape == (697, 3)
+    assert "von_mises" in mesh.point_data
+    warped = mesh.warp_by_vector("displacement")
+    assert np.allclose(warped.points[:, :2], mesh.points[:, :2] + u)
+    assert not any(name.endswith(".tmp") or ".tmp" in name for name in os.listdir(d))
+
+
+def test_command_line_options_win_over_the_case_file(tmp_path):
+    proc = run_cli(f"{CASES}/cantilever.toml", 2,
+                   ["--output", str(tmp_path), "-rpim_ksp_type", "gmres", "-ksp_monitor"])
+    assert proc.returncode == 0, proc.stderr
+    _, attrs = read_results(tmp_path / "cantilever.h5")
+    assert attrs["ksp_type"] == "gmres"  # the case file says cg
+    assert "KSP Residual norm" in proc.stdout  # unprefixed -ksp_monitor reached the solver
+
+
+def test_non_converging_solve_fails_on_every_rank(tmp_path):
+    proc = run_cli(f"{CASES}/cantilever.toml", 2,
+                   ["--output", str(tmp_path), "-rpim_ksp_max_it", "2", "-rpim_pc_type", "jacobi"])
+    assert proc.returncode == 4
+    assert "did not converge" in proc.stderr and "Traceback" not in proc.stderr
+    assert not os.path.exists(tmp_path / "cantilever.h5")

@@ -1,0 +1,80 @@
+"""Linear patch tests on an irregular node set (a linear displacement field, no body force).
+
+Measured relative nodal errors (displacement / stress), 13 x 7 jittered nodes, 8 x 4 cells:
+
+  boundary condition              gauss order 4   gauss order 8   smoothed (2x2 sub-cells)
+  tractions, 3 DOFs fixed         5.9e-3          (not run)       1e-13 / 2e-12
+  displacements on all nodes      1.0e-3 / 0.10   1.1e-3 / 0.11   1.4e-3 / 0.15
+
+Two things keep RPIM from passing the patch test, and the table separates them:
+1. Gauss integration: every Gauss point builds its shape functions on its own support,
+   so the approximation jumps between points and sum_q w_q grad phi_I != 0 for interior
+   nodes; more Gauss points do not help.  Strain smoothing (shape-function values on
+   cell edges shared by neighbouring cells) satisfies that constraint exactly.
+2. Displacements imposed at the boundary nodes only: between two boundary nodes an
+   RPIM interior shape function is not zero, so the prescribed field is not met on the
+   boundary segments.  This error falls with the nodal spacing (test below).
+"""
+
+import numpy as np
+import pytest
+
+from helpers import run_in_process, variant, write_case
+
+PATCH = {
+    "name": "patch",
+    "model": "plane_stress",
+    "geometry": {"type": "rectangle", "x": [0.0, 2.0], "y": [0.0, 1.0]},
+    "nodes": {"generator": "jittered", "n": [13, 7], "jitter": 0.35, "seed": 5},
+    "material": {"E": 1000.0, "nu": 0.3},
+    "rpim": {"basis": "multiquadric", "alpha_c": 2.0, "q": 1.03, "polynomial": "linear"},
+    "quadrature": {"cells": [8, 4], "scheme": "smoothed", "subcells": 2, "edge_order": 1},
+    "sets": {"boundary": {"side": "boundary"}},
+    "exact": {"type": "linear", "ux": [0.1, 0.02, -0.01], "uy": [-0.05, 0.03, 0.015]},
+    "displacement": [{"set": "boundary", "exact": True}],
+    "solver": {"ksp_type": "cg", "pc_type": "gamg", "rtol": 1e-13},
+    "output": {"vtk": False},
+}
+TRACTIONS = {
+    "sets": {"a": {"x": 0.0, "y": 0.0}, "b": {"x": 2.0, "y": 0.0}},
+    "displacement": [{"set": "a", "exact": True}, {"set": "b", "uy": -0.05 + 0.03 * 2.0}],
+    "traction": [{"side": s, "exact": True} for s in ("left", "right", "bottom", "top")],
+}
+GAUSS = {"quadrature": {"cells": [8, 4], "order": 4}}
+
+
+def _run(tmp_path, data):
+    return run_in_process(write_case(tmp_path, data), tmp_path / "out")
+
+
+@pytest.mark.parametrize("edge_order", [1, 2])
+def test_smoothed_rpim_passes_the_patch_test_exactly(tmp_path, edge_order):
+    data = variant(PATCH, **TRACTIONS, **{"quadrature.edge_order": edge_order})
+    res = _run(tmp_path, data)
+    assert res["error_displacement"] < 1e-11  # measured 1e-13
+    assert res["error_stress"] < 1e-10  # measured 2e-12
+    for reaction in res["reactions"].values():  # self-equilibrated tractions
+        assert np.all(np.abs(reaction) < 1e-9)
+
+
+def test_gauss_integrated_rpim_misses_the_patch_test(tmp_path):
+    res = _run(tmp_path, variant(PATCH, **TRACTIONS, **GAUSS))
+    assert 1e-3 < res["error_displacement"] < 7e-3  # measured 5.9e-3
+
+
+@pytest.mark.parametrize("scheme,bound", [("smoothed", 1.6e-3), ("gauss", 1.2e-3)])
+def test_patch_with_displacements_on_all_boundary_nodes(tmp_path, scheme, bound):
+    data = PATCH if scheme == "smoothed" else variant(PATCH, **GAUSS)
+    assert _run(tmp_path, data)["error_displacement"] < bound  # measured 1.4e-3, 1.0e-3
+
+
+def test_boundary_imposition_error_falls_with_the_nodal_spacing(tmp_path):
+    h, err = [], []
+    for k, n in enumerate(([13, 7], [25, 13], [49, 25])):
+        data = variant(PATCH, **{"nodes.n": n, "quadrature.cells": [n[0] - 1, n[1] - 1]})
+        res = run_in_process(write_case(tmp_path, data, f"p{k}.toml"), tmp_path / f"o{k}")
+        h.append(2.0 / (n[0] - 1))
+        err.append(res["error_displacement"])
+    rate = np.polyfit(np.log(h), np.log(err), 1)[0]
+    print("patch, displacements on the boundary nodes: h", h, "error", err, "rate", rate)
+    assert rate > 0.9
