@@ -9,7 +9,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .core import assembly, elasticity, materials, nodes as node_gen
-from .core.exact import LinearField, TimoshenkoCantilever
+from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.partition import make_partition
 from .core.quadrature import cell_quadrature, side_quadrature
@@ -35,7 +35,7 @@ def build_nodes(case):
     elif spec.generator == "jittered":
         pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
     elif spec.generator == "graded":
-        pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward)
+        pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward, spec.jitter, spec.seed)
     else:
         try:
             if spec.file.endswith(".csv"):
@@ -80,9 +80,13 @@ def exact_solution(case, D):
     and stress(points) (in-plane Voigt)."""
     if case.exact is None:
         return None
+    g = case.geometry
     if case.exact.type == "linear":
         return LinearField(np.array(case.exact.coefficients), D)
-    g = case.geometry
+    if case.exact.type == "lame":
+        if g.x0 <= 0:
+            raise CaseError(f"{case.path}: [exact] type 'lame' needs an inner radius x0 > 0")
+        return LameCylinder(a=g.x0, b=g.x1, p=case.exact.pressure, E=case.material.E, nu=case.material.nu)
     return TimoshenkoCantilever(
         L=g.x1 - g.x0, D=g.y1 - g.y0, E=case.material.E, nu=case.material.nu,
         P=case.exact.P, plane_strain=case.model == "plane_strain",
@@ -128,14 +132,15 @@ def traction_loads(case, pts, tree, basis, exact, order):
         # points, so that the patch test balances exactly
         segments = q.cells[axis] * (q.subcells if q.scheme == "smoothed" else 1)
         quad = side_quadrature(g, tr.side, segments, q.edge_order)
-        if tr.exact:
+        if tr.exact:  # t = sigma n from the in-plane components [0], [1] and the shear [-1]
             s = exact.stress(quad.points)
             n = quad.normals
-            t = np.column_stack([s[:, 0] * n[:, 0] + s[:, 2] * n[:, 1], s[:, 2] * n[:, 0] + s[:, 1] * n[:, 1]])
+            t = np.column_stack([s[:, 0] * n[:, 0] + s[:, -1] * n[:, 1], s[:, -1] * n[:, 0] + s[:, 1] * n[:, 1]])
         else:
             t = np.tile(np.asarray(tr.value, dtype=float), (len(quad), 1))
         sup = find_supports(tree, quad.points, case.rpim.support, case.rpim.n_support, case.rpim.alpha_s)
-        f += assembly.load_vector(pts, quad, sup, basis, case.rpim.polynomial, t, order)
+        f += assembly.load_vector(pts, quad, sup, basis, case.rpim.polynomial, t, order,
+                                  axisymmetric=case.model == "axisymmetric")
     return f
 
 
@@ -149,6 +154,7 @@ def run(case, output_dir=None, log=None):
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
     D = materials.elasticity_matrix(case.model, case.material.E, case.material.nu)
     exact = exact_solution(case, D)
+    axi = case.model == "axisymmetric"
 
     def stage(name):
         return comm.Stage(name, timings)
@@ -185,10 +191,11 @@ def run(case, output_dir=None, log=None):
 
     with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
         if qs.scheme == "gauss":
-            triplets, kernel_times = assembly.stiffness_triplets(pts, quad, supports, basis, rp.polynomial, D, order)
+            triplets, kernel_times = assembly.stiffness_triplets(
+                pts, quad, supports, basis, rp.polynomial, D, order, axisymmetric=axi)
         else:
             triplets, kernel_times = assembly.smoothed_stiffness_triplets(
-                grid, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order)
+                grid, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, axisymmetric=axi)
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
@@ -213,7 +220,7 @@ def run(case, output_dir=None, log=None):
         bcs.apply_dirichlet(A, b, c_owned, v_owned)
 
     with stage("solver_setup"):
-        near = linalg.rigid_body_modes(A, pts[owned])
+        near = linalg.axial_translation(A) if axi else linalg.rigid_body_modes(A, pts[owned])
         ksp = solver.make_ksp(A, near)
         solver.setup(ksp)
     with stage("solve"):
@@ -227,7 +234,10 @@ def run(case, output_dir=None, log=None):
         u = u_solver[order]  # case node order
         node_sup = find_supports(tree, pts[owned], rp.support, rp.n_support, rp.alpha_s)
         sf = shape_functions(pts[owned], pts, node_sup, basis, rp.polynomial)
-        eps = elasticity.strain(sf.grad, node_sup.index, u)
+        if axi:
+            eps = elasticity.strain(sf.grad, node_sup.index, u, sf.phi, pts[owned, 0])
+        else:
+            eps = elasticity.strain(sf.grad, node_sup.index, u)
         sigma_owned = materials.full_stress(case.model, case.material.nu, eps @ D.T)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
         # reactions R = K u - f at the constrained DOFs (solver numbering)
@@ -287,8 +297,8 @@ def _errors(case, exact, pts, u, stress):
     """Relative nodal (discrete l2) errors of displacement and in-plane stress."""
     ue = exact.displacement(pts)
     se = exact.stress(pts)
-    s_plane = stress[:, [0, 1, -1]]
+    cmp = [0, 1, -1]  # in-plane normal components and the shear
     return {
         "error_displacement": float(np.linalg.norm(u - ue) / np.linalg.norm(ue)),
-        "error_stress": float(np.linalg.norm(s_plane - se) / np.linalg.norm(se)),
+        "error_stress": float(np.linalg.norm(stress[:, cmp] - se[:, cmp]) / np.linalg.norm(se[:, cmp])),
     }

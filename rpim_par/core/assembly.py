@@ -52,15 +52,16 @@ def weighted_product(b, weights, D):
     return (b.T.tocsr() @ (wd @ b)).tocsr()
 
 
-def gauss_strain_operator(grad, dofs, ndof):
-    """Sparse B (3 npoints, ndof + 1) from shape-function gradients; padded support
-    entries go to the dummy column `ndof`, dropped after the product."""
-    b = elasticity.strain_matrix(grad)  # (npts, 3, 2n)
-    npts, _, width = b.shape
+def gauss_strain_operator(grad, dofs, ndof, phi=None, r=None):
+    """Sparse B (k npoints, ndof + 1) from shape functions (k = 3 plane, 4 with r:
+    axisymmetric); padded support entries go to the dummy column `ndof`, dropped
+    after the product."""
+    b = elasticity.strain_matrix(grad, phi, r)  # (npts, k, 2n)
+    npts, k, width = b.shape
     cols = np.where(dofs >= 0, dofs, ndof)
     cols = np.broadcast_to(cols[:, None, :], b.shape).ravel()
-    indptr = np.arange(0, 3 * npts * width + 1, width)
-    return sp.csr_matrix((b.ravel(), cols, indptr), shape=(3 * npts, ndof + 1))
+    indptr = np.arange(0, k * npts * width + 1, width)
+    return sp.csr_matrix((b.ravel(), cols, indptr), shape=(k * npts, ndof + 1))
 
 
 def _collect(parts):
@@ -70,9 +71,11 @@ def _collect(parts):
     return tuple(np.concatenate(x) for x in zip(*parts))
 
 
-def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CHUNK_BUDGET):
+def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CHUNK_BUDGET,
+                       axisymmetric=False):
     """COO triplets (rows, cols, vals) of K = sum_q w_q B_q^T D B_q over the Gauss
-    points of `quad`, plus timings {'shape_functions', 'assembly'} in s.
+    points of `quad` (weights times 2 pi r in axisymmetry, so that K is the stiffness
+    of the whole ring), plus timings {'shape_functions', 'assembly'} in s.
 
     Each chunk is summed as the sparse product B^T (W D) B of its global strain
     operator (scipy's compiled SpGEMM accumulates duplicates without sorting), so
@@ -86,16 +89,25 @@ def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CH
         t0 = time.perf_counter()
         sf = shape_functions(quad.points[sl], nodes, sup, basis, degree)
         t1 = time.perf_counter()
-        b = gauss_strain_operator(sf.grad, local_dofs(sup.index, order), ndof)
-        parts.append(_triplets(weighted_product(b, quad.weights[sl], D), ndof))
+        w = quad.weights[sl]
+        if axisymmetric:
+            r = quad.points[sl, 0]
+            b = gauss_strain_operator(sf.grad, local_dofs(sup.index, order), ndof, sf.phi, r)
+            w = w * 2.0 * np.pi * r
+        else:
+            b = gauss_strain_operator(sf.grad, local_dofs(sup.index, order), ndof)
+        parts.append(_triplets(weighted_product(b, w, D), ndof))
         t_shape += t1 - t0
         t_asm += time.perf_counter() - t1
     return _collect(parts), {"shape_functions": t_shape, "assembly": t_asm}
 
 
-def smoothed_strain_operator(grid, cells, edge_order, nodes, find, basis, degree, order):
-    """Sparse smoothed-strain operator B~ (3 ncells, ndof + 1) of the smoothing cells
-    `cells` (ids in `grid`): row 3c + k holds strain component k of cell c.
+def smoothed_strain_operator(grid, cells, edge_order, nodes, find, basis, degree, order,
+                             axisymmetric=False):
+    """Sparse smoothed-strain operator B~ (k ncells, ndof + 1) of the smoothing cells
+    `cells` (ids in `grid`): row k c + i holds strain component i of cell c.
+    In axisymmetry (k = 4) the in-plane components are smoothed as in 2D and the
+    hoop strain u_r / r is taken at the cell centre.
     `find(points)` returns the supports of edge points.  Returns (B~, seconds in
     support search and shape functions)."""
     ndof = 2 * len(nodes)
@@ -119,20 +131,38 @@ def smoothed_strain_operator(grid, cells, edge_order, nodes, find, basis, degree
     nx = normals[None, :, None, None, 0]
     ny = normals[None, :, None, None, 1]
     wp = w[..., None] * p
-    base = 3 * np.arange(ncell)[:, None, None, None]
-    rows = np.stack(np.broadcast_arrays(base, base + 1, base + 2, base + 2), axis=0)
+    k = 4 if axisymmetric else 3
+    shear = k - 1
+    base = k * np.arange(ncell)[:, None, None, None]
+    rows = np.stack(np.broadcast_arrays(base, base + 1, base + shear, base + shear), axis=0)
     cols = np.stack([d[..., 0], d[..., 1], d[..., 0], d[..., 1]], axis=0)
     vals = np.stack(np.broadcast_arrays(wp * nx, wp * ny, wp * ny, wp * nx), axis=0)
     rows = np.broadcast_to(rows, cols.shape)
     keep = (cols >= 0) & (vals != 0.0)
-    b = sp.coo_matrix((vals[keep], (rows[keep], cols[keep])), shape=(3 * ncell, ndof + 1)).tocsr()
+    rows, cols, vals = [rows[keep]], [cols[keep]], [vals[keep]]
+    if axisymmetric:  # hoop strain at the cell centres
+        centres = grid.centres(cells)
+        t0 = time.perf_counter()
+        csup = find(centres)
+        csf = shape_functions(centres, nodes, csup, basis, degree)
+        t_shape += time.perf_counter() - t0
+        cd = local_dofs(csup.index, order)[:, 0::2]  # u_r DOFs
+        hoop = csf.phi / centres[:, 0:1]
+        crow = np.broadcast_to((k * np.arange(ncell) + 2)[:, None], cd.shape)
+        ok = cd >= 0
+        rows.append(crow[ok])
+        cols.append(cd[ok])
+        vals.append(hoop[ok])
+    b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(k * ncell, ndof + 1)).tocsr()
     return b, t_shape
 
 
 def smoothed_stiffness_triplets(grid, cells, edge_order, nodes, find, basis, degree, D, order,
-                                budget=CHUNK_BUDGET, support_size=16):
-    """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `cells`,
-    in chunks of cells, plus timings {'shape_functions', 'assembly'} in s."""
+                                budget=CHUNK_BUDGET, support_size=16, axisymmetric=False):
+    """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `cells`
+    (A_c times 2 pi r_c in axisymmetry), in chunks of cells, plus timings
+    {'shape_functions', 'assembly'} in s."""
     ndof = 2 * len(nodes)
     per_cell = 4 * edge_order * support_size**2
     step = max(1, budget // per_cell)
@@ -140,25 +170,30 @@ def smoothed_stiffness_triplets(grid, cells, edge_order, nodes, find, basis, deg
     t_shape = t_asm = 0.0
     for start in range(0, len(cells), step):
         t0 = time.perf_counter()
-        b, ts = smoothed_strain_operator(grid, cells[start:start + step], edge_order, nodes,
-                                         find, basis, degree, order)
-        weights = np.full(b.shape[0] // 3, grid.area)
+        chunk = cells[start:start + step]
+        b, ts = smoothed_strain_operator(grid, chunk, edge_order, nodes, find, basis, degree, order,
+                                         axisymmetric)
+        weights = np.full(len(chunk), grid.area)
+        if axisymmetric:
+            weights = weights * 2.0 * np.pi * grid.centres(chunk)[:, 0]
         parts.append(_triplets(weighted_product(b, weights, D), ndof))
         t_shape += ts
         t_asm += time.perf_counter() - t0 - ts
     return _collect(parts), {"shape_functions": t_shape, "assembly": t_asm}
 
 
-def load_vector(nodes, quad, supports, basis, degree, traction, order):
+def load_vector(nodes, quad, supports, basis, degree, traction, order, axisymmetric=False):
     """Nodal load f (2N,) in solver DOF numbering from tractions (npoints, 2) at line
-    quadrature points: f_i = sum_q w_q phi_i(x_q) t(x_q)."""
+    quadrature points: f_i = sum_q w_q phi_i(x_q) t(x_q) (w_q times 2 pi r_q in
+    axisymmetry, so that f holds total forces)."""
     ndof = 2 * len(nodes)
     f = np.zeros(ndof)
     if len(quad) == 0:
         return f
     sf = shape_functions(quad.points, nodes, supports, basis, degree)
     dofs = local_dofs(supports.index, order).reshape(len(quad), -1, 2)
-    contrib = sf.phi[:, :, None] * (quad.weights[:, None] * traction)[:, None, :]
+    w = quad.weights * (2.0 * np.pi * quad.points[:, 0] if axisymmetric else 1.0)
+    contrib = sf.phi[:, :, None] * (w[:, None] * traction)[:, None, :]
     keep = dofs >= 0
     f += np.bincount(dofs[keep], weights=contrib[keep], minlength=ndof)
     return f

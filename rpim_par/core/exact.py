@@ -69,3 +69,31 @@ class LinearField:
         c = np.asarray(self.coefficients)
         strain = np.array([c[0, 1], c[1, 2], c[0, 2] + c[1, 1]])
         return np.tile(self.D @ strain, (len(points), 1))
+
+
+@dataclass(frozen=True)
+class LameCylinder:
+    """Thick-walled cylinder a <= r <= b under internal pressure p, in plane strain
+    (u_z = 0), as an axisymmetric (r, z) field: u_r = a^2 p / (E (b^2 - a^2))
+    [(1 + nu)(1 - 2 nu) r + (1 + nu) b^2 / r]."""
+
+    a: float
+    b: float
+    p: float
+    E: float
+    nu: float
+
+    def displacement(self, points):
+        r = points[:, 0]
+        a, b, p, E, nu = self.a, self.b, self.p, self.E, self.nu
+        ur = a * a * p / (E * (b * b - a * a)) * ((1 + nu) * (1 - 2 * nu) * r + (1 + nu) * b * b / r)
+        return np.column_stack([ur, np.zeros_like(r)])
+
+    def stress(self, points):
+        """[rr, zz, tt, rz] (npoints, 4)."""
+        r = points[:, 0]
+        c = self.p * self.a**2 / (self.b**2 - self.a**2)
+        srr = c * (1 - self.b**2 / r**2)
+        stt = c * (1 + self.b**2 / r**2)
+        szz = self.nu * (srr + stt)
+        return np.column_stack([srr, szz, stt, np.zeros_like(r)])

@@ -13,10 +13,12 @@ def grid(rectangle, n):
     return np.column_stack([gx.ravel(), gy.ravel()])
 
 
-def graded(rectangle, n, ratio, toward):
+def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0):
     """Tensor grid whose spacing shrinks geometrically toward the sides named in
     `toward` (e.g. ('right', 'top')): along axis i the spacing next to that side is
-    1/ratio[i] times the spacing at the opposite side."""
+    1/ratio[i] times the spacing at the opposite side.  With jitter > 0 every node
+    moves by up to `jitter` times its smaller adjacent spacing (boundary nodes
+    along their side only, corners not at all)."""
     axes = []
     for axis, (lo, hi) in enumerate(((rectangle.x0, rectangle.x1), (rectangle.y0, rectangle.y1))):
         count, r = n[axis], ratio[axis]
@@ -30,7 +32,28 @@ def graded(rectangle, n, ratio, toward):
                 t = 1.0 - t[::-1]
         axes.append(lo + (hi - lo) * t)
     gx, gy = np.meshgrid(axes[0], axes[1], indexing="xy")
-    return np.column_stack([gx.ravel(), gy.ravel()])
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    if jitter > 0.0:
+        spacing = []
+        for a in axes:
+            h = np.diff(a)
+            spacing.append(np.minimum(np.concatenate([[h[0]], h]), np.concatenate([h, [h[-1]]])))
+        hx, hy = np.meshgrid(spacing[0], spacing[1], indexing="xy")
+        pts = _perturb(pts, np.column_stack([hx.ravel(), hy.ravel()]), rectangle, jitter, seed)
+    return pts
+
+
+def _perturb(pts, spacing, rectangle, jitter, seed):
+    """Move points by uniform offsets of up to jitter * spacing (npoints, 2); points
+    on a side move only along it."""
+    rng = np.random.default_rng(seed)
+    offset = rng.uniform(-jitter, jitter, size=pts.shape) * spacing
+    tol = 1e-12 * rectangle.size
+    on_x = (np.abs(pts[:, 0] - rectangle.x0) < tol) | (np.abs(pts[:, 0] - rectangle.x1) < tol)
+    on_y = (np.abs(pts[:, 1] - rectangle.y0) < tol) | (np.abs(pts[:, 1] - rectangle.y1) < tol)
+    offset[on_x, 0] = 0.0
+    offset[on_y, 1] = 0.0
+    return pts + offset
 
 
 def jittered(rectangle, n, jitter, seed):
@@ -40,14 +63,7 @@ def jittered(rectangle, n, jitter, seed):
     pts = grid(rectangle, n)
     hx = (rectangle.x1 - rectangle.x0) / (n[0] - 1)
     hy = (rectangle.y1 - rectangle.y0) / (n[1] - 1)
-    rng = np.random.default_rng(seed)
-    offset = rng.uniform(-jitter, jitter, size=pts.shape) * np.array([hx, hy])
-    tol = 1e-12 * rectangle.size
-    on_x = (np.abs(pts[:, 0] - rectangle.x0) < tol) | (np.abs(pts[:, 0] - rectangle.x1) < tol)
-    on_y = (np.abs(pts[:, 1] - rectangle.y0) < tol) | (np.abs(pts[:, 1] - rectangle.y1) < tol)
-    offset[on_x, 0] = 0.0
-    offset[on_y, 1] = 0.0
-    return pts + offset
+    return _perturb(pts, np.tile([hx, hy], (len(pts), 1)), rectangle, jitter, seed)
 
 
 def read_csv(path):

@@ -76,6 +76,7 @@ class ExactSpec:
     type: str
     P: float = None
     coefficients: tuple = None
+    pressure: float = None
 
 
 @dataclass(frozen=True)
@@ -204,9 +205,11 @@ def load_case(path):
     name = top.get("name", str, os.path.splitext(os.path.basename(fname))[0])
     if not name or any(c in name for c in "/\\") or name.startswith("."):
         top.fail(f"name must be a plain file name (got {name!r})")
-    model = top.get("model", str, choices=("plane_stress", "plane_strain"))
+    model = top.get("model", str, choices=("plane_stress", "plane_strain", "axisymmetric"))
 
     geometry = _geometry(_Reader(fname, "geometry", top.get("geometry", dict)))
+    if model == "axisymmetric" and geometry.x0 < 0:
+        top.fail(f"[geometry] x is the radius r in an axisymmetric model and must be >= 0 (got x = [{geometry.x0}, {geometry.x1}])")
     nodes = _nodes(_Reader(fname, "nodes", top.get("nodes", dict)), base)
     material = _material(_Reader(fname, "material", top.get("material", dict)))
     rpim = _rpim(_Reader(fname, "rpim", top.get("rpim", dict, {})))
@@ -279,6 +282,10 @@ def _nodes(r, base):
     if gen == "graded":
         ratio = r.get("ratio", _pair(float))
         toward = r.get("toward", ("list", str, None))
+        jitter = r.get("jitter", float, 0.0)
+        seed = r.get("seed", int, 0)
+        if not 0.0 <= jitter < 0.5:
+            r.fail(f"[nodes] jitter must be in [0, 0.5) (got {jitter})")
         if min(ratio) <= 0:
             r.fail(f"[nodes] ratio must be > 0 (got {list(ratio)})")
         for side in toward:
@@ -351,8 +358,16 @@ def _node_set(r, geometry):
 
 
 def _exact(r, model):
-    kind = r.get("type", str, choices=("timoshenko", "linear"))
+    kind = r.get("type", str, choices=("timoshenko", "linear", "lame"))
+    if kind == "lame":
+        pressure = r.get("pressure", float)
+        r.done()
+        if model != "axisymmetric":
+            r.fail("[exact] type 'lame' needs model = \"axisymmetric\"")
+        return ExactSpec(kind, pressure=pressure)
     if kind == "timoshenko":
+        if model == "axisymmetric":
+            r.fail("[exact] type 'timoshenko' needs a plane model")
         P = r.get("P", float)
         r.done()
         return ExactSpec(kind, P=P)

@@ -67,3 +67,18 @@ def rigid_body_modes(A, owned_coordinates):
     space = PETSc.NullSpace().createRigidBody(coords)
     coords.destroy()
     return space
+
+
+def axial_translation(A):
+    """Near-nullspace of axisymmetric elasticity: the rigid translation along z
+    (u_z = 1 normalised; rotations and radial motions are not rigid on a ring)."""
+    PETSc = init()
+    v = A.createVecRight()
+    v.setBlockSize(2)
+    arr = v.getArray()
+    arr[:] = 0.0
+    arr[1::2] = 1.0
+    v.normalize()
+    space = PETSc.NullSpace().create(vectors=[v], comm=COMM)
+    v.destroy()
+    return space
