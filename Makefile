@@ -11,7 +11,7 @@ PY          := $(VENV)/bin/python
 PIP         := $(PY) -m pip --disable-pip-version-check
 STAMPS      := .venv/.stamps
 NP          ?= 2
-CASE        ?= cases/cantilever.toml
+CASE        ?= cases/indentation.toml
 
 PETSC_VERSION    := 3.26.1
 PETSC4PY_VERSION := 3.26.1

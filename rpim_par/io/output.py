@@ -2,6 +2,9 @@
 
 <dir>/<name>.h5   HDF5 in the layout of DESIGN.md ("HDF5 result layout")
 <dir>/<name>.vtu  the same point fields for ParaView / pyvista
+axisymmetric models also get, so that the full section is seen as in the paper:
+<dir>/<name>_mirror.vtu  the section mirrored about the axis (r -> -r, u_r -> -u_r)
+<dir>/<name>.pvd         a collection of both, for one load in ParaView
 """
 
 import os
@@ -39,19 +42,40 @@ def write(case, results, output_dir=None):
             path = os.path.join(directory, f"{case.name}.vtu")
             _atomic(path, lambda p: write_vtk(p, results))
             written.append(path)
+            if case.model == "axisymmetric":
+                mirror = os.path.join(directory, f"{case.name}_mirror.vtu")
+                _atomic(mirror, lambda p: write_vtk(p, results, mirror=True))
+                pvd = os.path.join(directory, f"{case.name}.pvd")
+                _atomic(pvd, lambda p: write_pvd(p, [os.path.basename(path), os.path.basename(mirror)]))
+                written += [mirror, pvd]
     except OSError as e:
         raise CaseError(f"{case.path}: cannot write results to {directory!r} ({e.strerror})") from None
     return written
 
 
-def write_vtk(path, results):
+def write_pvd(path, files):
+    """ParaView collection of `files` (names relative to the .pvd), as parts of one dataset."""
+    parts = "".join(f'    <DataSet timestep="0" part="{i}" file="{name}"/>\n' for i, name in enumerate(files))
+    with open(path, "w") as f:
+        f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+                f"{parts}  </Collection>\n</VTKFile>\n")
+
+
+def write_vtk(path, results, mirror=False):
+    """Point fields on the node triangulation; mirror=True reflects x (= r) and u_x."""
     f = results["fields"]
-    data = {"displacement": f["displacement"], "stress": f["stress"], "von_mises": f["von_mises"]}
+    coords, disp, stress = f["coordinates"], f["displacement"], f["stress"]
+    if mirror:
+        coords = coords * np.array([-1.0, 1.0])
+        disp = disp * np.array([-1.0, 1.0])
+        stress = stress.copy()
+        stress[:, -1] *= -1.0  # the shear sigma_rz changes sign under r -> -r
+    data = {"displacement": disp, "stress": stress, "von_mises": f["von_mises"]}
     for name, ids in results["sets"].items():
         member = np.zeros(len(f["coordinates"]), dtype=np.uint8)
         member[ids] = 1
         data[f"set_{name}"] = member
-    vtk.write_vtu(path, f["coordinates"], data, components={"stress": results["stress_components"]})
+    vtk.write_vtu(path, coords, data, components={"stress": results["stress_components"]})
 
 
 def write_hdf5(path, case, results):

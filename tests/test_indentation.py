@@ -1,0 +1,51 @@
+"""The paper's indentation case: runs on 1 and 2 ranks with the same punch force,
+and writes the half section, its mirror and a ParaView collection."""
+
+import os
+
+import numpy as np
+import pytest
+
+from helpers import CASES, read_results, run_cli
+
+pytestmark = pytest.mark.mpi
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = {}
+    for n in (1, 2):
+        d = tmp_path_factory.mktemp(f"ind{n}")
+        proc = run_cli(f"{CASES}/indentation.toml", n, ["--output", str(d)])
+        assert proc.returncode == 0, proc.stderr
+        out[n] = d
+    return out
+
+
+def test_punch_force_is_the_same_on_one_and_two_ranks(runs):
+    u1, a1 = read_results(runs[1] / "indentation.h5")
+    u2, a2 = read_results(runs[2] / "indentation.h5")
+    f1, f2 = -a1["reaction_contact"][1], -a2["reaction_contact"][1]
+    assert abs(f1 - f2) < 1e-8 * abs(f1)
+    assert np.linalg.norm(u1 - u2) < 1e-8 * np.linalg.norm(u1)
+    # Equilibrium: the bottom carries what the punch pushes (these two sets hold every
+    # node with a prescribed u_z; corner nodes also count in the axis set)
+    assert abs(a1["reaction_bottom"][1] + a1["reaction_contact"][1]) < 1e-8
+    # Sneddon's half-space value is 0.928 N; this discretisation gives 0.975 N (693 nodes)
+    assert 0.9 < f1 < 1.1
+
+
+def test_mirrored_section_and_collection(runs):
+    pv = pytest.importorskip("pyvista")
+    d = runs[2]
+    half = pv.read(str(d / "indentation.vtu"))
+    mirror = pv.read(str(d / "indentation_mirror.vtu"))
+    assert np.allclose(mirror.points[:, 0], -half.points[:, 0])
+    assert np.allclose(mirror.point_data["displacement"][:, 0], -half.point_data["displacement"][:, 0])
+    assert half.point_data["stress"].shape[1] == 4  # rr, zz, tt, rz
+    both = pv.read(str(d / "indentation.pvd"))
+    assert both.n_blocks == 2
+    top = half.points[:, 1] == 80.0
+    contact = top & (half.points[:, 0] <= 5.0)
+    assert np.allclose(half.point_data["displacement"][contact, 1], -10.0)
+    assert not any(".tmp" in name for name in os.listdir(d))
