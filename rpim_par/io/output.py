@@ -99,6 +99,8 @@ def write_hdf5(path, case, results):
         a["case"] = case.name
         a["case_file"] = os.path.abspath(case.path)
         a["model"] = case.model
+        a["E"] = case.material.E
+        a["nu"] = case.material.nu
         for key in ("n_nodes", "n_dofs", "n_ranks", "n_quadrature_points", "nonzeros", "iterations"):
             a[key] = int(results[key])
         a["residual_norm"] = float(results["residual_norm"])

@@ -1,0 +1,70 @@
+"""Node-convergence study of the punch force of cases/indentation.toml.
+
+Runs the case at refinement levels k (21k-19 x 33k-31 ... nodes: (20k+1) x (32k+1),
+background cells 11k x 21k, the paper's 11 x 21 at k = 1) on NP ranks and writes a
+CSV: nodes, k, nu, force_N, iterations, wall_s.
+
+    .venv/bin/python postprocess/indentation_convergence.py --levels 1 2 4 9 --np 2 \
+        --out postprocess/results/indentation_convergence.csv
+"""
+
+import argparse
+import csv
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+
+import h5py
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tests"))
+from helpers import dumps, variant  # noqa: E402  (the TOML writer of the tests)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--case", default=os.path.join(ROOT, "cases", "indentation.toml"))
+    ap.add_argument("--levels", type=int, nargs="+", default=[1, 2, 4, 9])
+    ap.add_argument("--nu", type=float, nargs="+", default=[0.4999])
+    ap.add_argument("--np", type=int, default=2)
+    ap.add_argument("--out", default=os.path.join(ROOT, "postprocess", "results", "indentation_convergence.csv"))
+    args = ap.parse_args()
+    with open(args.case, "rb") as f:
+        base = tomllib.load(f)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    rows = []
+    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    for nu in args.nu:
+        for k in args.levels:
+            n = [20 * k + 1, 32 * k + 1]
+            with tempfile.TemporaryDirectory() as d:
+                data = variant(base, **{"nodes.n": n, "quadrature.cells": [11 * k, 21 * k],
+                                        "material.nu": nu, "output.vtk": False, "output.directory": d})
+                path = os.path.join(d, "case.toml")
+                with open(path, "w") as f:
+                    f.write(dumps(data))
+                t0 = time.time()
+                proc = subprocess.run([mpiexec, "-n", str(args.np), sys.executable, "-m", "rpim_par", path, "--quiet"],
+                                      capture_output=True, text=True)
+                wall = time.time() - t0
+                if proc.returncode:
+                    print(f"k = {k}, nu = {nu}: failed: {proc.stderr.strip()}", flush=True)
+                    continue
+                with h5py.File(os.path.join(d, f"{data['name']}.h5")) as h5:
+                    a = h5["results"].attrs
+                    row = {"nodes": int(a["n_nodes"]), "k": k, "nu": nu, "force_N": -float(a["reaction_contact"][1]),
+                           "iterations": int(a["iterations"]), "wall_s": round(wall, 1)}
+            rows.append(row)
+            print(row, flush=True)
+    with open(args.out, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["nodes", "k", "nu", "force_N", "iterations", "wall_s"])
+        w.writeheader()
+        w.writerows(rows)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
