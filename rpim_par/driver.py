@@ -13,7 +13,8 @@ from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.partition import make_partition
 from .core.quadrature import cell_quadrature, side_quadrature
-from .core.smoothing import smoothing_grid
+from .core import smoothing
+from .core.support import characteristic_length
 from .core.rbf import make_basis
 from .core.shape import shape_functions
 from .core.support import find_supports
@@ -34,6 +35,10 @@ def build_nodes(case):
         pts = node_gen.grid(rect, spec.n)
     elif spec.generator == "jittered":
         pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
+    elif spec.generator == "quadtree":
+        pts = node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
+    elif spec.generator == "expanding":
+        pts = node_gen.expanding(rect, spec.h0, spec.fine, spec.growth, spec.toward, spec.jitter, spec.seed)
     elif spec.generator == "graded":
         pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward, spec.jitter, spec.seed)
     else:
@@ -122,16 +127,34 @@ def prescribed_dofs(case, pts, sets, exact):
     return dofs[keep], vals[keep]
 
 
-def traction_loads(case, pts, tree, basis, exact, order):
-    """Load vector f (2N,) in solver numbering from the [[traction]] conditions."""
+def smoothing_cells(case, pts, tree=None):
+    """The smoothing cells of the case: background cells split into sub-cells, or
+    refined until no larger than refine_to times the local nodal spacing."""
+    qs = case.quadrature
+    if qs.refine_to is None:
+        return smoothing.build_cells(case.geometry, qs.cells, qs.subcells)
+    tree = tree or cKDTree(pts)
+    k = min(9, len(pts))
+
+    def target(centres):
+        d, _ = tree.query(centres, k=k)
+        return qs.refine_to * characteristic_length(d[:, -1], k)
+
+    return smoothing.build_cells(case.geometry, qs.cells, 1, target)
+
+
+def traction_loads(case, pts, tree, basis, exact, order, cells=None):
+    """Load vector f (2N,) in solver numbering from the [[traction]] conditions.
+    With smoothing cells, the line integrals use the cells' boundary edge points,
+    so that a linear field balances exactly (patch test)."""
     f = np.zeros(2 * len(pts))
     g, q = case.geometry, case.quadrature
     for tr in case.tractions:
         axis = 1 if tr.side in ("left", "right") else 0
-        # with strain smoothing, the traction points are the outer smoothing-cell edge
-        # points, so that the patch test balances exactly
-        segments = q.cells[axis] * (q.subcells if q.scheme == "smoothed" else 1)
-        quad = side_quadrature(g, tr.side, segments, q.edge_order)
+        if cells is not None:
+            quad = smoothing.side_quadrature(cells, g, tr.side, q.edge_order)
+        else:
+            quad = side_quadrature(g, tr.side, q.cells[axis], q.edge_order)
         if tr.exact:  # t = sigma n from the in-plane components [0], [1] and the shear [-1]
             s = exact.stress(quad.points)
             n = quad.normals
@@ -166,6 +189,7 @@ def run(case, output_dir=None, log=None):
     say(f"nodes: {n_nodes}  DOFs: {n_dofs}  ranks: {nranks}")
 
     with stage("partition"):
+        tree = cKDTree(pts)
         part = make_partition(pts, nranks)
         order = part.order
         owned = part.owned_nodes(rank)
@@ -176,12 +200,11 @@ def run(case, output_dir=None, log=None):
             quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
             n_quad = comm.sum_over_ranks(len(quad))
         else:
-            grid = smoothing_grid(case.geometry, qs.cells, qs.subcells)
-            my_cells = np.flatnonzero(part.owner_of_points(grid.centres()) == rank)
+            cells = smoothing_cells(case, pts)
+            my_cells = np.flatnonzero(part.owner_of_points(cells.centres) == rank)
             n_quad = comm.sum_over_ranks(len(my_cells))
 
     with stage("support_search"):
-        tree = cKDTree(pts)
 
         def find(points):
             return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
@@ -195,7 +218,7 @@ def run(case, output_dir=None, log=None):
                 pts, quad, supports, basis, rp.polynomial, D, order, axisymmetric=axi)
         else:
             triplets, kernel_times = assembly.smoothed_stiffness_triplets(
-                grid, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, axisymmetric=axi)
+                cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, axisymmetric=axi)
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
@@ -214,7 +237,7 @@ def run(case, output_dir=None, log=None):
         c_owned, v_owned = c_dofs[owned_mask], c_vals[owned_mask]
         sort = np.argsort(c_owned)
         c_owned, v_owned = c_owned[sort], v_owned[sort]
-        f_full = traction_loads(case, pts, tree, basis, exact, order)
+        f_full = traction_loads(case, pts, tree, basis, exact, order, cells if qs.scheme == "smoothed" else None)
         b = linalg.vector_from_owned(A, f_full[2 * lo:2 * hi])
         K_c = bcs.reaction_rows(A, c_owned)
         bcs.apply_dirichlet(A, b, c_owned, v_owned)

@@ -102,65 +102,61 @@ def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CH
     return _collect(parts), {"shape_functions": t_shape, "assembly": t_asm}
 
 
-def smoothed_strain_operator(grid, cells, edge_order, nodes, find, basis, degree, order,
+def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degree, order,
                              axisymmetric=False):
-    """Sparse smoothed-strain operator B~ (k ncells, ndof + 1) of the smoothing cells
-    `cells` (ids in `grid`): row k c + i holds strain component i of cell c.
-    In axisymmetry (k = 4) the in-plane components are smoothed as in 2D and the
-    hoop strain u_r / r is taken at the cell centre.
-    `find(points)` returns the supports of edge points.  Returns (B~, seconds in
+    """Sparse smoothed-strain operator B~ (k nchosen, ndof + 1) of the smoothing cells
+    `chosen` (sorted ids in `cells`, a core.smoothing.SmoothingCells): row k c + i
+    holds strain component i of the c-th chosen cell.  In axisymmetry (k = 4) the
+    in-plane components are smoothed as in 2D and the hoop strain u_r / r is taken
+    at the cell centre.  `find(points)` returns supports.  Returns (B~, seconds in
     support search and shape functions)."""
     ndof = 2 * len(nodes)
-    edge_ids, normals = smoothing.cell_edges(grid, cells)
-    unique, inverse = np.unique(edge_ids, return_inverse=True)
-    inverse = inverse.reshape(edge_ids.shape)
-    pts, wts = smoothing.edge_points(grid, unique, edge_order)
-    flat = pts.reshape(-1, 2)
+    k = 4 if axisymmetric else 3
+    shear = k - 1
+    inc = cells.incidences(chosen)
+    local_cell = np.searchsorted(chosen, cells.inc_cell[inc])
+    segs, seg_of_inc = np.unique(cells.inc_seg[inc], return_inverse=True)
+    pts, wts = smoothing.segment_points(cells, segs, edge_order)
     t0 = time.perf_counter()
+    flat = pts.reshape(-1, 2)
     sup = find(flat)
     sf = shape_functions(flat, nodes, sup, basis, degree)
     t_shape = time.perf_counter() - t0
     width = sup.index.shape[1]
-    phi = sf.phi.reshape(len(unique), edge_order, width)
-    dofs = local_dofs(sup.index, order).reshape(len(unique), edge_order, width, 2)
-    # per cell, edge, Gauss point: weight / area times the outward normal
-    ncell = len(cells)
-    w = wts[inverse] / grid.area  # (ncell, 4, g)
-    p = phi[inverse]  # (ncell, 4, g, n)
-    d = dofs[inverse]  # (ncell, 4, g, n, 2)
-    nx = normals[None, :, None, None, 0]
-    ny = normals[None, :, None, None, 1]
-    wp = w[..., None] * p
-    k = 4 if axisymmetric else 3
-    shear = k - 1
-    base = k * np.arange(ncell)[:, None, None, None]
+    phi = sf.phi.reshape(len(segs), edge_order, width)[seg_of_inc]  # (ninc, g, n)
+    dofs = local_dofs(sup.index, order).reshape(len(segs), edge_order, width, 2)[seg_of_inc]
+    w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
+    nx = cells.inc_normal[inc, 0][:, None, None]
+    ny = cells.inc_normal[inc, 1][:, None, None]
+    wp = w[..., None] * phi
+    base = (k * local_cell)[:, None, None]
     rows = np.stack(np.broadcast_arrays(base, base + 1, base + shear, base + shear), axis=0)
-    cols = np.stack([d[..., 0], d[..., 1], d[..., 0], d[..., 1]], axis=0)
+    cols = np.stack([dofs[..., 0], dofs[..., 1], dofs[..., 0], dofs[..., 1]], axis=0)
     vals = np.stack(np.broadcast_arrays(wp * nx, wp * ny, wp * ny, wp * nx), axis=0)
     rows = np.broadcast_to(rows, cols.shape)
     keep = (cols >= 0) & (vals != 0.0)
     rows, cols, vals = [rows[keep]], [cols[keep]], [vals[keep]]
     if axisymmetric:  # hoop strain at the cell centres
-        centres = grid.centres(cells)
+        centres = cells.centres[chosen]
         t0 = time.perf_counter()
         csup = find(centres)
         csf = shape_functions(centres, nodes, csup, basis, degree)
         t_shape += time.perf_counter() - t0
         cd = local_dofs(csup.index, order)[:, 0::2]  # u_r DOFs
         hoop = csf.phi / centres[:, 0:1]
-        crow = np.broadcast_to((k * np.arange(ncell) + 2)[:, None], cd.shape)
+        crow = np.broadcast_to((k * np.arange(len(chosen)) + 2)[:, None], cd.shape)
         ok = cd >= 0
         rows.append(crow[ok])
         cols.append(cd[ok])
         vals.append(hoop[ok])
     b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(k * ncell, ndof + 1)).tocsr()
+                      shape=(k * len(chosen), ndof + 1)).tocsr()
     return b, t_shape
 
 
-def smoothed_stiffness_triplets(grid, cells, edge_order, nodes, find, basis, degree, D, order,
+def smoothed_stiffness_triplets(cells, chosen, edge_order, nodes, find, basis, degree, D, order,
                                 budget=CHUNK_BUDGET, support_size=16, axisymmetric=False):
-    """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `cells`
+    """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen`
     (A_c times 2 pi r_c in axisymmetry), in chunks of cells, plus timings
     {'shape_functions', 'assembly'} in s."""
     ndof = 2 * len(nodes)
@@ -168,14 +164,14 @@ def smoothed_stiffness_triplets(grid, cells, edge_order, nodes, find, basis, deg
     step = max(1, budget // per_cell)
     parts = []
     t_shape = t_asm = 0.0
-    for start in range(0, len(cells), step):
+    for start in range(0, len(chosen), step):
         t0 = time.perf_counter()
-        chunk = cells[start:start + step]
-        b, ts = smoothed_strain_operator(grid, chunk, edge_order, nodes, find, basis, degree, order,
+        chunk = chosen[start:start + step]
+        b, ts = smoothed_strain_operator(cells, chunk, edge_order, nodes, find, basis, degree, order,
                                          axisymmetric)
-        weights = np.full(len(chunk), grid.area)
+        weights = cells.areas[chunk]
         if axisymmetric:
-            weights = weights * 2.0 * np.pi * grid.centres(chunk)[:, 0]
+            weights = weights * 2.0 * np.pi * cells.centres[chunk, 0]
         parts.append(_triplets(weighted_product(b, weights, D), ndof))
         t_shape += ts
         t_asm += time.perf_counter() - t0 - ts

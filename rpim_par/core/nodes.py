@@ -34,12 +34,7 @@ def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0):
     gx, gy = np.meshgrid(axes[0], axes[1], indexing="xy")
     pts = np.column_stack([gx.ravel(), gy.ravel()])
     if jitter > 0.0:
-        spacing = []
-        for a in axes:
-            h = np.diff(a)
-            spacing.append(np.minimum(np.concatenate([[h[0]], h]), np.concatenate([h, [h[-1]]])))
-        hx, hy = np.meshgrid(spacing[0], spacing[1], indexing="xy")
-        pts = _perturb(pts, np.column_stack([hx.ravel(), hy.ravel()]), rectangle, jitter, seed)
+        pts = _perturb(pts, _local_spacing(axes), rectangle, jitter, seed)
     return pts
 
 
@@ -54,6 +49,86 @@ def _perturb(pts, spacing, rectangle, jitter, seed):
     offset[on_x, 0] = 0.0
     offset[on_y, 1] = 0.0
     return pts + offset
+
+
+def expanding_axis(lo, hi, h0, fine, growth, from_high):
+    """1D node coordinates on [lo, hi]: spacing h0 over a distance `fine` from one end
+    (the high end if from_high), then growing by the factor `growth` per interval;
+    the last interval is merged into its neighbour when shorter than half of it."""
+    steps, pos, h = [], 0.0, h0
+    length = hi - lo
+    while pos < length - 1e-12 * length:
+        steps.append(h)
+        pos += h
+        if pos >= fine - 1e-12 * length:
+            h *= growth
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    if t[-1] - length > 0.5 * steps[-1] and len(t) > 2:
+        t = t[:-1]
+    t = t * (length / t[-1])
+    x = lo + t
+    return hi - t[::-1] if from_high else x
+
+
+def expanding(rectangle, h0, fine, growth, toward, jitter=0.0, seed=0):
+    """Tensor grid fine (spacing h0[i]) within fine[i] of the sides in `toward`, coarsening
+    geometrically (factor growth[i]) away from them; enlarging the rectangle adds
+    coarse nodes and keeps the fine region unchanged."""
+    axes = []
+    for axis, (lo, hi) in enumerate(((rectangle.x0, rectangle.x1), (rectangle.y0, rectangle.y1))):
+        high = ("right", "top")[axis] in toward
+        low = ("left", "bottom")[axis] in toward
+        if not (high or low):
+            n = max(2, int(round((hi - lo) / h0[axis])) + 1)
+            axes.append(np.linspace(lo, hi, n))
+        else:
+            axes.append(expanding_axis(lo, hi, h0[axis], fine[axis], growth[axis], from_high=high))
+    gx, gy = np.meshgrid(axes[0], axes[1], indexing="xy")
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    if jitter > 0.0:
+        pts = _perturb(pts, _local_spacing(axes), rectangle, jitter, seed)
+    return pts
+
+
+def _local_spacing(axes):
+    """(npoints, 2) smaller adjacent spacing of each tensor-grid node."""
+    spacing = []
+    for a in axes:
+        h = np.diff(a)
+        spacing.append(np.minimum(np.concatenate([[h[0]], h]), np.concatenate([h, [h[-1]]])))
+    hx, hy = np.meshgrid(spacing[0], spacing[1], indexing="xy")
+    return np.column_stack([hx.ravel(), hy.ravel()])
+
+
+def quadtree(rectangle, h0, slope, focus, h_max=None):
+    """Corners of a quadtree of square-ish cells refined until each cell is no larger
+    than h(x) = h0 + slope * (distance from x to the nearest focus point), capped at
+    h_max.  Cells stay nearly square at every level, so the node set is locally
+    isotropic however strong the grading (unlike tensor grids)."""
+    focus = np.atleast_2d(np.asarray(focus, dtype=float))
+    lx, ly = rectangle.x1 - rectangle.x0, rectangle.y1 - rectangle.y0
+    h_top = min(lx, ly) if h_max is None else min(h_max, lx, ly)
+    nx, ny = max(1, int(np.ceil(lx / h_top))), max(1, int(np.ceil(ly / h_top)))
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    lo = np.column_stack([rectangle.x0 + i.ravel() * lx / nx, rectangle.y0 + j.ravel() * ly / ny])
+    size = np.array([lx / nx, ly / ny])
+    leaves = []
+    while len(lo):
+        centre = lo + 0.5 * size
+        dist = np.min(np.linalg.norm(centre[:, None, :] - focus[None, :, :], axis=2), axis=1)
+        target = h0 + slope * np.maximum(dist - 0.5 * np.hypot(*size), 0.0)
+        split = max(size) > target
+        if max(size) <= 0.5 * h0:  # finest level reached
+            split[:] = False
+        leaves.append((lo[~split], size.copy()))
+        size = 0.5 * size
+        lo = lo[split]
+        lo = np.concatenate([lo, lo + [size[0], 0.0], lo + [0.0, size[1]], lo + size])
+    corners = [np.concatenate([c, c + [s[0], 0.0], c + [0.0, s[1]], c + s]) for c, s in leaves if len(c)]
+    pts = np.concatenate(corners)
+    key = np.round((pts - [rectangle.x0, rectangle.y0]) / (1e-9 * rectangle.size)).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return pts[np.sort(first)]
 
 
 def jittered(rectangle, n, jitter, seed):

@@ -3,12 +3,16 @@
     eps~(cell) = 1/A * int_{boundary} [u_x n_x, u_y n_y, u_x n_y + u_y n_x] dGamma,
 
 so it needs shape-function values only (no derivatives), on the cell edges.  Each
-edge point has one support and one set of shape functions, shared by the two cells
-on either side, so the divergence theorem holds cell by cell: a linear field is
+edge point has one support and one set of shape functions, shared by the cells on
+either side, so the divergence theorem holds cell by cell: a linear field is
 reproduced exactly (the patch test passes to round-off), which background-cell
 Gauss integration of RPIM does not achieve (see tests/test_patch.py).
 
-The smoothing cells are the background cells split into s x s sub-cells.
+Smoothing cells are the leaves of a quadtree over the background cells: either a
+uniform split into s x s sub-cells, or a refinement until every cell is no larger
+than a given fraction of the local nodal spacing (for graded node sets).  Where a
+cell borders finer cells, its side is integrated over the same segments as theirs,
+so neighbouring cells always share their edge points.
 """
 
 from dataclasses import dataclass
@@ -17,69 +21,143 @@ import numpy as np
 
 from .quadrature import gauss_legendre
 
+MAX_LEVELS = 20
+
 
 @dataclass(frozen=True)
-class SmoothingGrid:
-    """Regular grid of nx x ny smoothing cells on a rectangle; cell c = j * nx + i."""
+class SmoothingCells:
+    """ncells cells with nseg edge segments; an incidence (cell, segment, normal) says
+    that the segment is part of the cell's boundary with that outward unit normal.
 
-    x0: float
-    y0: float
-    hx: float
-    hy: float
-    nx: int
-    ny: int
+    centres (ncells, 2), areas (ncells,); seg_start, seg_end (nseg, 2);
+    inc_cell, inc_seg (ninc,) and inc_normal (ninc, 2), sorted by cell."""
+
+    centres: np.ndarray
+    areas: np.ndarray
+    seg_start: np.ndarray
+    seg_end: np.ndarray
+    inc_cell: np.ndarray
+    inc_seg: np.ndarray
+    inc_normal: np.ndarray
 
     @property
     def ncells(self):
-        return self.nx * self.ny
+        return len(self.areas)
 
-    @property
-    def area(self):
-        return self.hx * self.hy
+    def incidences(self, cells):
+        """Incidence rows of the (sorted) `cells`."""
+        lo = np.searchsorted(self.inc_cell, cells, side="left")
+        hi = np.searchsorted(self.inc_cell, cells, side="right")
+        counts = hi - lo
+        starts = np.repeat(lo - np.cumsum(counts) + counts, counts)
+        return np.arange(counts.sum()) + starts
 
-    def centres(self, cells=None):
-        cells = np.arange(self.ncells) if cells is None else np.asarray(cells)
-        i, j = cells % self.nx, cells // self.nx
-        return np.column_stack([self.x0 + (i + 0.5) * self.hx, self.y0 + (j + 0.5) * self.hy])
+
+def _key(level, i, j, width):
+    return (level * width + i) * width + j
 
 
-def smoothing_grid(rectangle, cells, subcells):
+def build_cells(rectangle, cells, subcells=1, target=None):
+    """Smoothing cells on the rectangle: background `cells` = (nx, ny), each split into
+    subcells x subcells; with `target(points) -> sizes`, a leaf is split again while
+    its larger side exceeds target(centre)."""
     nx, ny = cells[0] * subcells, cells[1] * subcells
-    return SmoothingGrid(rectangle.x0, rectangle.y0, (rectangle.x1 - rectangle.x0) / nx,
-                         (rectangle.y1 - rectangle.y0) / ny, nx, ny)
+    hx0 = (rectangle.x1 - rectangle.x0) / nx
+    hy0 = (rectangle.y1 - rectangle.y0) / ny
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    pending = [(np.zeros(nx * ny, dtype=np.int64), i.ravel().astype(np.int64), j.ravel().astype(np.int64))]
+    leaves, split = [], []
+    level = 0
+    while pending and level <= MAX_LEVELS:
+        lv, ci, cj = pending.pop()
+        hx, hy = hx0 / 2**level, hy0 / 2**level
+        if target is not None and level < MAX_LEVELS:
+            centre = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
+            refine = max(hx, hy) > target(centre)
+        else:
+            refine = np.zeros(len(ci), dtype=bool)
+        leaves.append((lv[~refine], ci[~refine], cj[~refine]))
+        if np.any(refine):
+            split.append((lv[refine], ci[refine], cj[refine]))
+            si, sj = 2 * ci[refine], 2 * cj[refine]
+            ci2 = np.concatenate([si, si + 1, si, si + 1])
+            cj2 = np.concatenate([sj, sj, sj + 1, sj + 1])
+            pending.append((np.full(len(ci2), level + 1, dtype=np.int64), ci2, cj2))
+        level += 1
+    lv, ci, cj = (np.concatenate(x) for x in zip(*leaves))
+    top = int(lv.max()) if len(lv) else 0
+    width = max(nx, ny) * 2 ** (top + 1) + 2
+    split_keys = np.sort(np.concatenate([_key(*s, width) for s in split])) if split else np.zeros(0, np.int64)
 
+    hx, hy = hx0 / 2.0**lv, hy0 / 2.0**lv
+    centres = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
+    areas = hx * hy
 
-def cell_edges(grid, cells):
-    """Edge ids (ncells, 4) [left, right, bottom, top] and outward normals (4, 2).
-    Vertical edge (i, j) has id i * ny + j; horizontal edge (i, j) has id V + j * nx + i
-    with V = (nx + 1) * ny."""
-    cells = np.asarray(cells)
-    i, j = cells % grid.nx, cells // grid.nx
-    vert = (grid.nx + 1) * grid.ny
-    ids = np.column_stack([i * grid.ny + j, (i + 1) * grid.ny + j,
-                           vert + j * grid.nx + i, vert + (j + 1) * grid.nx + i])
+    # Sides: (cell, level, i, j, direction) with direction 0..3 = left, right, bottom, top.
+    # A side is split in two while the same-level cell across it is itself split.
     normals = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
-    return ids, normals
+    shift = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])
+    cell_ids = np.arange(len(lv))
+    todo = [(np.repeat(cell_ids, 4), np.repeat(lv, 4), np.repeat(ci, 4), np.repeat(cj, 4),
+             np.tile(np.arange(4), len(lv)))]
+    done = []
+    while todo:
+        c, L, i_, j_, d = todo.pop()
+        ni, nj = i_ + shift[d, 0], j_ + shift[d, 1]
+        inside = (ni >= 0) & (nj >= 0) & (ni < nx * 2**L) & (nj < ny * 2**L)
+        k = _key(L, np.where(inside, ni, 0), np.where(inside, nj, 0), width)
+        if len(split_keys):
+            pos = np.minimum(np.searchsorted(split_keys, k), len(split_keys) - 1)
+            is_split = inside & (split_keys[pos] == k)
+        else:
+            is_split = np.zeros(len(k), dtype=bool)
+        done.append((c[~is_split], L[~is_split], i_[~is_split], j_[~is_split], d[~is_split]))
+        if np.any(is_split):
+            c, L, i_, j_, d = (x[is_split] for x in (c, L, i_, j_, d))
+            # the two children of this cell that touch side d
+            a_i = np.where(d == 1, 2 * i_ + 1, 2 * i_)
+            a_j = np.where(d == 3, 2 * j_ + 1, 2 * j_)
+            b_i = np.where(d >= 2, a_i + 1, a_i)
+            b_j = np.where(d >= 2, a_j, a_j + 1)
+            todo.append((np.concatenate([c, c]), np.concatenate([L, L]) + 1, np.concatenate([a_i, b_i]),
+                         np.concatenate([a_j, b_j]), np.concatenate([d, d])))
+    c, L, i_, j_, d = (np.concatenate(x) for x in zip(*done))
+    # segment end points in units of the finest lattice, made canonical for sharing
+    scale = 2 ** (top - L)
+    x_lo, y_lo = i_ * scale, j_ * scale
+    x_a = np.where(d == 1, x_lo + scale, x_lo)
+    y_a = np.where(d == 3, y_lo + scale, y_lo)
+    x_b = np.where(d >= 2, x_a + scale, x_a)
+    y_b = np.where(d >= 2, y_a, y_a + scale)
+    seg_key = np.column_stack([x_a, y_a, x_b, y_b])
+    unique, inc_seg = np.unique(seg_key, axis=0, return_inverse=True)
+    fx, fy = hx0 / 2.0**top, hy0 / 2.0**top
+    seg_start = np.column_stack([rectangle.x0 + unique[:, 0] * fx, rectangle.y0 + unique[:, 1] * fy])
+    seg_end = np.column_stack([rectangle.x0 + unique[:, 2] * fx, rectangle.y0 + unique[:, 3] * fy])
+    order = np.argsort(c, kind="stable")
+    return SmoothingCells(centres, areas, seg_start, seg_end, c[order], inc_seg.ravel()[order],
+                          normals[d[order]])
 
 
-def edge_points(grid, edge_ids, order):
-    """Gauss points (nedges, order, 2) and weights (nedges, order) (length) on edges."""
+def segment_points(cells, segments, order):
+    """Gauss points (nseg, order, 2) and weights (nseg, order) (length) on segments."""
     xg, wg = gauss_legendre(order)
-    edge_ids = np.asarray(edge_ids)
-    vert = (grid.nx + 1) * grid.ny
-    is_v = edge_ids < vert
-    pts = np.empty((len(edge_ids), order, 2))
-    wts = np.empty((len(edge_ids), order))
-    iv, jv = edge_ids // grid.ny, edge_ids % grid.ny
-    h = edge_ids - vert
-    jh, ih = h // grid.nx, h % grid.nx
-    # vertical edges: x fixed, y along the edge
-    x_v = grid.x0 + iv * grid.hx
-    y_v = grid.y0 + (jv[:, None] + 0.5 * (1.0 + xg[None, :])) * grid.hy
-    # horizontal edges: y fixed, x along the edge
-    x_h = grid.x0 + (ih[:, None] + 0.5 * (1.0 + xg[None, :])) * grid.hx
-    y_h = grid.y0 + jh * grid.hy
-    pts[..., 0] = np.where(is_v[:, None], x_v[:, None], x_h)
-    pts[..., 1] = np.where(is_v[:, None], y_v, y_h[:, None])
-    wts[:] = np.where(is_v[:, None], 0.5 * grid.hy * wg[None, :], 0.5 * grid.hx * wg[None, :])
-    return pts, wts
+    a, b = cells.seg_start[segments], cells.seg_end[segments]
+    t = 0.5 * (1.0 + xg)
+    pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
+    length = np.linalg.norm(b - a, axis=1)
+    return pts, 0.5 * length[:, None] * wg[None, :]
+
+
+def side_quadrature(cells, rectangle, side, order):
+    """Gauss rule (core.quadrature.Quadrature) on the boundary segments of the cells that
+    lie on one side of the rectangle, so that loads use the cells' own edge points."""
+    from .quadrature import Quadrature
+
+    axis, value = rectangle.side_coordinate(side)
+    tol = 1e-9 * rectangle.size
+    on = (np.abs(cells.seg_start[:, axis] - value) < tol) & (np.abs(cells.seg_end[:, axis] - value) < tol)
+    segs = np.flatnonzero(on)
+    pts, wts = segment_points(cells, segs, order)
+    normal = {"left": (-1.0, 0.0), "right": (1.0, 0.0), "bottom": (0.0, -1.0), "top": (0.0, 1.0)}[side]
+    return Quadrature(pts.reshape(-1, 2), wts.ravel(), np.tile(normal, (wts.size, 1)))

@@ -25,6 +25,12 @@ class NodesSpec:
     seed: int = 0
     ratio: tuple = (1.0, 1.0)
     toward: tuple = ()
+    h0: tuple = None
+    fine: tuple = (0.0, 0.0)
+    growth: tuple = (1.0, 1.0)
+    slope: float = None
+    focus: tuple = None
+    h_max: float = None
     file: str = None
     dataset: str = "nodes"
 
@@ -54,6 +60,7 @@ class QuadratureSpec:
     order: int = 4
     subcells: int = 2
     edge_order: int = 4
+    refine_to: float = None
 
 
 @dataclass(frozen=True)
@@ -259,7 +266,7 @@ def _geometry(r):
 
 
 def _nodes(r, base):
-    gen = r.get("generator", str, choices=("grid", "jittered", "graded", "file"))
+    gen = r.get("generator", str, choices=("grid", "jittered", "graded", "expanding", "quadtree", "file"))
     if gen == "file":
         path = r.get("file", str)
         dataset = r.get("dataset", str, "nodes")
@@ -270,6 +277,31 @@ def _nodes(r, base):
         if not full.endswith((".csv", ".h5", ".hdf5")):
             r.fail(f"[nodes] file {path!r} must be .csv, .h5 or .hdf5")
         return NodesSpec(gen, file=full, dataset=dataset)
+    if gen == "quadtree":
+        h0 = r.get("h0", float)
+        slope = r.get("slope", float)
+        focus = r.get("focus", ("list", _pair(float), None))
+        h_max = r.get("h_max", float, None)
+        r.done()
+        if h0 <= 0 or slope < 0 or not focus or (h_max is not None and h_max < h0):
+            r.fail("[nodes] quadtree needs h0 > 0, slope >= 0, h_max >= h0 and at least one focus point")
+        return NodesSpec(gen, h0=(h0, h0), slope=slope, focus=focus, h_max=h_max)
+    if gen == "expanding":
+        h0 = r.get("h0", _pair(float))
+        fine = r.get("fine", _pair(float), (0.0, 0.0))
+        growth = r.get("growth", _pair(float))
+        toward = r.get("toward", ("list", str, None))
+        jitter = r.get("jitter", float, 0.0)
+        seed = r.get("seed", int, 0)
+        r.done()
+        if min(h0) <= 0 or min(growth) < 1.0 or min(fine) < 0:
+            r.fail("[nodes] expanding needs h0 > 0, fine >= 0 and growth >= 1")
+        if not 0.0 <= jitter < 0.5:
+            r.fail(f"[nodes] jitter must be in [0, 0.5) (got {jitter})")
+        for side in toward:
+            if side not in SIDES:
+                r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
+        return NodesSpec(gen, h0=h0, fine=fine, growth=growth, toward=toward, jitter=jitter, seed=seed)
     n = r.get("n", _pair(int))
     if min(n) < 2:
         r.fail(f"[nodes] n must be at least 2 in each direction (got {list(n)})")
@@ -330,20 +362,23 @@ def _rpim(r):
 def _quadrature(r):
     cells = r.get("cells", _pair(int))
     scheme = r.get("scheme", str, "gauss", choices=("gauss", "smoothed"))
-    order, subcells = 4, 2
+    order, subcells, refine_to = 4, 2, None
     if scheme == "gauss":
         order = r.get("order", int, 4)
         edge_order = r.get("edge_order", int, order)
     else:
-        subcells = r.get("subcells", int, 2)
+        refine_to = r.get("refine_to", float, None)
+        subcells = r.get("subcells", int, 1 if refine_to is not None else 2)
         edge_order = r.get("edge_order", int, 2)
     r.done()
+    if refine_to is not None and refine_to <= 0:
+        r.fail(f"[quadrature] refine_to must be > 0 (got {refine_to})")
     if min(cells) < 1:
         r.fail(f"[quadrature] cells must be >= 1 in each direction (got {list(cells)})")
     for key, v in (("order", order), ("edge_order", edge_order), ("subcells", subcells)):
         if not 1 <= v <= 20:
             r.fail(f"[quadrature] {key} must be between 1 and 20 (got {v})")
-    return QuadratureSpec(cells, scheme, order, subcells, edge_order)
+    return QuadratureSpec(cells, scheme, order, subcells, edge_order, refine_to)
 
 
 def _node_set(r, geometry):
