@@ -143,7 +143,7 @@ def smoothing_cells(case, pts, tree=None):
     return smoothing.build_cells(case.geometry, qs.cells, 1, target)
 
 
-def traction_loads(case, pts, tree, basis, exact, order, cells=None):
+def traction_loads(case, pts, find, basis, exact, order, cells=None):
     """Load vector f (2N,) in solver numbering from the [[traction]] conditions.
     With smoothing cells, the line integrals use the cells' boundary edge points,
     so that a linear field balances exactly (patch test)."""
@@ -161,8 +161,7 @@ def traction_loads(case, pts, tree, basis, exact, order, cells=None):
             t = np.column_stack([s[:, 0] * n[:, 0] + s[:, -1] * n[:, 1], s[:, -1] * n[:, 0] + s[:, 1] * n[:, 1]])
         else:
             t = np.tile(np.asarray(tr.value, dtype=float), (len(quad), 1))
-        sup = find_supports(tree, quad.points, case.rpim.support, case.rpim.n_support, case.rpim.alpha_s)
-        f += assembly.load_vector(pts, quad, sup, basis, case.rpim.polynomial, t, order,
+        f += assembly.load_vector(pts, quad, find(quad.points), basis, case.rpim.polynomial, t, order,
                                   axisymmetric=case.model == "axisymmetric")
     return f
 
@@ -190,27 +189,28 @@ def run(case, output_dir=None, log=None):
 
     with stage("partition"):
         tree = cKDTree(pts)
+
+        def find(points):
+            """Supports of `points` by the case's rule."""
+            return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
+
         part = make_partition(pts, nranks)
         order = part.order
         owned = part.owned_nodes(rank)
         qs = case.quadrature
+        cells = None
         if qs.scheme == "gauss":
             quad_all = cell_quadrature(case.geometry, qs.cells, qs.order)
             mine = part.owner_of_points(quad_all.points) == rank
             quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
             n_quad = comm.sum_over_ranks(len(quad))
         else:
-            cells = smoothing_cells(case, pts)
+            cells = smoothing_cells(case, pts, tree)
             my_cells = np.flatnonzero(part.owner_of_points(cells.centres) == rank)
             n_quad = comm.sum_over_ranks(len(my_cells))
 
-    with stage("support_search"):
-
-        def find(points):
-            return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
-
-        if qs.scheme == "gauss":
-            supports = find(quad.points)
+    with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
+        supports = find(quad.points) if qs.scheme == "gauss" else None
 
     with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
         if qs.scheme == "gauss":
@@ -237,7 +237,7 @@ def run(case, output_dir=None, log=None):
         c_owned, v_owned = c_dofs[owned_mask], c_vals[owned_mask]
         sort = np.argsort(c_owned)
         c_owned, v_owned = c_owned[sort], v_owned[sort]
-        f_full = traction_loads(case, pts, tree, basis, exact, order, cells if qs.scheme == "smoothed" else None)
+        f_full = traction_loads(case, pts, find, basis, exact, order, cells)
         b = linalg.vector_from_owned(A, f_full[2 * lo:2 * hi])
         K_c = bcs.reaction_rows(A, c_owned)
         bcs.apply_dirichlet(A, b, c_owned, v_owned)
@@ -255,7 +255,7 @@ def run(case, output_dir=None, log=None):
     with stage("stress_recovery"):
         u_solver = linalg.gather_to_all(x).reshape(-1, 2)
         u = u_solver[order]  # case node order
-        node_sup = find_supports(tree, pts[owned], rp.support, rp.n_support, rp.alpha_s)
+        node_sup = find(pts[owned])
         sf = shape_functions(pts[owned], pts, node_sup, basis, rp.polynomial)
         if axi:
             eps = elasticity.strain(sf.grad, node_sup.index, u, sf.phi, pts[owned, 0])
@@ -274,7 +274,8 @@ def run(case, output_dir=None, log=None):
 
     results = {
         "case": case.name, "n_nodes": n_nodes, "n_dofs": n_dofs, "n_ranks": nranks,
-        "n_quadrature_points": int(n_quad), "integration": case.quadrature.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
+        "n_quadrature_points": int(n_quad), "integration": qs.scheme,
+        "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "timings": timings,
     }
@@ -288,7 +289,7 @@ def run(case, output_dir=None, log=None):
             results.update(_errors(case, exact, pts, u, stress))
         if case.output.probes:
             probes = np.asarray(case.output.probes, dtype=float)
-            psup = find_supports(tree, probes, rp.support, rp.n_support, rp.alpha_s)
+            psup = find(probes)
             psf = shape_functions(probes, pts, psup, basis, rp.polynomial)
             results["probes"] = probes
             results["probe_displacement"] = elasticity.interpolate(psf.phi, psup.index, u)
