@@ -78,3 +78,33 @@ def test_boundary_imposition_error_falls_with_the_nodal_spacing(tmp_path):
     rate = np.polyfit(np.log(h), np.log(err), 1)[0]
     print("patch, displacements on the boundary nodes: h", h, "error", err, "rate", rate)
     assert rate > 0.9
+
+
+def test_patch_test_holds_across_adaptive_smoothing_levels(tmp_path):
+    """Nodes graded 4:1 toward a corner and smoothing cells refined to half the local
+    spacing: cells of different sizes meet, and still share their edge points."""
+    data = variant(PATCH, **TRACTIONS, **{
+        "nodes": {"generator": "graded", "n": [17, 9], "ratio": [4.0, 4.0], "toward": ["right", "top"],
+                  "jitter": 0.3, "seed": 5},
+        "quadrature": {"cells": [2, 1], "scheme": "smoothed", "refine_to": 0.5, "edge_order": 1},
+        "solver": {"ksp_type": "preonly", "pc_type": "lu"},  # in-process, one rank
+    })
+    res = _run(tmp_path, data)
+    assert res["n_quadrature_points"] > 100
+    assert res["error_displacement"] < 1e-10  # measured 4.4e-12
+    assert res["error_stress"] < 1e-9
+
+
+def test_cells_of_several_sizes_meet_in_the_adaptive_patch():
+    from rpim_par.core.geometry import Rectangle
+    from rpim_par.core.nodes import graded
+    from rpim_par.core.smoothing import build_cells
+
+    pts = graded(Rectangle(0, 2, 0, 1), (17, 9), (4.0, 4.0), ("right", "top"), 0.3, 5)
+    spacing = lambda c: 0.5 * np.interp(c[:, 0], [0, 2], [0.2, 0.05])
+    cells = build_cells(Rectangle(0, 2, 0, 1), (2, 1), 1, spacing)
+    assert len(np.unique(np.round(cells.areas, 12))) >= 3
+    uses = np.bincount(cells.inc_seg)
+    assert set(np.unique(uses)) == {1, 2}  # every segment is shared by two cells or on the boundary
+    length = np.linalg.norm(cells.seg_end - cells.seg_start, axis=1)
+    assert np.isclose(length[uses == 1].sum(), 6.0)

@@ -124,3 +124,19 @@ def test_characteristic_length_of_a_regular_grid_is_close_to_its_spacing():
     sup = find_supports(cKDTree(grid), np.array([[0.5, 0.5]]), "radius", 9, alpha_s=2.5)
     h = 0.05
     assert 1.0 * h < sup.dc[0] < 1.5 * h
+
+
+def test_a_support_far_wider_than_the_local_spacing_is_rejected():
+    """Radius supports on a strongly graded set: at a coarse corner the support
+    reaches into the fine cluster and |phi| reaches 2e4 although linear fields are
+    still reproduced; that is reported instead of being used."""
+    from rpim_par.core.nodes import quadtree
+
+    nodes = quadtree(Rectangle(0, 2, 0, 1), 0.05, 0.4, [[2.0, 1.0]])
+    pt = np.array([[0.01417582, 0.9793664]])
+    sup = find_supports(cKDTree(nodes), pt, "radius", 9, alpha_s=2.5)
+    with pytest.raises(NumericalError, match="far wider than the local node spacing"):
+        shape_functions(pt, nodes, sup, make_basis("multiquadric"), "linear")
+    near = find_supports(cKDTree(nodes), pt, "nearest", 16)
+    sf = shape_functions(pt, nodes, near, make_basis("multiquadric"), "linear")
+    assert np.abs(sf.phi).max() < 10

@@ -25,6 +25,11 @@ RESIDUAL_TOLERANCE = 1e-8
 UNITY_TOLERANCE = 1e-6
 # Two support nodes closer than this (in units of d_c) count as coincident.
 COINCIDENT_TOLERANCE = 1e-8
+# Shape functions of healthy supports stay O(1) (measured: below 20 on the graded,
+# jittered node sets of cases/); a support far too wide for the nodes near the point
+# (e.g. the radius rule on a strongly graded set) gives |phi| of 1e4 and more while
+# still reproducing linear fields.  Such values are rejected.
+PHI_LIMIT = 1e3
 
 
 @dataclass(frozen=True)
@@ -68,7 +73,8 @@ def shape_functions(points, nodes, supports, basis, degree):
             raise NumericalError(
                 f"the moment matrix is singular or ill-conditioned at the "
                 f"{_describe(points[i], n)} "
-                "(coincident or collinear nodes, or too few nodes for the polynomial terms)"
+                "(coincident or collinear nodes, too few nodes for the polynomial terms, or a support "
+                "far wider than the local node spacing: try support = \"nearest\" or a smaller alpha_s)"
             )
         phi[rows, :n] = p
         grad[rows, :n] = g
@@ -142,4 +148,5 @@ def _untrusted(g, rhs, sol, xi, n, m):
     if m:
         ok &= np.abs(phi.sum(axis=1) - 1.0) < UNITY_TOLERANCE
         ok &= np.abs(np.einsum("pn,pnk->pk", phi, xi)).max(axis=1) < UNITY_TOLERANCE
+    ok &= np.abs(phi).max(axis=1) < PHI_LIMIT
     return np.flatnonzero(~ok)
