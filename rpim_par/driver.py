@@ -13,7 +13,7 @@ from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.partition import make_partition
 from .core.quadrature import cell_quadrature, side_quadrature
-from .core import smoothing
+from .core import smoothing, volumetric
 from .core.support import characteristic_length
 from .core.rbf import make_basis
 from .core.shape import shape_functions
@@ -177,6 +177,8 @@ def run(case, output_dir=None, log=None):
     D = materials.elasticity_matrix(case.model, case.material.E, case.material.nu)
     exact = exact_solution(case, D)
     axi = case.model == "axisymmetric"
+    projected = case.formulation.type == "projected"
+    vol = volumetric.split(case.model, case.material.E, case.material.nu, D) if projected else None
 
     def stage(name):
         return comm.Stage(name, timings)
@@ -201,24 +203,32 @@ def run(case, output_dir=None, log=None):
         cells = None
         if qs.scheme == "gauss":
             quad_all = cell_quadrature(case.geometry, qs.cells, qs.order)
-            mine = part.owner_of_points(quad_all.points) == rank
+            mine = _owned(part, quad_all.points, case, projected) == rank
             quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
+            where = quad.points
             n_quad = comm.sum_over_ranks(len(quad))
         else:
             cells = smoothing_cells(case, pts, tree)
-            my_cells = np.flatnonzero(part.owner_of_points(cells.centres) == rank)
+            my_cells = np.flatnonzero(_owned(part, cells.centres, case, projected) == rank)
+            where = cells.centres[my_cells]
             n_quad = comm.sum_over_ranks(len(my_cells))
+        # projected formulation: the background cells (volumetric groups) of this rank
+        vcells = case.formulation.cells
+        bg = volumetric.background_cell_of(where, case.geometry, vcells) if projected else np.zeros(0, int)
+        my_groups, groups = np.unique(bg, return_inverse=True)
+        vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups)) if projected else {}
 
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         supports = find(quad.points) if qs.scheme == "gauss" else None
 
     with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
         if qs.scheme == "gauss":
-            triplets, kernel_times = assembly.stiffness_triplets(
-                pts, quad, supports, basis, rp.polynomial, D, order, axisymmetric=axi)
+            triplets, kernel_times, (vol_rows, vol_weights) = assembly.stiffness_triplets(
+                pts, quad, supports, basis, rp.polynomial, D, order, axisymmetric=axi, **vol_args)
         else:
-            triplets, kernel_times = assembly.smoothed_stiffness_triplets(
-                cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, axisymmetric=axi)
+            triplets, kernel_times, (vol_rows, vol_weights) = assembly.smoothed_stiffness_triplets(
+                cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order,
+                axisymmetric=axi, **vol_args)
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
@@ -261,7 +271,16 @@ def run(case, output_dir=None, log=None):
             eps = elasticity.strain(sf.grad, node_sup.index, u, sf.phi, pts[owned, 0])
         else:
             eps = elasticity.strain(sf.grad, node_sup.index, u)
-        sigma_owned = materials.full_stress(case.model, case.material.nu, eps @ D.T)
+        if projected:  # deviatoric stress at the nodes, pressure from the cell projection
+            centres = volumetric.background_cell_centres(case.geometry, vcells)[my_groups]
+            p_cells = -vol.kappa * (vol_rows @ u_solver.ravel()) / vol_weights
+            gathered = comm.allgather((centres, p_cells))
+            cell_centres = np.concatenate([g[0] for g in gathered])
+            cell_pressure = np.concatenate([g[1] for g in gathered])
+            p_nodes = volumetric.nodal_pressure(pts[owned], cell_centres, cell_pressure)
+            sigma_owned = eps @ vol.D_dev.T - p_nodes[:, None] * vol.m[None, :]
+        else:
+            sigma_owned = materials.full_stress(case.model, case.material.nu, eps @ D.T)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
         # reactions R = K u - f at the constrained DOFs (solver numbering)
         r_vec = K_c.createVecLeft()
@@ -293,6 +312,9 @@ def run(case, output_dir=None, log=None):
             psf = shape_functions(probes, pts, psup, basis, rp.polynomial)
             results["probes"] = probes
             results["probe_displacement"] = elasticity.interpolate(psf.phi, psup.index, u)
+    if projected:
+        results["cell_centres"], results["cell_pressure"] = cell_centres, cell_pressure
+    results["formulation"] = case.formulation.type
     results["fields"] = fields
     results["sets"] = sets
     results["stress_components"] = materials.stress_components(case.model)
@@ -302,6 +324,16 @@ def run(case, output_dir=None, log=None):
     for obj in (A, K_c, b, x, ksp, near):
         obj.destroy()
     return results
+
+
+def _owned(part, points, case, projected):
+    """Rank integrating each point: by its own position, or (projected formulation) by
+    its background cell's centre, so that each volumetric group lives on one rank."""
+    if not projected:
+        return part.owner_of_points(points)
+    vcells = case.formulation.cells
+    centres = volumetric.background_cell_centres(case.geometry, vcells)
+    return part.owner_of_points(centres)[volumetric.background_cell_of(points, case.geometry, vcells)]
 
 
 def _reactions(case, sets, order, r_dofs, r_vals):

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from . import elasticity, smoothing
+from . import elasticity, smoothing, volumetric
 from .shape import shape_functions
 
 # Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
@@ -71,18 +71,55 @@ def _collect(parts):
     return tuple(np.concatenate(x) for x in zip(*parts))
 
 
+class _Accumulator:
+    """Sums chunk contributions B^T (W D) B into triplets; with a volumetric split,
+    the deviatoric part per point and the volumetric rows per group (core.volumetric)."""
+
+    def __init__(self, ndof, D, vol=None, ngroups=0):
+        self.ndof, self.D, self.vol, self.ngroups = ndof, D, vol, ngroups
+        self.parts = []
+        self.rows = None
+        self.weights = np.zeros(ngroups)
+
+    def add(self, b, w, groups=None, point_rows=None):
+        """b: strain operator (k npoints, ncols); w: weights; groups: group of each
+        point; point_rows: int w div u per point (npoints, ncols), else w m^T B."""
+        if self.vol is None:
+            self.parts.append(_triplets(weighted_product(b, w, self.D), self.ndof))
+            return
+        self.parts.append(_triplets(weighted_product(b, w, self.vol.D_dev), self.ndof))
+        if point_rows is None:
+            rows = volumetric.group_rows(b, w, self.vol.m, groups, self.ngroups)
+        else:
+            rows = volumetric.sum_by_group(point_rows, groups, self.ngroups)
+        self.rows = rows if self.rows is None else self.rows + rows
+        self.weights += volumetric.group_weights(w, groups, self.ngroups)
+
+    def result(self):
+        """(triplets, volumetric rows b_V (ngroups, ndof) or None, W_V)."""
+        if self.vol is None or self.rows is None:
+            return _collect(self.parts), None, self.weights
+        used = self.weights > 0
+        scale = np.where(used, self.vol.kappa / np.where(used, self.weights, 1.0), 0.0)
+        k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocsr()
+        self.parts.append(_triplets(k_vol, self.ndof))
+        return _collect(self.parts), self.rows[:, :self.ndof].tocsr(), self.weights
+
+
 def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CHUNK_BUDGET,
-                       axisymmetric=False):
+                       axisymmetric=False, vol=None, groups=None, ngroups=0):
     """COO triplets (rows, cols, vals) of K = sum_q w_q B_q^T D B_q over the Gauss
     points of `quad` (weights times 2 pi r in axisymmetry, so that K is the stiffness
-    of the whole ring), plus timings {'shape_functions', 'assembly'} in s.
+    of the whole ring), timings {'shape_functions', 'assembly'} in s, and with a
+    volumetric split `vol` (groups: background cell of each point, 0..ngroups-1) the
+    projected formulation of core.volumetric and its rows b_V (else None).
 
     Each chunk is summed as the sparse product B^T (W D) B of its global strain
     operator (scipy's compiled SpGEMM accumulates duplicates without sorting), so
     no per-point local matrix is ever stored; chunks overlap only at their edges, so
     the kept triplets are about the size of the assembled matrix."""
     ndof = 2 * len(nodes)
-    parts = []
+    acc = _Accumulator(ndof, D, vol, ngroups)
     t_shape = t_asm = 0.0
     for sl in chunks(supports.count, budget):
         sup = supports.subset(sl)
@@ -96,20 +133,26 @@ def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CH
             w = w * 2.0 * np.pi * r
         else:
             b = gauss_strain_operator(sf.grad, local_dofs(sup.index, order), ndof)
-        parts.append(_triplets(weighted_product(b, w, D), ndof))
+        acc.add(b, w, None if groups is None else groups[sl])
         t_shape += t1 - t0
         t_asm += time.perf_counter() - t1
-    return _collect(parts), {"shape_functions": t_shape, "assembly": t_asm}
+    t0 = time.perf_counter()
+    triplets, rows, weights = acc.result()
+    t_asm += time.perf_counter() - t0
+    return triplets, {"shape_functions": t_shape, "assembly": t_asm}, (rows, weights)
 
 
 def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degree, order,
-                             axisymmetric=False):
+                             axisymmetric=False, volumetric_rows=False):
     """Sparse smoothed-strain operator B~ (k nchosen, ndof + 1) of the smoothing cells
     `chosen` (sorted ids in `cells`, a core.smoothing.SmoothingCells): row k c + i
     holds strain component i of the c-th chosen cell.  In axisymmetry (k = 4) the
     in-plane components are smoothed as in 2D and the hoop strain u_r / r is taken
     at the cell centre.  `find(points)` returns supports.  Returns (B~, seconds in
-    support search and shape functions)."""
+    support search and shape functions), and with volumetric_rows the rows
+    int_{boundary} 2 pi r (u . n) dGamma (nchosen, ndof + 1) as a third item: by the
+    divergence theorem, int_cell 2 pi r div u dA exactly, also in axisymmetry where
+    the cell-centre hoop strain of B~ is only approximate."""
     ndof = 2 * len(nodes)
     k = 4 if axisymmetric else 3
     shear = k - 1
@@ -151,31 +194,47 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
         vals.append(hoop[ok])
     b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(k * len(chosen), ndof + 1)).tocsr()
-    return b, t_shape
+    if not volumetric_rows:
+        return b, t_shape
+    r_w = (2.0 * np.pi * pts[..., 0] * wts)[seg_of_inc] if axisymmetric else wts[seg_of_inc]  # (ninc, g)
+    vr = r_w[..., None] * phi
+    vrows = np.broadcast_to(local_cell[:, None, None], phi.shape)
+    vcols = np.stack([dofs[..., 0], dofs[..., 1]], axis=0)
+    vvals = np.stack([vr * nx, vr * ny], axis=0)
+    vrows = np.broadcast_to(vrows, vcols.shape)
+    ok = (vcols >= 0) & (vvals != 0.0)
+    bv = sp.coo_matrix((vvals[ok], (vrows[ok], vcols[ok])), shape=(len(chosen), ndof + 1)).tocsr()
+    return b, t_shape, bv
 
 
 def smoothed_stiffness_triplets(cells, chosen, edge_order, nodes, find, basis, degree, D, order,
-                                budget=CHUNK_BUDGET, support_size=16, axisymmetric=False):
+                                budget=CHUNK_BUDGET, support_size=16, axisymmetric=False,
+                                vol=None, groups=None, ngroups=0):
     """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen`
-    (A_c times 2 pi r_c in axisymmetry), in chunks of cells, plus timings
-    {'shape_functions', 'assembly'} in s."""
+    (A_c times 2 pi r_c in axisymmetry), in chunks of cells; returns what
+    stiffness_triplets returns (groups: background cell of each chosen cell)."""
     ndof = 2 * len(nodes)
     per_cell = 4 * edge_order * support_size**2
     step = max(1, budget // per_cell)
-    parts = []
+    acc = _Accumulator(ndof, D, vol, ngroups)
     t_shape = t_asm = 0.0
     for start in range(0, len(chosen), step):
         t0 = time.perf_counter()
         chunk = chosen[start:start + step]
-        b, ts = smoothed_strain_operator(cells, chunk, edge_order, nodes, find, basis, degree, order,
-                                         axisymmetric)
+        out = smoothed_strain_operator(cells, chunk, edge_order, nodes, find, basis, degree, order,
+                                       axisymmetric, volumetric_rows=vol is not None)
+        b, ts = out[0], out[1]
         weights = cells.areas[chunk]
         if axisymmetric:
             weights = weights * 2.0 * np.pi * cells.centres[chunk, 0]
-        parts.append(_triplets(weighted_product(b, weights, D), ndof))
+        acc.add(b, weights, None if groups is None else groups[start:start + step],
+                out[2] if vol is not None else None)
         t_shape += ts
         t_asm += time.perf_counter() - t0 - ts
-    return _collect(parts), {"shape_functions": t_shape, "assembly": t_asm}
+    t0 = time.perf_counter()
+    triplets, rows, weights = acc.result()
+    t_asm += time.perf_counter() - t0
+    return triplets, {"shape_functions": t_shape, "assembly": t_asm}, (rows, weights)
 
 
 def load_vector(nodes, quad, supports, basis, degree, traction, order, axisymmetric=False):

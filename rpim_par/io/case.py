@@ -97,6 +97,12 @@ class SolverSpec:
 
 
 @dataclass(frozen=True)
+class FormulationSpec:
+    type: str = "displacement"
+    cells: tuple = None  # projected: the grid of volumetric cells (default: the background cells)
+
+
+@dataclass(frozen=True)
 class OutputSpec:
     directory: str = None
     vtk: bool = True
@@ -120,6 +126,7 @@ class Case:
     exact: ExactSpec
     solver: SolverSpec
     output: OutputSpec
+    formulation: FormulationSpec = FormulationSpec()
 
 
 class _Reader:
@@ -235,6 +242,16 @@ def load_case(path):
         for i, t in enumerate(_array_of_tables(top, "traction"))
     )
     solver = _solver(_Reader(fname, "solver", top.get("solver", dict, {})))
+    fr = _Reader(fname, "formulation", top.get("formulation", dict, {}))
+    ftype = fr.get("type", str, "displacement", choices=("displacement", "projected"))
+    fcells = fr.get("cells", _pair(int), None) if ftype == "projected" else None
+    fr.done()
+    if fcells is not None and min(fcells) < 1:
+        fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
+    formulation = FormulationSpec(ftype, fcells or quadrature.cells)
+    if formulation.type == "projected" and model == "plane_stress":
+        fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
+                "(plane stress has no incompressibility constraint)")
     output = _output(_Reader(fname, "output", top.get("output", dict, {})), name)
     top.done()
     if not displacements:
@@ -246,7 +263,7 @@ def load_case(path):
             f"polynomial terms (needs at least {max(m + 1, 3)})"
         )
     return Case(name, fname, model, geometry, nodes, material, rpim, quadrature, sets,
-                displacements, tractions, exact, solver, output)
+                displacements, tractions, exact, solver, output, formulation)
 
 
 def _array_of_tables(top, key):

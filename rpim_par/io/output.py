@@ -94,11 +94,16 @@ def write_hdf5(path, case, results):
         st.attrs["components"] = np.array(results["stress_components"], dtype="S")
         st.attrs["order"] = "Voigt: " + ", ".join(results["stress_components"])
         fields.create_dataset("von_mises", data=f["von_mises"])
+        if "cell_pressure" in results:  # projected formulation: the pressure of each background cell
+            cg = h5.create_group("cells")
+            cg.create_dataset("centres", data=results["cell_centres"])
+            cg.create_dataset("pressure", data=results["cell_pressure"])
         res = h5.create_group("results")
         a = res.attrs
         a["case"] = case.name
         a["case_file"] = os.path.abspath(case.path)
         a["model"] = case.model
+        a["formulation"] = case.formulation.type
         a["E"] = case.material.E
         a["nu"] = case.material.nu
         for key in ("n_nodes", "n_dofs", "n_ranks", "n_quadrature_points", "nonzeros", "iterations"):

@@ -1,0 +1,96 @@
+"""Volumetric-deviatoric split and the projected ("B-bar") volumetric strain.
+
+Nearly incompressible solids lock in a displacement-only Galerkin method: the
+constraint div u ~ 0, imposed at every integration point, is far more than the
+displacement space can satisfy.  The projected formulation keeps the deviatoric
+energy at every integration point and imposes the volumetric one only once per
+background cell, on the cell average of the volumetric strain:
+
+    a(u, v) = sum_q w_q eps(v)^T D_dev eps(u) + sum_V kappa / W_V (b_V v)(b_V u),
+    b_V = sum_{q in V} w_q m^T B_q,   W_V = sum_{q in V} w_q,
+
+with D = D_dev + kappa m m^T, m the Voigt identity and kappa = E / (3 (1 - 2 nu)) the
+bulk modulus.  The cell pressure is p_V = -kappa b_V u / W_V.  With strain smoothing,
+b_V is computed as the boundary integral of (2 pi r) u . n over the cell, which is
+exactly int 2 pi r div u dA (in axisymmetry too), so an isochoric field has zero
+projected volumetric strain.  The volumetric cells ([formulation] cells, default the
+background cells) should hold a few nodes each, so that the constraints stay well
+below the number of DOFs.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+
+@dataclass(frozen=True)
+class VolumetricSplit:
+    """D = D_dev + kappa m m^T.  D_dev (k, k), m (k,), kappa (stress)."""
+
+    D_dev: np.ndarray
+    m: np.ndarray
+    kappa: float
+
+
+def split(model, E, nu, D):
+    """The split of the elasticity matrix D of a plane-strain or axisymmetric model."""
+    if model == "plane_strain":
+        m = np.array([1.0, 1.0, 0.0])
+    elif model == "axisymmetric":
+        m = np.array([1.0, 1.0, 1.0, 0.0])
+    else:
+        raise ValueError(f"the projected formulation needs plane strain or axisymmetry, not {model!r}")
+    kappa = E / (3.0 * (1.0 - 2.0 * nu))
+    return VolumetricSplit(D - kappa * np.outer(m, m), m, kappa)
+
+
+def group_rows(b, weights, m, groups, ngroups):
+    """sum_{q in V} w_q m^T B_q for each group V: sparse (ngroups, ncols), from a chunk's
+    strain operator b (k npoints, ncols), weights (npoints,) and group ids (npoints,)."""
+    npts = len(weights)
+    k = len(m)
+    mw = sp.kron(sp.diags(weights), sp.csr_matrix(m[None, :]), format="csr")  # (npts, k npts)
+    incidence = sp.csr_matrix((np.ones(npts), (groups, np.arange(npts))), shape=(ngroups, npts))
+    assert b.shape[0] == k * npts
+    return (incidence @ (mw @ b)).tocsr()
+
+
+def sum_by_group(point_rows, groups, ngroups):
+    """Rows (npoints, ncols) summed into their groups: (ngroups, ncols)."""
+    npts = point_rows.shape[0]
+    incidence = sp.csr_matrix((np.ones(npts), (groups, np.arange(npts))), shape=(ngroups, npts))
+    return (incidence @ point_rows).tocsr()
+
+
+def group_weights(weights, groups, ngroups):
+    """W_V (ngroups,)."""
+    return np.bincount(groups, weights=weights, minlength=ngroups)
+
+
+def background_cell_of(points, rectangle, cells):
+    """Index (npoints,) of the background cell (nx, ny grid, x fastest) containing each point."""
+    nx, ny = cells
+    i = np.clip(((points[:, 0] - rectangle.x0) / (rectangle.x1 - rectangle.x0) * nx).astype(np.int64), 0, nx - 1)
+    j = np.clip(((points[:, 1] - rectangle.y0) / (rectangle.y1 - rectangle.y0) * ny).astype(np.int64), 0, ny - 1)
+    return j * nx + i
+
+
+def background_cell_centres(rectangle, cells):
+    """(nx ny, 2) centres of the background cells, in background_cell_of order."""
+    nx, ny = cells
+    hx, hy = (rectangle.x1 - rectangle.x0) / nx, (rectangle.y1 - rectangle.y0) / ny
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    return np.column_stack([rectangle.x0 + (i.ravel() + 0.5) * hx, rectangle.y0 + (j.ravel() + 0.5) * hy])
+
+
+def nodal_pressure(points, centres, pressure, k=4):
+    """Pressure at points: inverse-distance average of the k nearest cell values."""
+    from scipy.spatial import cKDTree
+
+    k = min(k, len(centres))
+    dist, idx = cKDTree(centres).query(points, k=k)
+    dist = dist.reshape(len(points), k)
+    idx = idx.reshape(len(points), k)
+    w = 1.0 / np.maximum(dist, 1e-12 * max(1.0, float(dist.max(initial=0.0))))
+    return np.sum(w * pressure[idx], axis=1) / np.sum(w, axis=1)
