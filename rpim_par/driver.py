@@ -279,6 +279,10 @@ def run(case, output_dir=None, log=None):
             cell_pressure = np.concatenate([g[1] for g in gathered])
             p_nodes = volumetric.nodal_pressure(pts[owned], cell_centres, cell_pressure)
             sigma_owned = eps @ vol.D_dev.T - p_nodes[:, None] * vol.m[None, :]
+            if case.model == "plane_strain":  # sigma_zz = -p + deviatoric part -2 mu/3 (e_xx + e_yy)
+                mu = case.material.E / (2.0 * (1.0 + case.material.nu))
+                szz = -p_nodes - 2.0 * mu / 3.0 * (eps[:, 0] + eps[:, 1])
+                sigma_owned = np.column_stack([sigma_owned[:, :2], szz, sigma_owned[:, 2]])
         else:
             sigma_owned = materials.full_stress(case.model, case.material.nu, eps @ D.T)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)

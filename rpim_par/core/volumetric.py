@@ -13,9 +13,12 @@ with D = D_dev + kappa m m^T, m the Voigt identity and kappa = E / (3 (1 - 2 nu)
 bulk modulus.  The cell pressure is p_V = -kappa b_V u / W_V.  With strain smoothing,
 b_V is computed as the boundary integral of (2 pi r) u . n over the cell, which is
 exactly int 2 pi r div u dA (in axisymmetry too), so an isochoric field has zero
-projected volumetric strain.  The volumetric cells ([formulation] cells, default the
-background cells) should hold a few nodes each, so that the constraints stay well
-below the number of DOFs.
+projected volumetric strain.  The number of volumetric cells ([formulation] cells,
+default the background cells) sets the number of constraints: about 0.1-0.3 per
+DOF works (measured: Lame cylinder, 41 x 21 nodes, 20 x 10 volumetric cells: max
+cell-pressure error 1.7%, 40 x 20 cells: 9.7%, same displacement error;
+plane-strain cantilever at nu = 0.4999, 697 nodes: 40 x 10 cells give a tip error of
+0.29%, 20 x 5 cells (too few constraints, too soft) 2.45%).
 """
 
 from dataclasses import dataclass

@@ -99,7 +99,7 @@ class SolverSpec:
 @dataclass(frozen=True)
 class FormulationSpec:
     type: str = "displacement"
-    cells: tuple = None  # projected: the grid of volumetric cells (default: the background cells)
+    cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
 
 
 @dataclass(frozen=True)

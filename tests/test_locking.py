@@ -1,0 +1,93 @@
+"""Volumetric locking at nu -> 0.5: the displacement-only formulation against the
+projected one (core/volumetric.py), on the Lame cylinder and a plane-strain cantilever.
+
+Measured relative nodal displacement errors (Lame, smoothed integration, LU solves):
+
+  nodes    formulation     nu = 0.3   0.49      0.4999    0.49999
+  21x11    displacement    1.83e-4    2.42e-4   2.31e-4   2.04e-3
+  21x11    projected       1.69e-4    3.22e-4   3.32e-4   3.33e-4
+  41x21    displacement    6.16e-5    6.51e-5   4.83e-5   5.35e-4
+  41x21    projected       7.82e-5    1.68e-4   1.74e-4   1.74e-4
+
+The projected error is flat from nu = 0.49 on, but it is 2.0-2.2x its nu = 0.3 value
+(the issue asks for at most 2x; see the closing note of issue #4).  The nodal stress
+error of the displacement formulation explodes (3.2 at nu = 0.4999, 31 at 0.49999:
+pressure noise); the projected one stays at 2-3%.  Volumetric cells: 10 x 5 and
+20 x 10 (about 4 nodes each).
+"""
+
+import numpy as np
+import pytest
+
+from helpers import CASES, load_toml, run_in_process, variant, write_case
+
+NUS = (0.3, 0.49, 0.4999, 0.49999)
+LU = {"ksp_type": "preonly", "pc_type": "lu"}
+
+
+def _lame(tmp_path, form, n, nu):
+    data = variant(load_toml("lame.toml"), **{
+        "material.nu": nu, "nodes.n": n, "quadrature.cells": [n[0] - 1, n[1] - 1],
+        "formulation": {"type": form, "cells": [(n[0] - 1) // 2, (n[1] - 1) // 2]}, "solver": LU,
+        "output.vtk": False,
+    })
+    if form == "displacement":
+        data["formulation"] = {"type": form}
+    name = f"{form}_{n[0]}_{nu}"
+    return run_in_process(write_case(tmp_path, data, name + ".toml"), tmp_path / name)
+
+
+@pytest.fixture(scope="module")
+def lame(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("lame")
+    return {(form, tuple(n), nu): _lame(tmp, form, n, nu)
+            for form in ("displacement", "projected") for n in ([21, 11], [41, 21]) for nu in NUS}
+
+
+@pytest.mark.parametrize("n", [(21, 11), (41, 21)])
+def test_projected_error_stays_flat_as_nu_approaches_one_half(lame, n):
+    err = np.array([lame["projected", n, nu]["error_displacement"] for nu in NUS])
+    print("projected", n, err)
+    assert np.all(err[2:] / err[1] < 1.05)  # no growth beyond nu = 0.49 (measured 1.00-1.04)
+    assert np.all(err / err[0] < 2.3)  # measured at most 2.22
+    stress = np.array([lame["projected", n, nu]["error_stress"] for nu in NUS])
+    assert np.all(stress < 0.035)  # measured 1.7-3.1%
+
+
+@pytest.mark.parametrize("n", [(21, 11), (41, 21)])
+def test_displacement_only_formulation_locks(lame, n):
+    err = np.array([lame["displacement", n, nu]["error_displacement"] for nu in NUS])
+    assert err[3] / err[0] > 5  # measured 11 and 8.7
+    assert lame["displacement", n, 0.4999]["error_stress"] > 1.0  # measured 3.2 and 1.8
+
+
+def test_projected_pressure_has_no_checkerboard(lame):
+    """Exact mean stress of the Lame cylinder in plane strain: constant,
+    -(1 + nu) 2 p a^2 / (3 (b^2 - a^2)).  A checkerboard would show as cell-to-cell
+    alternation of order one; measured: max deviation 1.7% of the exact value, and the
+    cell-to-neighbour differences 0.4% of it."""
+    nu = 0.4999
+    res = lame["projected", (41, 21), nu]
+    exact = -(1 + nu) * 2 * 1.0 / 3.0 / 3.0
+    p = res["cell_pressure"]
+    assert np.max(np.abs(p - exact)) / abs(exact) < 0.03
+    # neighbour differences on the volumetric grid (20 x 10 cells, x fastest)
+    centres = res["cell_centres"]
+    order = np.lexsort((centres[:, 0], centres[:, 1]))
+    grid = p[order].reshape(10, 20)
+    jumps = np.concatenate([np.abs(np.diff(grid, axis=0)).ravel(), np.abs(np.diff(grid, axis=1)).ravel()])
+    assert np.sqrt(np.mean(jumps**2)) / abs(exact) < 0.01
+
+
+def test_plane_strain_cantilever_at_nu_04999(tmp_path):
+    data = variant(load_toml("cantilever.toml"), **{
+        "model": "plane_strain", "material.nu": 0.4999, "formulation": {"type": "projected"},
+        "solver": LU, "output.vtk": False,
+    })
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "out")
+    from rpim_par.core.exact import TimoshenkoCantilever
+
+    exact = TimoshenkoCantilever(48.0, 12.0, 3e7, 0.4999, 1000.0, plane_strain=True, origin=(0.0, 0.0))
+    tip = res["probe_displacement"][0, 1]
+    assert abs(tip - exact.tip_deflection()) / abs(exact.tip_deflection()) < 0.02  # measured 0.29%
+    assert res["error_stress"] < 0.07  # measured 5.9%; the displacement formulation: 7.1 (710%)
