@@ -6,6 +6,9 @@ CSV: nodes, k, nu, force_N, iterations, wall_s.
 
     .venv/bin/python postprocess/indentation_convergence.py --levels 1 2 4 9 --np 2 \
         --out postprocess/results/indentation_convergence.csv
+
+--set KEY=VALUE changes the case (dotted key, TOML value), e.g.
+    --case cases/indentation_projected.toml --set 'formulation={type="displacement"}'
 """
 
 import argparse
@@ -31,9 +34,14 @@ def main():
     ap.add_argument("--nu", type=float, nargs="+", default=[0.4999])
     ap.add_argument("--np", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(ROOT, "postprocess", "results", "indentation_convergence.csv"))
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     with open(args.case, "rb") as f:
         base = tomllib.load(f)
+    for item in args.set:
+        key, value = item.split("=", 1)
+        base = variant(base, **{key: tomllib.loads(f"v = {value}")["v"]})
+    label = os.path.basename(args.case) + "".join(f" {s}" for s in args.set)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     rows = []
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
@@ -56,11 +64,11 @@ def main():
                 with h5py.File(os.path.join(d, f"{data['name']}.h5")) as h5:
                     a = h5["results"].attrs
                     row = {"nodes": int(a["n_nodes"]), "k": k, "nu": nu, "force_N": -float(a["reaction_contact"][1]),
-                           "iterations": int(a["iterations"]), "wall_s": round(wall, 1)}
+                           "iterations": int(a["iterations"]), "wall_s": round(wall, 1), "run": label}
             rows.append(row)
             print(row, flush=True)
     with open(args.out, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["nodes", "k", "nu", "force_N", "iterations", "wall_s"])
+        w = csv.DictWriter(f, fieldnames=["nodes", "k", "nu", "force_N", "iterations", "wall_s", "run"])
         w.writeheader()
         w.writerows(rows)
     print(f"wrote {args.out}")

@@ -127,18 +127,20 @@ def prescribed_dofs(case, pts, sets, exact):
     return dofs[keep], vals[keep]
 
 
-def smoothing_cells(case, pts, tree=None):
+def smoothing_cells(case, pts, tree=None, refine_to=None):
     """The smoothing cells of the case: background cells split into sub-cells, or
-    refined until no larger than refine_to times the local nodal spacing."""
+    refined until no larger than refine_to (default: [quadrature] refine_to) times
+    the local nodal spacing."""
     qs = case.quadrature
-    if qs.refine_to is None:
+    refine_to = refine_to or qs.refine_to
+    if refine_to is None:
         return smoothing.build_cells(case.geometry, qs.cells, qs.subcells)
     tree = tree or cKDTree(pts)
     k = min(9, len(pts))
 
     def target(centres):
         d, _ = tree.query(centres, k=k)
-        return qs.refine_to * characteristic_length(d[:, -1], k)
+        return refine_to * characteristic_length(d[:, -1], k)
 
     return smoothing.build_cells(case.geometry, qs.cells, 1, target)
 
@@ -203,20 +205,22 @@ def run(case, output_dir=None, log=None):
         cells = None
         if qs.scheme == "gauss":
             quad_all = cell_quadrature(case.geometry, qs.cells, qs.order)
-            mine = _owned(part, quad_all.points, case, projected) == rank
+            group_all, group_centres = volumetric_groups(case, pts, tree, quad_all.points, None)
+            mine = _owner(part, quad_all.points, group_all, group_centres) == rank
             quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
-            where = quad.points
+            my_group_ids = group_all[mine] if projected else None
             n_quad = comm.sum_over_ranks(len(quad))
         else:
             cells = smoothing_cells(case, pts, tree)
-            my_cells = np.flatnonzero(_owned(part, cells.centres, case, projected) == rank)
-            where = cells.centres[my_cells]
+            group_all, group_centres = volumetric_groups(case, pts, tree, cells.centres, cells)
+            my_cells = np.flatnonzero(_owner(part, cells.centres, group_all, group_centres) == rank)
+            my_group_ids = group_all[my_cells] if projected else None
             n_quad = comm.sum_over_ranks(len(my_cells))
-        # projected formulation: the background cells (volumetric groups) of this rank
-        vcells = case.formulation.cells
-        bg = volumetric.background_cell_of(where, case.geometry, vcells) if projected else np.zeros(0, int)
-        my_groups, groups = np.unique(bg, return_inverse=True)
-        vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups)) if projected else {}
+        # projected formulation: the volumetric groups of this rank, numbered locally
+        vol_args = {}
+        if projected:
+            my_groups, groups = np.unique(my_group_ids, return_inverse=True)
+            vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups))
 
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         supports = find(quad.points) if qs.scheme == "gauss" else None
@@ -272,7 +276,7 @@ def run(case, output_dir=None, log=None):
         else:
             eps = elasticity.strain(sf.grad, node_sup.index, u)
         if projected:  # deviatoric stress at the nodes, pressure from the cell projection
-            centres = volumetric.background_cell_centres(case.geometry, vcells)[my_groups]
+            centres = group_centres[my_groups]
             p_cells = -vol.kappa * (vol_rows @ u_solver.ravel()) / vol_weights
             gathered = comm.allgather((centres, p_cells))
             cell_centres = np.concatenate([g[0] for g in gathered])
@@ -330,14 +334,26 @@ def run(case, output_dir=None, log=None):
     return results
 
 
-def _owned(part, points, case, projected):
+def volumetric_groups(case, pts, tree, points, cells):
+    """(group of each integration point or smoothing cell, group centres) of the projected
+    formulation, or (None, None): a uniform grid of volumetric cells, or a quadtree
+    refined to [formulation] refine_to x the local spacing that the smoothing cells refine."""
+    fs = case.formulation
+    if fs.type != "projected":
+        return None, None
+    if fs.refine_to is None:
+        return (volumetric.background_cell_of(points, case.geometry, fs.cells),
+                volumetric.background_cell_centres(case.geometry, fs.cells))
+    coarse = smoothing_cells(case, pts, tree, fs.refine_to)
+    return smoothing.containing_cell(coarse, cells), coarse.centres
+
+
+def _owner(part, points, groups, group_centres):
     """Rank integrating each point: by its own position, or (projected formulation) by
-    its background cell's centre, so that each volumetric group lives on one rank."""
-    if not projected:
+    its volumetric group's centre, so that each group lives on one rank."""
+    if groups is None:
         return part.owner_of_points(points)
-    vcells = case.formulation.cells
-    centres = volumetric.background_cell_centres(case.geometry, vcells)
-    return part.owner_of_points(centres)[volumetric.background_cell_of(points, case.geometry, vcells)]
+    return part.owner_of_points(group_centres)[groups]
 
 
 def _reactions(case, sets, order, r_dofs, r_vals):

@@ -30,7 +30,9 @@ class SmoothingCells:
     that the segment is part of the cell's boundary with that outward unit normal.
 
     centres (ncells, 2), areas (ncells,); seg_start, seg_end (nseg, 2);
-    inc_cell, inc_seg (ninc,) and inc_normal (ninc, 2), sorted by cell."""
+    inc_cell, inc_seg (ninc,) and inc_normal (ninc, 2), sorted by cell;
+    level, i, j (ncells,): the quadtree address of each cell (level 0 = the grid of
+    cells x subcells)."""
 
     centres: np.ndarray
     areas: np.ndarray
@@ -39,6 +41,9 @@ class SmoothingCells:
     inc_cell: np.ndarray
     inc_seg: np.ndarray
     inc_normal: np.ndarray
+    level: np.ndarray = None
+    i: np.ndarray = None
+    j: np.ndarray = None
 
     @property
     def ncells(self):
@@ -136,7 +141,32 @@ def build_cells(rectangle, cells, subcells=1, target=None):
     seg_end = np.column_stack([rectangle.x0 + unique[:, 2] * fx, rectangle.y0 + unique[:, 3] * fy])
     order = np.argsort(c, kind="stable")
     return SmoothingCells(centres, areas, seg_start, seg_end, c[order], inc_seg.ravel()[order],
-                          normals[d[order]])
+                          normals[d[order]], lv, ci, cj)
+
+
+def containing_cell(coarse, fine):
+    """For each cell of `fine`, the index of the `coarse` cell containing it; both are
+    quadtrees on the same level-0 grid and `fine` is nowhere coarser than `coarse`
+    (dyadic cells either nest or are disjoint)."""
+    width = int(max(coarse.i.max(), coarse.j.max(), fine.i.max(), fine.j.max())) + 2
+    top = int(max(coarse.level.max(), fine.level.max())) + 1
+    keys = (coarse.level * width + coarse.i) * width + coarse.j
+    sort = np.argsort(keys)
+    keys = keys[sort]
+    found = np.full(fine.ncells, -1, dtype=np.int64)
+    for up in range(top):
+        lv = fine.level - up
+        todo = (found < 0) & (lv >= 0)
+        if not np.any(todo):
+            break
+        k = (lv[todo] * width + (fine.i[todo] >> up)) * width + (fine.j[todo] >> up)
+        pos = np.minimum(np.searchsorted(keys, k), len(keys) - 1)
+        hit = keys[pos] == k
+        idx = np.flatnonzero(todo)
+        found[idx[hit]] = sort[pos[hit]]
+    if np.any(found < 0):
+        raise ValueError("a fine cell is not inside any coarse cell")
+    return found
 
 
 def segment_points(cells, segments, order):

@@ -100,6 +100,7 @@ class SolverSpec:
 class FormulationSpec:
     type: str = "displacement"
     cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
+    refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
 
 
 @dataclass(frozen=True)
@@ -245,10 +246,17 @@ def load_case(path):
     fr = _Reader(fname, "formulation", top.get("formulation", dict, {}))
     ftype = fr.get("type", str, "displacement", choices=("displacement", "projected"))
     fcells = fr.get("cells", _pair(int), None) if ftype == "projected" else None
+    frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
     fr.done()
+    if frefine is not None:
+        if fcells is not None:
+            fr.fail("[formulation] give either cells or refine_to, not both")
+        if quadrature.scheme != "smoothed" or quadrature.refine_to is None or frefine < quadrature.refine_to:
+            fr.fail("[formulation] refine_to needs [quadrature] scheme = \"smoothed\" with a refine_to "
+                    "no larger than it (the smoothing cells must refine the volumetric ones)")
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
-    formulation = FormulationSpec(ftype, fcells or quadrature.cells)
+    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine)
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")
