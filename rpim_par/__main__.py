@@ -82,7 +82,7 @@ def main(argv=None):
         except Exception as e:  # noqa: BLE001  (made collective just below)
             failure = e
         comm.agree(failure)
-        solver.configure_options(case.solver)
+        solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed")
         log = None if quiet else report.progress
         results = driver.run(case, output_dir=output, log=log)
         if is_root and not quiet:

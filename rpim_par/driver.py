@@ -20,7 +20,7 @@ from .core.shape import shape_functions
 from .core.support import find_supports
 from .errors import CaseError
 from .io import output
-from .parallel import bcs, comm, linalg, solver
+from .parallel import bcs, comm, linalg, mixed, solver
 
 STAGES = (
     "nodes", "partition", "support_search", "shape_functions", "local_matrices", "assembly",
@@ -180,6 +180,7 @@ def run(case, output_dir=None, log=None):
     exact = exact_solution(case, D)
     axi = case.model == "axisymmetric"
     projected = case.formulation.type == "projected"
+    is_mixed = projected and case.formulation.solve == "mixed"
     vol = volumetric.split(case.model, case.material.E, case.material.nu, D) if projected else None
 
     def stage(name):
@@ -220,7 +221,7 @@ def run(case, output_dir=None, log=None):
         vol_args = {}
         if projected:
             my_groups, groups = np.unique(my_group_ids, return_inverse=True)
-            vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups))
+            vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups), condense=not is_mixed)
 
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         supports = find(quad.points) if qs.scheme == "gauss" else None
@@ -238,7 +239,13 @@ def run(case, output_dir=None, log=None):
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
     with stage("assembly"):
         lo, hi = part.ranges[rank], part.ranges[rank + 1]
-        A = linalg.create_matrix(2 * (hi - lo), n_dofs, triplets)
+        if is_mixed:
+            layout = mixed.MixedLayout(2 * lo, 2 * (hi - lo), len(my_groups))
+            A = mixed.create(layout, mixed.mixed_triplets(layout, triplets, vol_rows, vol_weights, vol.kappa))
+            to_row = layout.u_index  # matrix row of a solver DOF
+        else:
+            A = linalg.create_matrix(2 * (hi - lo), n_dofs, triplets)
+            to_row = lambda d: d  # noqa: E731
         del triplets
         minfo = linalg.matrix_info(A)
     what = "Gauss points" if qs.scheme == "gauss" else "smoothing cells"
@@ -252,13 +259,23 @@ def run(case, output_dir=None, log=None):
         sort = np.argsort(c_owned)
         c_owned, v_owned = c_owned[sort], v_owned[sort]
         f_full = traction_loads(case, pts, find, basis, exact, order, cells)
-        b = linalg.vector_from_owned(A, f_full[2 * lo:2 * hi])
-        K_c = bcs.reaction_rows(A, c_owned)
-        bcs.apply_dirichlet(A, b, c_owned, v_owned)
+        rhs = f_full[2 * lo:2 * hi]
+        if is_mixed:
+            rhs = np.concatenate([rhs, np.zeros(layout.n_p)])
+        b = linalg.vector_from_owned(A, rhs, bsize=1 if is_mixed else 2)
+        K_c = bcs.reaction_rows(A, to_row(c_owned))
+        bcs.apply_dirichlet(A, b, to_row(c_owned), v_owned)
 
     with stage("solver_setup"):
-        near = linalg.axial_translation(A) if axi else linalg.rigid_body_modes(A, pts[owned])
-        ksp = solver.make_ksp(A, near)
+        def modes(like):
+            return linalg.axial_translation(like) if axi else linalg.rigid_body_modes(like, pts[owned])
+
+        if is_mixed:
+            is_u, is_p, near = mixed.field_splits(layout, modes)
+            ksp = solver.make_ksp(A, None, splits=[("u", is_u), ("p", is_p)])
+        else:
+            near = modes(A)
+            ksp = solver.make_ksp(A, near)
         solver.setup(ksp)
     with stage("solve"):
         x = A.createVecRight()
@@ -267,7 +284,11 @@ def run(case, output_dir=None, log=None):
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
 
     with stage("stress_recovery"):
-        u_solver = linalg.gather_to_all(x).reshape(-1, 2)
+        if is_mixed:
+            u_local, q_local = mixed.split_solution(layout, x)
+            u_solver = np.concatenate(comm.allgather(u_local)).reshape(-1, 2)
+        else:
+            u_solver = linalg.gather_to_all(x).reshape(-1, 2)
         u = u_solver[order]  # case node order
         node_sup = find(pts[owned])
         sf = shape_functions(pts[owned], pts, node_sup, basis, rp.polynomial)
@@ -277,7 +298,10 @@ def run(case, output_dir=None, log=None):
             eps = elasticity.strain(sf.grad, node_sup.index, u)
         if projected:  # deviatoric stress at the nodes, pressure from the cell projection
             centres = group_centres[my_groups]
-            p_cells = -vol.kappa * (vol_rows @ u_solver.ravel()) / vol_weights
+            if is_mixed:
+                p_cells = -q_local
+            else:
+                p_cells = -vol.kappa * (vol_rows @ u_solver.ravel()) / vol_weights
             gathered = comm.allgather((centres, p_cells))
             cell_centres = np.concatenate([g[0] for g in gathered])
             cell_pressure = np.concatenate([g[1] for g in gathered])

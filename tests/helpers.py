@@ -102,5 +102,5 @@ def run_in_process(case_path, output_dir):
 
     init()
     case = load_case(case_path)
-    solver.configure_options(case.solver)
+    solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed")
     return driver.run(case, output_dir=str(output_dir))

@@ -91,3 +91,27 @@ def test_plane_strain_cantilever_at_nu_04999(tmp_path):
     tip = res["probe_displacement"][0, 1]
     assert abs(tip - exact.tip_deflection()) / abs(exact.tip_deflection()) < 0.02  # measured 0.29%
     assert res["error_stress"] < 0.07  # measured 5.9%; the displacement formulation: 7.1 (710%)
+
+
+@pytest.mark.mpi
+def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path):
+    """The same discrete solution as the condensed form, solved as a saddle-point
+    system with PCFIELDSPLIT on 2 ranks.  Measured FGMRES iterations (21 x 11 nodes,
+    rtol 1e-12): mixed 84, 110, 120, 101 at nu = 0.3, 0.49, 0.4999, 0.49999; the
+    condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
+    from helpers import read_results, run_cli
+
+    its, errs = [], []
+    for nu in NUS:
+        data = variant(load_toml("lame.toml"), **{
+            "material.nu": nu, "formulation": {"type": "projected", "solve": "mixed", "cells": [10, 5]},
+            "output.vtk": False, "output.directory": str(tmp_path / f"m{nu}"),
+        })
+        proc = run_cli(write_case(tmp_path, data, f"m{nu}.toml"), 2, ["--quiet"])
+        assert proc.returncode == 0, proc.stderr
+        _, attrs = read_results(tmp_path / f"m{nu}" / "lame.h5")
+        its.append(int(attrs["iterations"]))
+        errs.append(float(attrs["error_displacement"]))
+    print("mixed iterations", its, "errors", errs)
+    assert max(its) < 1.6 * its[0]  # measured 1.43
+    assert max(errs) < 2.2 * errs[0]  # the same discretisation as the condensed form

@@ -75,8 +75,8 @@ class _Accumulator:
     """Sums chunk contributions B^T (W D) B into triplets; with a volumetric split,
     the deviatoric part per point and the volumetric rows per group (core.volumetric)."""
 
-    def __init__(self, ndof, D, vol=None, ngroups=0):
-        self.ndof, self.D, self.vol, self.ngroups = ndof, D, vol, ngroups
+    def __init__(self, ndof, D, vol=None, ngroups=0, condense=True):
+        self.ndof, self.D, self.vol, self.ngroups, self.condense = ndof, D, vol, ngroups, condense
         self.parts = []
         self.rows = None
         self.weights = np.zeros(ngroups)
@@ -99,15 +99,16 @@ class _Accumulator:
         """(triplets, volumetric rows b_V (ngroups, ndof) or None, W_V)."""
         if self.vol is None or self.rows is None:
             return _collect(self.parts), None, self.weights
-        used = self.weights > 0
-        scale = np.where(used, self.vol.kappa / np.where(used, self.weights, 1.0), 0.0)
-        k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocsr()
-        self.parts.append(_triplets(k_vol, self.ndof))
+        if self.condense:  # add b^T kappa W^-1 b; else the caller builds the mixed system
+            used = self.weights > 0
+            scale = np.where(used, self.vol.kappa / np.where(used, self.weights, 1.0), 0.0)
+            k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocsr()
+            self.parts.append(_triplets(k_vol, self.ndof))
         return _collect(self.parts), self.rows[:, :self.ndof].tocsr(), self.weights
 
 
 def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CHUNK_BUDGET,
-                       axisymmetric=False, vol=None, groups=None, ngroups=0):
+                       axisymmetric=False, vol=None, groups=None, ngroups=0, condense=True):
     """COO triplets (rows, cols, vals) of K = sum_q w_q B_q^T D B_q over the Gauss
     points of `quad` (weights times 2 pi r in axisymmetry, so that K is the stiffness
     of the whole ring), timings {'shape_functions', 'assembly'} in s, and with a
@@ -119,7 +120,7 @@ def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CH
     no per-point local matrix is ever stored; chunks overlap only at their edges, so
     the kept triplets are about the size of the assembled matrix."""
     ndof = 2 * len(nodes)
-    acc = _Accumulator(ndof, D, vol, ngroups)
+    acc = _Accumulator(ndof, D, vol, ngroups, condense)
     t_shape = t_asm = 0.0
     for sl in chunks(supports.count, budget):
         sup = supports.subset(sl)
@@ -209,14 +210,14 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
 
 def smoothed_stiffness_triplets(cells, chosen, edge_order, nodes, find, basis, degree, D, order,
                                 budget=CHUNK_BUDGET, support_size=16, axisymmetric=False,
-                                vol=None, groups=None, ngroups=0):
+                                vol=None, groups=None, ngroups=0, condense=True):
     """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen`
     (A_c times 2 pi r_c in axisymmetry), in chunks of cells; returns what
     stiffness_triplets returns (groups: background cell of each chosen cell)."""
     ndof = 2 * len(nodes)
     per_cell = 4 * edge_order * support_size**2
     step = max(1, budget // per_cell)
-    acc = _Accumulator(ndof, D, vol, ngroups)
+    acc = _Accumulator(ndof, D, vol, ngroups, condense)
     t_shape = t_asm = 0.0
     for start in range(0, len(chosen), step):
         t0 = time.perf_counter()

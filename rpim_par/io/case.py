@@ -101,6 +101,7 @@ class FormulationSpec:
     type: str = "displacement"
     cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
     refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
+    solve: str = "condensed"  # projected: "condensed" (SPD, u only) or "mixed" (u and cell pressures)
 
 
 @dataclass(frozen=True)
@@ -247,6 +248,7 @@ def load_case(path):
     ftype = fr.get("type", str, "displacement", choices=("displacement", "projected"))
     fcells = fr.get("cells", _pair(int), None) if ftype == "projected" else None
     frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
+    fsolve = fr.get("solve", str, "condensed", choices=("condensed", "mixed")) if ftype == "projected" else "condensed"
     fr.done()
     if frefine is not None:
         if fcells is not None:
@@ -256,7 +258,7 @@ def load_case(path):
                     "no larger than it (the smoothing cells must refine the volumetric ones)")
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
-    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine)
+    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve)
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")

@@ -33,10 +33,10 @@ def matrix_info(A):
     return {"nonzeros": int(info["nz_used"]), "mallocs": int(info["mallocs"])}
 
 
-def vector_from_owned(A, owned_values):
+def vector_from_owned(A, owned_values, bsize=2):
     """Distributed vector (layout of A's columns) holding this rank's `owned_values`."""
     v = A.createVecRight()
-    v.setBlockSize(2)
+    v.setBlockSize(bsize)
     v.getArray()[:] = owned_values
     return v
 
@@ -59,9 +59,10 @@ def gather_rows_to_zero(local):
 
 
 def rigid_body_modes(A, owned_coordinates):
-    """Near-nullspace of 2D elasticity (two translations, one rotation) for GAMG."""
+    """Near-nullspace of 2D elasticity (two translations, one rotation) for GAMG;
+    A is the matrix, or a Vec with the displacement layout."""
     PETSc = init()
-    coords = A.createVecRight()
+    coords = A.duplicate() if isinstance(A, PETSc.Vec) else A.createVecRight()
     coords.setBlockSize(2)
     coords.getArray()[:] = np.asarray(owned_coordinates, dtype=float).ravel()
     space = PETSc.NullSpace().createRigidBody(coords)
@@ -73,7 +74,7 @@ def axial_translation(A):
     """Near-nullspace of axisymmetric elasticity: the rigid translation along z
     (u_z = 1 normalised; rotations and radial motions are not rigid on a ring)."""
     PETSc = init()
-    v = A.createVecRight()
+    v = A.duplicate() if isinstance(A, PETSc.Vec) else A.createVecRight()
     v.setBlockSize(2)
     arr = v.getArray()
     arr[:] = 0.0

@@ -18,9 +18,10 @@ GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 0}
 _from_case = set()  # option names this module wrote (a later case may replace them)
 
 
-def configure_options(spec):
+def configure_options(spec, mixed=False):
     """Write the case file's solver settings into the PETSc options database,
-    without overriding anything given on the command line."""
+    without overriding anything given on the command line.  For the mixed system
+    (parallel/mixed.py) the fieldsplit defaults replace ksp_type and pc_type."""
     PETSc = init()
     opts = PETSc.Options()
     for name, value in opts.getAll().items():  # -ksp_monitor acts like -rpim_ksp_monitor
@@ -34,7 +35,11 @@ def configure_options(spec):
         "ksp_atol": spec.atol,
         "ksp_max_it": spec.max_it,
     }
-    if spec.pc_type == "gamg":
+    if mixed:
+        from .mixed import MIXED_DEFAULTS
+
+        case_opts.update(MIXED_DEFAULTS)
+    elif spec.pc_type == "gamg":
         case_opts.update(GAMG_DEFAULTS)
     case_opts.update(spec.petsc_options)
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
@@ -57,13 +62,17 @@ def reason_name(reason):
     return str(reason)
 
 
-def make_ksp(A, near_nullspace):
+def make_ksp(A, near_nullspace, splits=None):
+    """KSP on A (prefix rpim_); `splits` = [(name, IS), ...] defines fieldsplit fields."""
     PETSc = init()
     if near_nullspace is not None:
         A.setNearNullSpace(near_nullspace)
     ksp = PETSc.KSP().create(comm=COMM)
     ksp.setOptionsPrefix(PREFIX)
     ksp.setOperators(A)
+    if splits:
+        ksp.getPC().setType(PETSc.PC.Type.FIELDSPLIT)
+        ksp.getPC().setFieldSplitIS(*splits)
     ksp.setFromOptions()
     return ksp
 

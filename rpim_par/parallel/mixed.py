@@ -1,0 +1,102 @@
+"""The mixed (displacement-pressure) system of the projected formulation:
+
+    [ K_dev   b^T     ] [u]   [f]
+    [ b      -W/kappa ] [q] = [0],     q = kappa b u / W = -pressure per volumetric cell,
+
+which eliminates to K_dev + b^T kappa W^-1 b (the condensed form), but whose
+blocks stay well scaled as nu -> 0.5, so that PCFIELDSPLIT (Schur complement,
+GAMG on the displacement block) keeps iteration counts bounded.
+
+Numbering: rank r owns the monolithic rows [start_r, start_r + n_u + n_p): first
+its displacement DOFs (the solver DOFs 2 lo .. 2 hi of the single-field numbering),
+then the pressures of its volumetric cells.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+
+from .comm import COMM
+from .petsc import init
+
+MIXED_DEFAULTS = {
+    "ksp_type": "fgmres",
+    "ksp_gmres_restart": 200,
+    "pc_type": "fieldsplit",
+    "pc_fieldsplit_type": "schur",
+    "pc_fieldsplit_schur_fact_type": "full",
+    "pc_fieldsplit_schur_precondition": "selfp",
+    "fieldsplit_u_ksp_type": "preonly",
+    "fieldsplit_u_pc_type": "gamg",
+    "fieldsplit_u_pc_gamg_threshold": 0.05,
+    "fieldsplit_u_pc_gamg_aggressive_coarsening": 0,
+    "fieldsplit_p_ksp_type": "preonly",
+    "fieldsplit_p_pc_type": "jacobi",
+}
+
+
+class MixedLayout:
+    """Monolithic numbering of displacement DOFs and cell pressures (collective)."""
+
+    def __init__(self, u_lo, n_u, n_p):
+        self.n_u, self.n_p = n_u, n_p
+        sizes = np.array(COMM.allgather(n_u + n_p))
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self.start = int(self.offsets[COMM.rank])
+        self.n_total = int(self.offsets[-1])
+        self.u_starts = np.array(COMM.allgather(u_lo))
+
+    def u_index(self, dofs):
+        """Monolithic index of single-field solver DOFs (any rank's)."""
+        r = np.searchsorted(self.u_starts, dofs, side="right") - 1
+        return self.offsets[r] + dofs - self.u_starts[r]
+
+    def p_index(self, local_groups):
+        return self.start + self.n_u + np.asarray(local_groups)
+
+
+def mixed_triplets(layout, dev_triplets, rows_b, weights, kappa):
+    """COO triplets of the mixed matrix from K_dev's triplets (single-field numbering),
+    the rank's volumetric rows b (n_p, ndof) and cell weights W (n_p,)."""
+    r, c, v = dev_triplets
+    b = rows_b.tocoo()
+    pr = layout.p_index(b.row)
+    uc = layout.u_index(b.col.astype(np.int64))
+    diag = layout.p_index(np.arange(layout.n_p))
+    rows = np.concatenate([layout.u_index(r), pr, uc, diag])
+    cols = np.concatenate([layout.u_index(c), uc, pr, diag])
+    vals = np.concatenate([v, b.data, b.data, -weights / kappa])
+    return rows.astype(np.int64), cols.astype(np.int64), vals
+
+
+def create(layout, triplets):
+    """The mixed MPIAIJ matrix (block size 1), exactly preallocated through COO."""
+    PETSc = init()
+    rows, cols, vals = triplets
+    n = layout.n_u + layout.n_p
+    A = PETSc.Mat().create(comm=COMM)
+    A.setSizes(((n, layout.n_total), (n, layout.n_total)))
+    A.setType(PETSc.Mat.Type.AIJ)
+    A.setOptionsPrefix("rpim_")
+    A.setPreallocationCOO(rows.astype(PETSc.IntType), cols.astype(PETSc.IntType))
+    A.setValuesCOO(vals.astype(PETSc.ScalarType), addv=PETSc.InsertMode.INSERT_VALUES)
+    A.assemble()
+    return A
+
+
+def field_splits(layout, near_nullspace_from):
+    """Index sets ('u', 'p') of the rank's rows; `near_nullspace_from(vec)` fills a
+    displacement-layout Vec factory into the near-nullspace that GAMG uses on 'u'."""
+    PETSc = init()
+    is_u = PETSc.IS().createStride(layout.n_u, first=layout.start, step=1, comm=COMM)
+    is_p = PETSc.IS().createStride(layout.n_p, first=layout.start + layout.n_u, step=1, comm=COMM)
+    template = PETSc.Vec().createMPI((layout.n_u, PETSc.DECIDE), bsize=2, comm=COMM)
+    space = near_nullspace_from(template)
+    is_u.compose("nearnullspace", space)
+    template.destroy()
+    return is_u, is_p, space
+
+
+def split_solution(layout, x):
+    """(this rank's displacement DOFs, this rank's q = -pressure values) of a mixed solution."""
+    arr = x.getArray()
+    return arr[:layout.n_u].copy(), arr[layout.n_u:].copy()
