@@ -221,7 +221,9 @@ def run(case, output_dir=None, log=None):
         vol_args = {}
         if projected:
             my_groups, groups = np.unique(my_group_ids, return_inverse=True)
-            vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups), condense=not is_mixed)
+            mu = case.material.E / (2.0 * (1.0 + case.material.nu))
+            k1, k2 = mixed.bulk_split(vol.kappa, mu) if is_mixed else (vol.kappa, 0.0)
+            vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups), condense=k1)
 
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         supports = find(quad.points) if qs.scheme == "gauss" else None
@@ -241,7 +243,7 @@ def run(case, output_dir=None, log=None):
         lo, hi = part.ranges[rank], part.ranges[rank + 1]
         if is_mixed:
             layout = mixed.MixedLayout(2 * lo, 2 * (hi - lo), len(my_groups))
-            A = mixed.create(layout, mixed.mixed_triplets(layout, triplets, vol_rows, vol_weights, vol.kappa))
+            A = mixed.create(layout, mixed.mixed_triplets(layout, triplets, vol_rows, vol_weights, k2))
             to_row = layout.u_index  # matrix row of a solver DOF
         else:
             A = linalg.create_matrix(2 * (hi - lo), n_dofs, triplets)
@@ -272,7 +274,8 @@ def run(case, output_dir=None, log=None):
 
         if is_mixed:
             is_u, is_p, near = mixed.field_splits(layout, modes)
-            ksp = solver.make_ksp(A, None, splits=[("u", is_u), ("p", is_p)])
+            schur = mixed.schur_preconditioner(layout, vol_weights, (k1, k2), mu)
+            ksp = solver.make_ksp(A, None, splits=[("u", is_u), ("p", is_p)], schur=schur)
         else:
             near = modes(A)
             ksp = solver.make_ksp(A, near)
@@ -299,7 +302,7 @@ def run(case, output_dir=None, log=None):
         if projected:  # deviatoric stress at the nodes, pressure from the cell projection
             centres = group_centres[my_groups]
             if is_mixed:
-                p_cells = -q_local
+                p_cells = -(vol.kappa / k2) * q_local
             else:
                 p_cells = -vol.kappa * (vol_rows @ u_solver.ravel()) / vol_weights
             gathered = comm.allgather((centres, p_cells))
@@ -353,7 +356,7 @@ def run(case, output_dir=None, log=None):
 
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
-    for obj in (A, K_c, b, x, ksp, near):
+    for obj in (A, K_c, b, x, ksp, near) + ((schur, is_u, is_p) if is_mixed else ()):
         obj.destroy()
     return results
 

@@ -75,8 +75,10 @@ class _Accumulator:
     """Sums chunk contributions B^T (W D) B into triplets; with a volumetric split,
     the deviatoric part per point and the volumetric rows per group (core.volumetric)."""
 
-    def __init__(self, ndof, D, vol=None, ngroups=0, condense=True):
-        self.ndof, self.D, self.vol, self.ngroups, self.condense = ndof, D, vol, ngroups, condense
+    def __init__(self, ndof, D, vol=None, ngroups=0, condense=None):
+        self.ndof, self.D, self.vol, self.ngroups = ndof, D, vol, ngroups
+        # bulk modulus whose volumetric energy is condensed into the matrix (default: all)
+        self.condense = (vol.kappa if vol is not None else 0.0) if condense is None else condense
         self.parts = []
         self.rows = None
         self.weights = np.zeros(ngroups)
@@ -99,16 +101,16 @@ class _Accumulator:
         """(triplets, volumetric rows b_V (ngroups, ndof) or None, W_V)."""
         if self.vol is None or self.rows is None:
             return _collect(self.parts), None, self.weights
-        if self.condense:  # add b^T kappa W^-1 b; else the caller builds the mixed system
+        if self.condense > 0:  # add b^T kappa_c W^-1 b; the rest goes into the mixed system
             used = self.weights > 0
-            scale = np.where(used, self.vol.kappa / np.where(used, self.weights, 1.0), 0.0)
+            scale = np.where(used, self.condense / np.where(used, self.weights, 1.0), 0.0)
             k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocsr()
             self.parts.append(_triplets(k_vol, self.ndof))
         return _collect(self.parts), self.rows[:, :self.ndof].tocsr(), self.weights
 
 
 def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CHUNK_BUDGET,
-                       axisymmetric=False, vol=None, groups=None, ngroups=0, condense=True):
+                       axisymmetric=False, vol=None, groups=None, ngroups=0, condense=None):
     """COO triplets (rows, cols, vals) of K = sum_q w_q B_q^T D B_q over the Gauss
     points of `quad` (weights times 2 pi r in axisymmetry, so that K is the stiffness
     of the whole ring), timings {'shape_functions', 'assembly'} in s, and with a
@@ -210,7 +212,7 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
 
 def smoothed_stiffness_triplets(cells, chosen, edge_order, nodes, find, basis, degree, D, order,
                                 budget=CHUNK_BUDGET, support_size=16, axisymmetric=False,
-                                vol=None, groups=None, ngroups=0, condense=True):
+                                vol=None, groups=None, ngroups=0, condense=None):
     """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen`
     (A_c times 2 pi r_c in axisymmetry), in chunks of cells; returns what
     stiffness_triplets returns (groups: background cell of each chosen cell)."""

@@ -1,11 +1,15 @@
-"""The mixed (displacement-pressure) system of the projected formulation:
+"""The mixed (displacement-pressure) system of the projected formulation.  The bulk
+modulus is split, kappa = kappa_1 + kappa_2 with kappa_1 = min(kappa / 2, 2 mu):
 
-    [ K_dev   b^T     ] [u]   [f]
-    [ b      -W/kappa ] [q] = [0],     q = kappa b u / W = -pressure per volumetric cell,
+    [ K_dev + kappa_1 b^T W^-1 b   b^T       ] [u]   [f]
+    [ b                           -W/kappa_2 ] [q] = [0],   q = kappa_2 b u / W,
 
-which eliminates to K_dev + b^T kappa W^-1 b (the condensed form), but whose
-blocks stay well scaled as nu -> 0.5, so that PCFIELDSPLIT (Schur complement,
-GAMG on the displacement block) keeps iteration counts bounded.
+which eliminates to K_dev + kappa b^T W^-1 b (the condensed form) with the
+pressure p = -(kappa / kappa_2) q.  The displacement block is ordinary compressible
+elasticity (nu about 0.3), on which GAMG works, whatever nu; the stiff part
+moves into the pressure block (an augmented-Lagrangian split), so that PCFIELDSPLIT
+(Schur complement, GAMG on the displacements) keeps iteration counts bounded as
+nu -> 0.5.
 
 Numbering: rank r owns the monolithic rows [start_r, start_r + n_u + n_p): first
 its displacement DOFs (the solver DOFs 2 lo .. 2 hi of the single-field numbering),
@@ -24,8 +28,9 @@ MIXED_DEFAULTS = {
     "pc_type": "fieldsplit",
     "pc_fieldsplit_type": "schur",
     "pc_fieldsplit_schur_fact_type": "full",
-    "pc_fieldsplit_schur_precondition": "selfp",
-    "fieldsplit_u_ksp_type": "preonly",
+    "fieldsplit_u_ksp_type": "gmres",  # inner solves to 1e-3 (FGMRES outside): measured
+    "fieldsplit_u_ksp_rtol": 1e-3,     # 9-12 outer iterations on Lame for nu 0.3..0.49999,
+                                       # preonly GAMG: 72-221
     "fieldsplit_u_pc_type": "gamg",
     "fieldsplit_u_pc_gamg_threshold": 0.05,
     "fieldsplit_u_pc_gamg_aggressive_coarsening": 0,
@@ -54,9 +59,16 @@ class MixedLayout:
         return self.start + self.n_u + np.asarray(local_groups)
 
 
+def bulk_split(kappa, mu):
+    """(kappa_1, kappa_2): the part condensed into the displacement block, the rest."""
+    k1 = min(0.5 * kappa, 2.0 * mu)
+    return k1, kappa - k1
+
+
 def mixed_triplets(layout, dev_triplets, rows_b, weights, kappa):
-    """COO triplets of the mixed matrix from K_dev's triplets (single-field numbering),
-    the rank's volumetric rows b (n_p, ndof) and cell weights W (n_p,)."""
+    """COO triplets of the mixed matrix from the displacement block's triplets
+    (single-field numbering), the rank's volumetric rows b (n_p, ndof), cell weights
+    W (n_p,) and kappa = kappa_2, the bulk modulus left to the pressure block."""
     r, c, v = dev_triplets
     b = rows_b.tocoo()
     pr = layout.p_index(b.row)
@@ -94,6 +106,19 @@ def field_splits(layout, near_nullspace_from):
     is_u.compose("nearnullspace", space)
     template.destroy()
     return is_u, is_p, space
+
+
+def schur_preconditioner(layout, weights, kappa, mu):
+    """Diagonal approximation of the pressure Schur complement,
+    S = -W/kappa_2 - b A_uu^-1 b^T ~ -(1/kappa_2 + 1/(kappa_1 + mu)) W (a scaled pressure
+    mass matrix); `kappa` = (kappa_1, kappa_2)."""
+    PETSc = init()
+    S = PETSc.Mat().createAIJ(((layout.n_p, PETSc.DECIDE), (layout.n_p, PETSc.DECIDE)), nnz=(1, 0), comm=COMM)
+    start, _ = S.getOwnershipRange()
+    for i, w in enumerate(weights):
+        S.setValue(start + i, start + i, -(1.0 / kappa[1] + 1.0 / (kappa[0] + mu)) * w)
+    S.assemble()
+    return S
 
 
 def split_solution(layout, x):

@@ -62,8 +62,9 @@ def reason_name(reason):
     return str(reason)
 
 
-def make_ksp(A, near_nullspace, splits=None):
-    """KSP on A (prefix rpim_); `splits` = [(name, IS), ...] defines fieldsplit fields."""
+def make_ksp(A, near_nullspace, splits=None, schur=None):
+    """KSP on A (prefix rpim_); `splits` = [(name, IS), ...] defines fieldsplit fields and
+    `schur` the matrix used to precondition their Schur complement ('user')."""
     PETSc = init()
     if near_nullspace is not None:
         A.setNearNullSpace(near_nullspace)
@@ -71,9 +72,13 @@ def make_ksp(A, near_nullspace, splits=None):
     ksp.setOptionsPrefix(PREFIX)
     ksp.setOperators(A)
     if splits:
-        ksp.getPC().setType(PETSc.PC.Type.FIELDSPLIT)
-        ksp.getPC().setFieldSplitIS(*splits)
+        pc = ksp.getPC()
+        pc.setType(PETSc.PC.Type.FIELDSPLIT)
+        pc.setFieldSplitIS(*splits)
     ksp.setFromOptions()
+    # after setFromOptions (which would reset it), unless the command line chose another
+    if schur is not None and not PETSc.Options().hasName(PREFIX + "pc_fieldsplit_schur_precondition"):
+        ksp.getPC().setFieldSplitSchurPreType(PETSc.PC.FieldSplitSchurPreType.USER, schur)
     return ksp
 
 
