@@ -57,8 +57,12 @@ $(STAMPS)/package: $(STAMPS)/petsc pyproject.toml
 	@$(PIP) install -q -e '.[test]'
 	@touch $@
 
+# the paper's model as the paper solved it, then the locking-free variant (issue #4)
 run: setup
 	@$(VENV)/bin/mpiexec -n $(NP) $(PY) -m rpim_par $(CASE)
+	@if [ "$(CASE)" = "cases/indentation.toml" ]; then \
+	    echo; echo "=== locking-free run of the same model: cases/indentation_projected.toml"; \
+	    $(VENV)/bin/mpiexec -n $(NP) $(PY) -m rpim_par cases/indentation_projected.toml; fi
 
 test: setup
 	@$(PY) -m pytest -q tests

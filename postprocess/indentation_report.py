@@ -1,13 +1,17 @@
 """Report of an indentation run: outline and field PNGs and a Markdown table.
 
     .venv/bin/python postprocess/indentation_report.py output/indentation/indentation.h5 \
-        [--convergence postprocess/results/indentation_convergence.csv] [--out DIR]
+        [--compare output/indentation_projected/indentation_projected.h5] \
+        [--convergence A.csv B.csv ...] [--out DIR]
 
 Writes to DIR (default: <run dir>/report):
-  outline.png  undeformed and deformed outline of the full section (mirrored about the axis)
-  field.png    von Mises stress on the deformed full section
-  report.md    punch force next to the paper's simulated 2.45 N, the measured 2.71 N and
-               Sneddon's half-space value, plus the node-convergence table if given
+  outline.png      undeformed and deformed outline of the full section (mirrored about the
+                   axis), of each run
+  field.png        von Mises stress and mean stress on the deformed full section, one
+                   column per run (side by side with --compare)
+  convergence.png  punch force against the node count, one line per CSV series, with
+                   Sneddon, the paper's 2.45 N and the measured 2.71 N
+  report.md        punch force next to those references, and the convergence tables
 """
 
 import argparse
@@ -46,100 +50,136 @@ def outline(coords):
 
 def read_run(path):
     with h5py.File(path, "r") as f:
+        stress = np.array(f["fields/stress"])
         run = {
             "coords": np.array(f["nodes/coordinates"]),
             "u": np.array(f["fields/displacement"]),
             "von_mises": np.array(f["fields/von_mises"]),
+            "mean_stress": stress[:, :3].mean(axis=1),  # (rr + zz + tt) / 3
             "attrs": dict(f["results"].attrs),
         }
+    a = run["attrs"]
+    run["label"] = f"{a['case']} ({a.get('formulation', 'displacement')}, {int(a['n_nodes'])} nodes)"
     return run
 
 
-def plot_outline(run, path):
-    c, u = run["coords"], run["u"]
-    ids = outline(c)
+def plot_outline(runs, path):
     fig, ax = plt.subplots(figsize=(6, 6))
-    for sign in (1.0, -1.0):
-        m = np.array([sign, 1.0])
-        ax.plot(*(c[ids] * m).T, color="0.6", lw=1, label="undeformed" if sign > 0 else None)
-        ax.plot(*((c[ids] + u[ids]) * m).T, color="C0", lw=1.5, label="deformed" if sign > 0 else None)
+    for k, run in enumerate(runs):
+        c, u = run["coords"], run["u"]
+        ids = outline(c)
+        for sign in (1.0, -1.0):
+            m = np.array([sign, 1.0])
+            if k == 0:
+                ax.plot(*(c[ids] * m).T, color="0.6", lw=1, label="undeformed" if sign > 0 else None)
+            ax.plot(*((c[ids] + u[ids]) * m).T, color=f"C{k}", lw=1.5, ls="-" if k == 0 else "--",
+                    label=run["label"] if sign > 0 else None)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("z (mm)")
     ax.set_title("Outline of the section (mirrored about the axis)")
-    ax.legend(loc="lower center")
+    ax.legend(loc="lower center", fontsize=8)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
-def plot_field(run, path):
-    c, u, vm = run["coords"], run["u"], run["von_mises"] * 1e3  # MPa -> kPa
-    tri = mtri.Triangulation(c[:, 0], c[:, 1]).triangles
-    d = c + u
-    fig, ax = plt.subplots(figsize=(6.5, 6))
-    levels = np.linspace(0.0, np.percentile(vm, 99), 30)
-    for sign in (1.0, -1.0):
-        t = mtri.Triangulation(sign * d[:, 0], d[:, 1], tri)
-        cs = ax.tricontourf(t, vm, levels=levels, cmap="viridis", extend="max")
-    fig.colorbar(cs, ax=ax, label="von Mises stress (kPa), clipped at the 99th percentile")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("z (mm)")
-    ax.set_title("Deformed section, von Mises stress")
+def plot_field(runs, path):
+    """One column per run: von Mises (top) and mean stress (bottom), in kPa."""
+    fig, axes = plt.subplots(2, len(runs), figsize=(6.5 * len(runs), 11), squeeze=False)
+    vm_top = max(np.percentile(r["von_mises"], 99) for r in runs) * 1e3
+    for k, run in enumerate(runs):
+        ms_lo, ms_hi = np.percentile(run["mean_stress"] * 1e3, [1, 99])  # own range per run
+        c, u = run["coords"], run["u"]
+        tri = mtri.Triangulation(c[:, 0], c[:, 1]).triangles
+        d = c + u
+        for row, (values, levels, cmap, label) in enumerate((
+                (run["von_mises"] * 1e3, np.linspace(0.0, vm_top, 30), "viridis", "von Mises stress (kPa)"),
+                (run["mean_stress"] * 1e3, np.linspace(ms_lo, ms_hi, 30), "coolwarm", "mean stress (kPa)"))):
+            ax = axes[row, k]
+            for sign in (1.0, -1.0):
+                t = mtri.Triangulation(sign * d[:, 0], d[:, 1], tri)
+                cs = ax.tricontourf(t, values, levels=levels, cmap=cmap, extend="both")
+            fig.colorbar(cs, ax=ax, label=label + ", 1-99% range")
+            ax.set_aspect("equal")
+            ax.set_title(run["label"], fontsize=9)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_convergence(series, path, snd):
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for k, (label, rows) in enumerate(series.items()):
+        for nu in sorted({float(r["nu"]) for r in rows}):
+            sel = [r for r in rows if float(r["nu"]) == nu]
+            n = [int(r["nodes"]) for r in sel]
+            f = [float(r["force_N"]) for r in sel]
+            ax.semilogx(n, f, "o-", color=f"C{k}", alpha=1.0 if nu > 0.45 else 0.5, label=f"{label}, nu = {nu:g}")
+    for value, text, style in ((snd, "Sneddon, half-space", ":"), (PAPER_SIMULATED_N, "paper, RPIM", "--"),
+                               (MEASURED_N, "paper, measured", "-.")):
+        ax.axhline(value, color="k", ls=style, lw=0.8)
+        ax.text(ax.get_xlim()[0], value, f" {text} {value:.3g} N", va="bottom", fontsize=8)
+    ax.set_xlabel("nodes")
+    ax.set_ylabel("punch force (N)")
+    ax.legend(fontsize=7, loc="center right")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
-def table(run, convergence_rows, a=5.0, delta=10.0):
-    attrs = run["attrs"]
-    force = -float(attrs["reaction_contact"][1])
+def table(runs, series, a=5.0, delta=10.0):
+    attrs = runs[0]["attrs"]
     E = float(attrs["E"]) if "E" in attrs else 6.96e-3
     nu = float(attrs["nu"]) if "nu" in attrs else 0.4999
     snd = sneddon_force(a, E, delta, nu)
-    lines = [
-        f"# Indentation report: {attrs['case']}",
-        "",
-        f"{int(attrs['n_nodes'])} nodes, {int(attrs['n_ranks'])} rank(s), "
-        f"solver {attrs['ksp_type']} + {attrs['pc_type']}, {int(attrs['iterations'])} iterations.",
-        "",
-        "| quantity | force (N) | this run / it |",
-        "| --- | ---: | ---: |",
-        f"| this run (punch force) | {force:.4f} | 1 |",
-        f"| paper, simulated (RPIM) | {PAPER_SIMULATED_N:.2f} | {force / PAPER_SIMULATED_N:.3f} |",
-        f"| paper, measured | {MEASURED_N:.2f} | {force / MEASURED_N:.3f} |",
-        f"| Sneddon, half-space, nu = {nu:g} | {snd:.4f} | {force / snd:.3f} |",
-        "",
-    ]
-    if convergence_rows:
-        lines += ["## Node convergence of the punch force", "",
+    lines = [f"# Indentation report: {', '.join(r['label'] for r in runs)}", ""]
+    lines += ["| quantity | force (N) |" + "".join(f" {r['label']} / it |" for r in runs),
+              "| --- | ---: |" + " ---: |" * len(runs)]
+    forces = [-float(r["attrs"]["reaction_contact"][1]) for r in runs]
+    for r, f in zip(runs, forces):
+        a_ = r["attrs"]
+        lines.append(f"| {r['label']}: punch force ({a_['ksp_type']} + {a_['pc_type']}, "
+                     f"{int(a_['iterations'])} iterations) | {f:.4f} |" + " |" * len(runs))
+    for value, text in ((PAPER_SIMULATED_N, "paper, simulated (RPIM)"), (MEASURED_N, "paper, measured"),
+                        (snd, f"Sneddon, half-space, nu = {nu:g}")):
+        lines.append(f"| {text} | {value:.4f} |" + "".join(f" {f / value:.3f} |" for f in forces))
+    lines.append("")
+    for label, rows in series.items():
+        lines += [f"## Node convergence of the punch force: {label}", "",
                   "| nodes | nu | force (N) | Sneddon (N) | iterations | wall (s) |",
                   "| ---: | ---: | ---: | ---: | ---: | ---: |"]
-        for row in convergence_rows:
+        for row in rows:
             n_nu = float(row["nu"])
             lines.append(f"| {row['nodes']} | {n_nu:g} | {float(row['force_N']):.4f} | "
                          f"{sneddon_force(a, E, delta, n_nu):.4f} | {row['iterations']} | {row['wall_s']} |")
         lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines), snd
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("run", help="HDF5 result file of an indentation run")
-    ap.add_argument("--convergence", help="CSV from postprocess/indentation_convergence.py")
+    ap.add_argument("--compare", nargs="*", default=[], help="more runs to show side by side")
+    ap.add_argument("--convergence", nargs="*", default=[], help="CSVs from postprocess/indentation_convergence.py")
     ap.add_argument("--out", help="output directory (default: <run dir>/report)")
     args = ap.parse_args(argv)
-    run = read_run(args.run)
+    runs = [read_run(p) for p in [args.run] + args.compare]
     out = args.out or os.path.join(os.path.dirname(os.path.abspath(args.run)), "report")
     os.makedirs(out, exist_ok=True)
-    rows = []
-    if args.convergence:
-        with open(args.convergence) as f:
+    series = {}
+    for path in args.convergence:
+        with open(path) as f:
             rows = list(csv.DictReader(f))
-    plot_outline(run, os.path.join(out, "outline.png"))
-    plot_field(run, os.path.join(out, "field.png"))
+        label = rows[0].get("run") or os.path.basename(path) if rows else os.path.basename(path)
+        series[label] = rows
+    text, snd = table(runs, series)
+    names = ["outline.png", "field.png", "report.md"]
+    plot_outline(runs, os.path.join(out, "outline.png"))
+    plot_field(runs, os.path.join(out, "field.png"))
+    if series:
+        plot_convergence(series, os.path.join(out, "convergence.png"), snd)
+        names.append("convergence.png")
     with open(os.path.join(out, "report.md"), "w") as f:
-        f.write(table(run, rows))
-    for name in ("outline.png", "field.png", "report.md"):
+        f.write(text)
+    for name in names:
         print(f"wrote {os.path.join(out, name)}")
 
 

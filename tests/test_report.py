@@ -21,8 +21,8 @@ def test_report_writes_pngs_and_table(tmp_path):
                           str(tmp_path / "indentation.h5"), "--convergence", str(csv), "--out", str(out)],
                          capture_output=True, text=True, timeout=120)
     assert rep.returncode == 0, rep.stderr
-    for name in ("outline.png", "field.png"):
+    for name in ("outline.png", "field.png", "convergence.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     text = (out / "report.md").read_text()
-    assert "| paper, measured | 2.71 |" in text and "Sneddon" in text and "| 693 | 0.4999 |" in text
+    assert "| paper, measured | 2.7100 |" in text and "Sneddon" in text and "| 693 | 0.4999 |" in text
