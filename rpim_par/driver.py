@@ -181,7 +181,8 @@ def run(case, output_dir=None, log=None):
     axi = case.model == "axisymmetric"
     projected = case.formulation.type == "projected"
     is_mixed = projected and case.formulation.solve == "mixed"
-    vol = volumetric.split(case.model, case.material.E, case.material.nu, D) if projected else None
+    vol = (volumetric.split(case.model, case.material.E, case.material.nu, D, case.formulation.point_bulk)
+           if projected else None)
 
     def stage(name):
         return comm.Stage(name, timings)
@@ -222,7 +223,7 @@ def run(case, output_dir=None, log=None):
         if projected:
             my_groups, groups = np.unique(my_group_ids, return_inverse=True)
             mu = case.material.E / (2.0 * (1.0 + case.material.nu))
-            k1, k2 = mixed.bulk_split(vol.kappa, mu) if is_mixed else (vol.kappa, 0.0)
+            k1, k2 = mixed.bulk_split(vol.kappa_cells, mu) if is_mixed else (vol.kappa_cells, 0.0)
             vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups), condense=k1)
 
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
@@ -274,7 +275,8 @@ def run(case, output_dir=None, log=None):
 
         if is_mixed:
             is_u, is_p, near = mixed.field_splits(layout, modes)
-            schur = mixed.schur_preconditioner(layout, vol_weights, (k1, k2), mu)
+            k_points = vol.kappa - vol.kappa_cells  # also stiffens the displacement block
+            schur = mixed.schur_preconditioner(layout, vol_weights, (k1 + k_points, k2), mu)
             ksp = solver.make_ksp(A, None, splits=[("u", is_u), ("p", is_p)], schur=schur)
         else:
             near = modes(A)
@@ -301,7 +303,7 @@ def run(case, output_dir=None, log=None):
             eps = elasticity.strain(sf.grad, node_sup.index, u)
         if projected:  # deviatoric stress at the nodes, pressure from the cell projection
             centres = group_centres[my_groups]
-            if is_mixed:
+            if is_mixed:  # q = k2 theta_cell
                 p_cells = -(vol.kappa / k2) * q_local
             else:
                 p_cells = -vol.kappa * (vol_rows @ u_solver.ravel()) / vol_weights

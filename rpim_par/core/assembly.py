@@ -77,8 +77,8 @@ class _Accumulator:
 
     def __init__(self, ndof, D, vol=None, ngroups=0, condense=None):
         self.ndof, self.D, self.vol, self.ngroups = ndof, D, vol, ngroups
-        # bulk modulus whose volumetric energy is condensed into the matrix (default: all)
-        self.condense = (vol.kappa if vol is not None else 0.0) if condense is None else condense
+        # cell bulk modulus whose volumetric energy is condensed into the matrix (default: all)
+        self.condense = (vol.kappa_cells if vol is not None else 0.0) if condense is None else condense
         self.parts = []
         self.rows = None
         self.weights = np.zeros(ngroups)
@@ -89,7 +89,7 @@ class _Accumulator:
         if self.vol is None:
             self.parts.append(_triplets(weighted_product(b, w, self.D), self.ndof))
             return
-        self.parts.append(_triplets(weighted_product(b, w, self.vol.D_dev), self.ndof))
+        self.parts.append(_triplets(weighted_product(b, w, self.vol.D_points), self.ndof))
         if point_rows is None:
             rows = volumetric.group_rows(b, w, self.vol.m, groups, self.ngroups)
         else:

@@ -6,11 +6,12 @@ displacement space can satisfy.  The projected formulation keeps the deviatoric
 energy at every integration point and imposes the volumetric one only once per
 background cell, on the cell average of the volumetric strain:
 
-    a(u, v) = sum_q w_q eps(v)^T D_dev eps(u) + sum_V kappa / W_V (b_V v)(b_V u),
+    a(u, v) = sum_q w_q eps(v)^T D_dev eps(u) + sum_V kappa / W_V (b_V v)(b_V u)
     b_V = sum_{q in V} w_q m^T B_q,   W_V = sum_{q in V} w_q,
 
 with D = D_dev + kappa m m^T, m the Voigt identity and kappa = E / (3 (1 - 2 nu)) the
-bulk modulus.  The cell pressure is p_V = -kappa b_V u / W_V.  With strain smoothing,
+bulk modulus (a bounded part of kappa stays at the points, see split()).  The cell
+pressure is p_V = -kappa b_V u / W_V.  With strain smoothing,
 b_V is computed as the boundary integral of (2 pi r) u . n over the cell, which is
 exactly int 2 pi r div u dA (in axisymmetry too), so an isochoric field has zero
 projected volumetric strain.  The number of volumetric cells ([formulation] cells,
@@ -29,15 +30,29 @@ import scipy.sparse as sp
 
 @dataclass(frozen=True)
 class VolumetricSplit:
-    """D = D_dev + kappa m m^T.  D_dev (k, k), m (k,), kappa (stress)."""
+    """D = D_dev + kappa m m^T, kappa = kappa_points + kappa_cells.  D_dev (k, k), m (k,),
+    moduli in stress units.  The stiffness uses D_points = D_dev + kappa_points m m^T at
+    every integration point and kappa_cells on the cell-averaged volumetric strain."""
 
     D_dev: np.ndarray
     m: np.ndarray
     kappa: float
+    kappa_cells: float
+
+    @property
+    def D_points(self):
+        return self.D_dev + (self.kappa - self.kappa_cells) * np.outer(self.m, self.m)
 
 
-def split(model, E, nu, D):
-    """The split of the elasticity matrix D of a plane-strain or axisymmetric model."""
+def split(model, E, nu, D, point_bulk=4.0):
+    """The split of the elasticity matrix D of a plane-strain or axisymmetric model.
+
+    kappa_points = min(kappa / 2, point_bulk * mu) stays at every integration point: it
+    penalises volumetric oscillations inside a volumetric cell, which the cell
+    average alone leaves free, and stays bounded as nu -> 0.5, so it cannot lock.
+    Measured on the Lame cylinder (21 x 11 .. 81 x 41 nodes): the displacement error at
+    nu = 0.49999 over the one at nu = 0.3 is 1.97-2.22 with point_bulk = 0, 1.64-1.93
+    with 2, 1.54-1.69 with 4."""
     if model == "plane_strain":
         m = np.array([1.0, 1.0, 0.0])
     elif model == "axisymmetric":
@@ -45,7 +60,9 @@ def split(model, E, nu, D):
     else:
         raise ValueError(f"the projected formulation needs plane strain or axisymmetry, not {model!r}")
     kappa = E / (3.0 * (1.0 - 2.0 * nu))
-    return VolumetricSplit(D - kappa * np.outer(m, m), m, kappa)
+    mu = E / (2.0 * (1.0 + nu))
+    k_cells = kappa - min(0.5 * kappa, point_bulk * mu)
+    return VolumetricSplit(D - kappa * np.outer(m, m), m, kappa, k_cells)
 
 
 def group_rows(b, weights, m, groups, ngroups):

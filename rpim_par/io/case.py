@@ -102,6 +102,7 @@ class FormulationSpec:
     cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
     refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
     solve: str = "condensed"  # projected: "condensed" (SPD, u only) or "mixed" (u and cell pressures)
+    point_bulk: float = 4.0  # projected: bulk modulus kept at the points, in shear moduli
 
 
 @dataclass(frozen=True)
@@ -249,7 +250,10 @@ def load_case(path):
     fcells = fr.get("cells", _pair(int), None) if ftype == "projected" else None
     frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
     fsolve = fr.get("solve", str, "condensed", choices=("condensed", "mixed")) if ftype == "projected" else "condensed"
+    fpoint = fr.get("point_bulk", float, 4.0) if ftype == "projected" else 4.0
     fr.done()
+    if fpoint < 0:
+        fr.fail(f"[formulation] point_bulk must be >= 0 (got {fpoint})")
     if frefine is not None:
         if fcells is not None:
             fr.fail("[formulation] give either cells or refine_to, not both")
@@ -258,7 +262,7 @@ def load_case(path):
                     "no larger than it (the smoothing cells must refine the volumetric ones)")
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
-    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve)
+    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve, fpoint)
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")
