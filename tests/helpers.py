@@ -87,6 +87,18 @@ def run_cli(case_path, nranks=1, args=(), timeout=240):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
 
 
+def cli_runs(case_path, tmp_path_factory, prefix, ranks=(1, 2)):
+    """{nranks: (output dir, CompletedProcess)} of one case run through the CLI on each
+    rank count (each run must succeed)."""
+    out = {}
+    for n in ranks:
+        d = tmp_path_factory.mktemp(f"{prefix}{n}")
+        proc = run_cli(case_path, n, ["--output", str(d)])
+        assert proc.returncode == 0, proc.stderr
+        out[n] = (d, proc)
+    return out
+
+
 def read_results(h5path):
     """(displacement (N, 2), attrs dict) of a result file."""
     with h5py.File(h5path, "r") as f:

@@ -6,20 +6,14 @@ import os
 import numpy as np
 import pytest
 
-from helpers import CASES, read_results, run_cli
+from helpers import CASES, cli_runs, read_results
 
 pytestmark = pytest.mark.mpi
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    out = {}
-    for n in (1, 2):
-        d = tmp_path_factory.mktemp(f"ind{n}")
-        proc = run_cli(f"{CASES}/indentation.toml", n, ["--output", str(d)])
-        assert proc.returncode == 0, proc.stderr
-        out[n] = d
-    return out
+    return {n: d for n, (d, _) in cli_runs(f"{CASES}/indentation.toml", tmp_path_factory, "ind").items()}
 
 
 def test_punch_force_is_the_same_on_one_and_two_ranks(runs):

@@ -6,20 +6,14 @@ import os
 import numpy as np
 import pytest
 
-from helpers import CASES, read_results, run_cli
+from helpers import CASES, cli_runs, read_results, run_cli
 
 pytestmark = pytest.mark.mpi
 
 
 @pytest.fixture(scope="module")
 def cantilever_runs(tmp_path_factory):
-    out = {}
-    for n in (1, 2):
-        d = tmp_path_factory.mktemp(f"np{n}")
-        proc = run_cli(f"{CASES}/cantilever.toml", n, ["--output", str(d)])
-        assert proc.returncode == 0, proc.stderr
-        out[n] = (d, proc)
-    return out
+    return cli_runs(f"{CASES}/cantilever.toml", tmp_path_factory, "np")
 
 
 def test_one_and_two_ranks_give_the_same_displacements(cantilever_runs):
