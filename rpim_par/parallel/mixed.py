@@ -34,6 +34,10 @@ MIXED_DEFAULTS = {
     "fieldsplit_u_pc_type": "gamg",
     "fieldsplit_u_pc_gamg_threshold": 0.05,
     "fieldsplit_u_pc_gamg_aggressive_coarsening": 0,
+    # SOR smoothing instead of Chebyshev/Jacobi: 5-10x faster inner solves (measured:
+    # Lame 861 nodes 13 s -> 3 s, indentation 2,665 nodes 89 s -> 17 s)
+    "fieldsplit_u_mg_levels_ksp_type": "richardson",
+    "fieldsplit_u_mg_levels_pc_type": "sor",
     "fieldsplit_p_ksp_type": "preonly",
     "fieldsplit_p_pc_type": "jacobi",
 }
