@@ -116,3 +116,18 @@ def run_in_process(case_path, output_dir):
     case = load_case(case_path)
     solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed")
     return driver.run(case, output_dir=str(output_dir))
+
+
+def refinement_study(tmp_path, base, grids, length, prefix="r"):
+    """Run `base` (a case dict) on each node grid (nx, ny), background cells one per node
+    spacing; returns (h, displacement errors, fitted rate) with h = length / (nx - 1)."""
+    import numpy as np
+
+    h, err = [], []
+    for k, (nx, ny) in enumerate(grids):
+        data = variant(base, **{"nodes.n": [nx, ny], "quadrature.cells": [nx - 1, ny - 1], "output.vtk": False})
+        res = run_in_process(write_case(tmp_path, data, f"{prefix}{k}.toml"), tmp_path / f"{prefix}o{k}")
+        h.append(length / (nx - 1))
+        err.append(res["error_displacement"])
+    rate = np.polyfit(np.log(h), np.log(err), 1)[0]
+    return h, err, rate

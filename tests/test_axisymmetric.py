@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from helpers import CASES, load_toml, run_in_process, variant, write_case
+from helpers import CASES, load_toml, refinement_study, run_in_process
 
 
 def test_lame_cylinder_displacement_and_end_force(tmp_path):
@@ -19,14 +19,8 @@ def test_lame_cylinder_displacement_and_end_force(tmp_path):
 
 
 def test_lame_convergence_rate(tmp_path):
-    base = load_toml("lame.toml")
-    h, err = [], []
-    for k, (nx, ny) in enumerate([(11, 6), (21, 11), (41, 21), (81, 41)]):
-        data = variant(base, **{"nodes.n": [nx, ny], "quadrature.cells": [nx - 1, ny - 1], "output.vtk": False})
-        res = run_in_process(write_case(tmp_path, data, f"l{k}.toml"), tmp_path / f"o{k}")
-        h.append(1.0 / (nx - 1))
-        err.append(res["error_displacement"])
-    rate = np.polyfit(np.log(h), np.log(err), 1)[0]
+    grids = [(11, 6), (21, 11), (41, 21), (81, 41)]
+    h, err, rate = refinement_study(tmp_path, load_toml("lame.toml"), grids, 1.0)
     print("lame: h", h, "error", err, "rate", rate)
     assert np.all(np.diff(err) < 0)
     # measured 1.86 (8.8e-4, 1.8e-4, 6.2e-5, 1.7e-5); Gauss integration: 0.86

@@ -3,7 +3,7 @@ reactions, and the convergence rate of the displacement error under refinement."
 
 import numpy as np
 
-from helpers import CASES, load_toml, run_in_process, variant, write_case
+from helpers import CASES, load_toml, refinement_study, run_in_process
 
 EXACT_TIP = -8.900e-3  # DESIGN.md: -P/(6EI) [(4 + 5 nu) D^2 L / 4 + 2 L^3]
 
@@ -22,16 +22,8 @@ def test_cantilever_tip_deflection_and_reactions(tmp_path):
 
 
 def test_cantilever_convergence_rate(tmp_path):
-    base = load_toml("cantilever.toml")
-    h, err = [], []
-    for k, (nx, ny) in enumerate([(17, 5), (33, 9), (65, 17), (129, 33)]):
-        data = variant(base, **{
-            "nodes.n": [nx, ny], "quadrature.cells": [nx - 1, ny - 1], "output.vtk": False,
-        })
-        res = run_in_process(write_case(tmp_path, data, f"c{k}.toml"), tmp_path / f"o{k}")
-        h.append(48.0 / (nx - 1))
-        err.append(res["error_displacement"])
-    rate = np.polyfit(np.log(h), np.log(err), 1)[0]
+    grids = [(17, 5), (33, 9), (65, 17), (129, 33)]
+    h, err, rate = refinement_study(tmp_path, load_toml("cantilever.toml"), grids, 48.0)
     print("cantilever: h", h, "error", err, "rate", rate)
     assert np.all(np.diff(err) < 0)
     # measured 2.13 (errors 3.1e-2, 6.2e-3, 1.6e-3, 3.5e-4); Gauss integration instead

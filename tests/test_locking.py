@@ -20,7 +20,7 @@ Volumetric cells: 10 x 5 and 20 x 10 (about 4 nodes each).
 import numpy as np
 import pytest
 
-from helpers import CASES, load_toml, run_in_process, variant, write_case
+from helpers import load_toml, run_in_process, variant, write_case
 
 NUS = (0.3, 0.49, 0.4999, 0.49999)
 LU = {"ksp_type": "preonly", "pc_type": "lu"}

@@ -19,7 +19,7 @@ Two things keep RPIM from passing the patch test, and the table separates them:
 import numpy as np
 import pytest
 
-from helpers import run_in_process, variant, write_case
+from helpers import refinement_study, run_in_process, variant, write_case
 
 PATCH = {
     "name": "patch",
@@ -69,13 +69,7 @@ def test_patch_with_displacements_on_all_boundary_nodes(tmp_path, scheme, bound)
 
 
 def test_boundary_imposition_error_falls_with_the_nodal_spacing(tmp_path):
-    h, err = [], []
-    for k, n in enumerate(([13, 7], [25, 13], [49, 25])):
-        data = variant(PATCH, **{"nodes.n": n, "quadrature.cells": [n[0] - 1, n[1] - 1]})
-        res = run_in_process(write_case(tmp_path, data, f"p{k}.toml"), tmp_path / f"o{k}")
-        h.append(2.0 / (n[0] - 1))
-        err.append(res["error_displacement"])
-    rate = np.polyfit(np.log(h), np.log(err), 1)[0]
+    h, err, rate = refinement_study(tmp_path, PATCH, [(13, 7), (25, 13), (49, 25)], 2.0)
     print("patch, displacements on the boundary nodes: h", h, "error", err, "rate", rate)
     assert rate > 0.9
 
@@ -97,10 +91,8 @@ def test_patch_test_holds_across_adaptive_smoothing_levels(tmp_path):
 
 def test_cells_of_several_sizes_meet_in_the_adaptive_patch():
     from rpim_par.core.geometry import Rectangle
-    from rpim_par.core.nodes import graded
     from rpim_par.core.smoothing import build_cells
 
-    pts = graded(Rectangle(0, 2, 0, 1), (17, 9), (4.0, 4.0), ("right", "top"), 0.3, 5)
     spacing = lambda c: 0.5 * np.interp(c[:, 0], [0, 2], [0.2, 0.05])
     cells = build_cells(Rectangle(0, 2, 0, 1), (2, 1), 1, spacing)
     assert len(np.unique(np.round(cells.areas, 12))) >= 3

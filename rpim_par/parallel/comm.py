@@ -6,7 +6,6 @@ makes failures collective: if any rank raises, every rank raises the same error
 when it leaves the stage, so no rank is left waiting in a later collective call.
 """
 
-import time
 import traceback
 
 from mpi4py import MPI

@@ -17,7 +17,6 @@ then the pressures of its volumetric cells.
 """
 
 import numpy as np
-import scipy.sparse as sp
 
 from .comm import COMM
 from .petsc import init
