@@ -11,6 +11,7 @@ from scipy.spatial import cKDTree
 from .core import assembly, elasticity, materials, nodes as node_gen
 from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
+from .core.ordering import hilbert_keys
 from .core.partition import make_partition
 from .core.quadrature import cell_quadrature, side_quadrature
 from .core import smoothing, volumetric
@@ -208,14 +209,16 @@ def run(case, output_dir=None, log=None):
         if qs.scheme == "gauss":
             quad_all = cell_quadrature(case.geometry, qs.cells, qs.order)
             group_all, group_centres = volumetric_groups(case, pts, tree, quad_all.points, None)
-            mine = _owner(part, quad_all.points, group_all, group_centres) == rank
+            mine = _in_curve_order(part, quad_all.points,
+                                   np.flatnonzero(_owner(part, quad_all.points, group_all, group_centres) == rank))
             quad = type(quad_all)(quad_all.points[mine], quad_all.weights[mine])
             my_group_ids = group_all[mine] if projected else None
             n_quad = comm.sum_over_ranks(len(quad))
         else:
             cells = smoothing_cells(case, pts, tree)
             group_all, group_centres = volumetric_groups(case, pts, tree, cells.centres, cells)
-            my_cells = np.flatnonzero(_owner(part, cells.centres, group_all, group_centres) == rank)
+            my_cells = _in_curve_order(part, cells.centres,
+                                       np.flatnonzero(_owner(part, cells.centres, group_all, group_centres) == rank))
             my_group_ids = group_all[my_cells] if projected else None
             n_quad = comm.sum_over_ranks(len(my_cells))
         # projected formulation: the volumetric groups of this rank, numbered locally
@@ -229,27 +232,29 @@ def run(case, output_dir=None, log=None):
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         supports = find(quad.points) if qs.scheme == "gauss" else None
 
+    lo, hi = part.ranges[rank], part.ranges[rank + 1]
     with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
         if qs.scheme == "gauss":
-            triplets, kernel_times, (vol_rows, vol_weights) = assembly.stiffness_triplets(
-                pts, quad, supports, basis, rp.polynomial, D, order, axisymmetric=axi, **vol_args)
-        else:
-            triplets, kernel_times, (vol_rows, vol_weights) = assembly.smoothed_stiffness_triplets(
-                cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order,
+            owned_rows, kernel_times, (vol_rows, vol_weights) = assembly.stiffness_rows(
+                pts, quad, supports, basis, rp.polynomial, D, order, (2 * lo, 2 * hi),
                 axisymmetric=axi, **vol_args)
+        else:
+            owned_rows, kernel_times, (vol_rows, vol_weights) = assembly.smoothed_stiffness_rows(
+                cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, (2 * lo, 2 * hi),
+                axisymmetric=axi, **vol_args)
+    n_evaluations = comm.sum_over_ranks(kernel_times["evaluations"])
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
     with stage("assembly"):
-        lo, hi = part.ranges[rank], part.ranges[rank + 1]
         if is_mixed:
             layout = mixed.MixedLayout(2 * lo, 2 * (hi - lo), len(my_groups))
-            A = mixed.create(layout, mixed.mixed_triplets(layout, triplets, vol_rows, vol_weights, k2))
+            A = mixed.create(layout, mixed.mixed_triplets(layout, owned_rows.triplets(), vol_rows, vol_weights, k2))
             to_row = layout.u_index  # matrix row of a solver DOF
         else:
-            A = linalg.create_matrix(2 * (hi - lo), n_dofs, triplets)
+            A = linalg.create_matrix_from_rows(owned_rows, n_dofs, 2 * part.ranges)
             to_row = lambda d: d  # noqa: E731
-        del triplets
+        del owned_rows
         minfo = linalg.matrix_info(A)
     what = "Gauss points" if qs.scheme == "gauss" else "smoothing cells"
     say(f"{what}: {n_quad}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
@@ -271,7 +276,7 @@ def run(case, output_dir=None, log=None):
 
     with stage("solver_setup"):
         def modes(like):
-            return linalg.axial_translation(like) if axi else linalg.rigid_body_modes(like, pts[owned])
+            return linalg.rigid_body_modes(like, pts[owned], axial_only=axi and is_mixed)
 
         if is_mixed:
             is_u, is_p, near = mixed.field_splits(layout, modes)
@@ -330,7 +335,8 @@ def run(case, output_dir=None, log=None):
 
     results = {
         "case": case.name, "n_nodes": n_nodes, "n_dofs": n_dofs, "n_ranks": nranks,
-        "n_quadrature_points": int(n_quad), "integration": qs.scheme,
+        "n_quadrature_points": int(n_quad), "n_evaluation_points": int(n_evaluations),
+        "integration": qs.scheme,
         "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "timings": timings,
@@ -375,6 +381,13 @@ def volumetric_groups(case, pts, tree, points, cells):
                 volumetric.background_cell_centres(case.geometry, fs.cells))
     coarse = smoothing_cells(case, pts, tree, fs.refine_to)
     return smoothing.containing_cell(coarse, cells), coarse.centres
+
+
+def _in_curve_order(part, points, ids):
+    """`ids` sorted along the partition's Hilbert curve by their `points`, so that
+    consecutive chunks of them are compact in space."""
+    keys = hilbert_keys(points[ids], part.lower, part.upper)
+    return ids[np.argsort(keys, kind="stable")]
 
 
 def _owner(part, points, groups, group_centres):

@@ -12,6 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import elasticity, smoothing, volumetric
+from .rowsum import OwnedRows, compressed_product
 from .shape import shape_functions
 
 # Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
@@ -40,18 +41,6 @@ def local_dofs(index, order):
     return dofs.reshape(index.shape[0], -1)
 
 
-def _triplets(k, ndof):
-    """COO arrays of the (ndof + 1)^2 product k without the dummy row/column."""
-    k = k[:ndof, :ndof].tocoo()
-    return k.row.astype(np.int64), k.col.astype(np.int64), k.data
-
-
-def weighted_product(b, weights, D):
-    """B^T (W (x) D) B for a sparse strain operator B (3 npoints, ncols) and weights (npoints,)."""
-    wd = sp.kron(sp.diags(weights), sp.csr_matrix(D), format="csr")
-    return (b.T.tocsr() @ (wd @ b)).tocsr()
-
-
 def gauss_strain_operator(grad, dofs, ndof, phi=None, r=None):
     """Sparse B (k npoints, ndof + 1) from shape functions (k = 3 plane, 4 with r:
     axisymmetric); padded support entries go to the dummy column `ndof`, dropped
@@ -64,32 +53,27 @@ def gauss_strain_operator(grad, dofs, ndof, phi=None, r=None):
     return sp.csr_matrix((b.ravel(), cols, indptr), shape=(k * npts, ndof + 1))
 
 
-def _collect(parts):
-    if not parts:
-        empty = np.zeros(0, dtype=np.int64)
-        return empty, empty, np.zeros(0)
-    return tuple(np.concatenate(x) for x in zip(*parts))
-
-
 class _Accumulator:
-    """Sums chunk contributions B^T (W D) B into triplets; with a volumetric split,
-    the deviatoric part per point and the volumetric rows per group (core.volumetric)."""
+    """Sums chunk contributions B^T (W D) B into the rows this rank owns
+    (core.rowsum.OwnedRows); with a volumetric split, the deviatoric part per point
+    and the volumetric rows per group (core.volumetric)."""
 
-    def __init__(self, ndof, D, vol=None, ngroups=0, condense=None):
+    def __init__(self, ndof, D, rows, vol=None, ngroups=0, condense=None):
         self.ndof, self.D, self.vol, self.ngroups = ndof, D, vol, ngroups
+        self.owned = OwnedRows(rows[0], rows[1], ndof)
         # cell bulk modulus whose volumetric energy is condensed into the matrix (default: all)
         self.condense = (vol.kappa_cells if vol is not None else 0.0) if condense is None else condense
-        self.parts = []
         self.rows = None
         self.weights = np.zeros(ngroups)
+        self.evaluations = 0  # shape-function evaluation points
 
     def add(self, b, w, groups=None, point_rows=None):
         """b: strain operator (k npoints, ncols); w: weights; groups: group of each
         point; point_rows: int w div u per point (npoints, ncols), else w m^T B."""
+        D = self.D if self.vol is None else self.vol.D_points
+        self.owned.add(*compressed_product(b, w, D, self.ndof))
         if self.vol is None:
-            self.parts.append(_triplets(weighted_product(b, w, self.D), self.ndof))
             return
-        self.parts.append(_triplets(weighted_product(b, w, self.vol.D_points), self.ndof))
         if point_rows is None:
             rows = volumetric.group_rows(b, w, self.vol.m, groups, self.ngroups)
         else:
@@ -98,31 +82,34 @@ class _Accumulator:
         self.weights += volumetric.group_weights(w, groups, self.ngroups)
 
     def result(self):
-        """(triplets, volumetric rows b_V (ngroups, ndof) or None, W_V)."""
+        """(OwnedRows, volumetric rows b_V (ngroups, ndof) or None, W_V)."""
         if self.vol is None or self.rows is None:
-            return _collect(self.parts), None, self.weights
+            return self.owned, None, self.weights
         if self.condense > 0:  # add b^T kappa_c W^-1 b; the rest goes into the mixed system
             used = self.weights > 0
             scale = np.where(used, self.condense / np.where(used, self.weights, 1.0), 0.0)
-            k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocsr()
-            self.parts.append(_triplets(k_vol, self.ndof))
-        return _collect(self.parts), self.rows[:, :self.ndof].tocsr(), self.weights
+            k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocoo()
+            real = (k_vol.row < self.ndof) & (k_vol.col < self.ndof)
+            self.owned.add(k_vol.row[real].astype(np.int64), k_vol.col[real].astype(np.int64), k_vol.data[real])
+        return self.owned, self.rows[:, :self.ndof].tocsr(), self.weights
 
 
-def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CHUNK_BUDGET,
-                       axisymmetric=False, vol=None, groups=None, ngroups=0, condense=None):
-    """COO triplets (rows, cols, vals) of K = sum_q w_q B_q^T D B_q over the Gauss
-    points of `quad` (weights times 2 pi r in axisymmetry, so that K is the stiffness
-    of the whole ring), timings {'shape_functions', 'assembly'} in s, and with a
-    volumetric split `vol` (groups: background cell of each point, 0..ngroups-1) the
-    projected formulation of core.volumetric and its rows b_V (else None).
+def stiffness_rows(nodes, quad, supports, basis, degree, D, order, rows, budget=CHUNK_BUDGET,
+                   axisymmetric=False, vol=None, groups=None, ngroups=0, condense=None):
+    """K = sum_q w_q B_q^T D B_q over the Gauss points of `quad` (weights times 2 pi r
+    in axisymmetry, so that K is the stiffness of the whole ring), summed into the
+    DOF rows [rows[0], rows[1]) of this rank.  Returns (core.rowsum.OwnedRows,
+    stats {'shape_functions', 'assembly': seconds, 'evaluations': points}, and with
+    a volumetric split `vol` (groups: volumetric cell of each point, 0..ngroups-1)
+    the rows b_V and weights of the projected formulation (core.volumetric), else
+    (None, zeros)).
 
-    Each chunk is summed as the sparse product B^T (W D) B of its global strain
-    operator (scipy's compiled SpGEMM accumulates duplicates without sorting), so
-    no per-point local matrix is ever stored; chunks overlap only at their edges, so
-    the kept triplets are about the size of the assembled matrix."""
+    Each chunk is summed as the sparse product B^T (W D) B on its own columns
+    (core.rowsum.compressed_product), so no per-point local matrix is ever stored;
+    with the points in Hilbert order the chunks are compact and overlap only at
+    their edges, so the kept triplets are about the size of the assembled rows."""
     ndof = 2 * len(nodes)
-    acc = _Accumulator(ndof, D, vol, ngroups, condense)
+    acc = _Accumulator(ndof, D, rows, vol, ngroups, condense)
     t_shape = t_asm = 0.0
     for sl in chunks(supports.count, budget):
         sup = supports.subset(sl)
@@ -140,9 +127,10 @@ def stiffness_triplets(nodes, quad, supports, basis, degree, D, order, budget=CH
         t_shape += t1 - t0
         t_asm += time.perf_counter() - t1
     t0 = time.perf_counter()
-    triplets, rows, weights = acc.result()
+    owned, vol_rows, weights = acc.result()
     t_asm += time.perf_counter() - t0
-    return triplets, {"shape_functions": t_shape, "assembly": t_asm}, (rows, weights)
+    stats = {"shape_functions": t_shape, "assembly": t_asm, "evaluations": len(quad)}
+    return owned, stats, (vol_rows, weights)
 
 
 def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degree, order,
@@ -155,7 +143,8 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
     support search and shape functions), and with volumetric_rows the rows
     int_{boundary} 2 pi r (u . n) dGamma (nchosen, ndof + 1) as a third item: by the
     divergence theorem, int_cell 2 pi r div u dA exactly, also in axisymmetry where
-    the cell-centre hoop strain of B~ is only approximate."""
+    the cell-centre hoop strain of B~ is only approximate.  The last item is the
+    number of points where shape functions were evaluated."""
     ndof = 2 * len(nodes)
     k = 4 if axisymmetric else 3
     shear = k - 1
@@ -197,8 +186,9 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
         vals.append(hoop[ok])
     b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(k * len(chosen), ndof + 1)).tocsr()
+    n_eval = len(flat) + (len(chosen) if axisymmetric else 0)
     if not volumetric_rows:
-        return b, t_shape
+        return b, t_shape, n_eval
     r_w = (2.0 * np.pi * pts[..., 0] * wts)[seg_of_inc] if axisymmetric else wts[seg_of_inc]  # (ninc, g)
     vr = r_w[..., None] * phi
     vrows = np.broadcast_to(local_cell[:, None, None], phi.shape)
@@ -207,37 +197,42 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
     vrows = np.broadcast_to(vrows, vcols.shape)
     ok = (vcols >= 0) & (vvals != 0.0)
     bv = sp.coo_matrix((vvals[ok], (vrows[ok], vcols[ok])), shape=(len(chosen), ndof + 1)).tocsr()
-    return b, t_shape, bv
+    return b, t_shape, bv, n_eval
 
 
-def smoothed_stiffness_triplets(cells, chosen, edge_order, nodes, find, basis, degree, D, order,
-                                budget=CHUNK_BUDGET, support_size=16, axisymmetric=False,
-                                vol=None, groups=None, ngroups=0, condense=None):
-    """COO triplets of K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen`
-    (A_c times 2 pi r_c in axisymmetry), in chunks of cells; returns what
-    stiffness_triplets returns (groups: background cell of each chosen cell)."""
+def smoothed_stiffness_rows(cells, chosen, edge_order, nodes, find, basis, degree, D, order, rows,
+                            budget=CHUNK_BUDGET, support_size=16, axisymmetric=False,
+                            vol=None, groups=None, ngroups=0, condense=None):
+    """K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen` (A_c times
+    2 pi r_c in axisymmetry; best in Hilbert order), in chunks of cells, summed into
+    the DOF rows [rows[0], rows[1]); returns what stiffness_rows returns (groups:
+    volumetric cell of each chosen cell)."""
     ndof = 2 * len(nodes)
     per_cell = 4 * edge_order * support_size**2
     step = max(1, budget // per_cell)
-    acc = _Accumulator(ndof, D, vol, ngroups, condense)
+    acc = _Accumulator(ndof, D, rows, vol, ngroups, condense)
     t_shape = t_asm = 0.0
+    n_eval = 0
     for start in range(0, len(chosen), step):
         t0 = time.perf_counter()
-        chunk = chosen[start:start + step]
+        sort = np.argsort(chosen[start:start + step])  # chunk in Hilbert order, cells sorted within
+        chunk = chosen[start:start + step][sort]
         out = smoothed_strain_operator(cells, chunk, edge_order, nodes, find, basis, degree, order,
                                        axisymmetric, volumetric_rows=vol is not None)
         b, ts = out[0], out[1]
+        n_eval += out[-1]
         weights = cells.areas[chunk]
         if axisymmetric:
             weights = weights * 2.0 * np.pi * cells.centres[chunk, 0]
-        acc.add(b, weights, None if groups is None else groups[start:start + step],
+        acc.add(b, weights, None if groups is None else groups[start:start + step][sort],
                 out[2] if vol is not None else None)
         t_shape += ts
         t_asm += time.perf_counter() - t0 - ts
     t0 = time.perf_counter()
-    triplets, rows, weights = acc.result()
+    owned, vol_rows, weights = acc.result()
     t_asm += time.perf_counter() - t0
-    return triplets, {"shape_functions": t_shape, "assembly": t_asm}, (rows, weights)
+    stats = {"shape_functions": t_shape, "assembly": t_asm, "evaluations": n_eval}
+    return owned, stats, (vol_rows, weights)
 
 
 def load_vector(nodes, quad, supports, basis, degree, traction, order, axisymmetric=False):

@@ -30,6 +30,10 @@ COINCIDENT_TOLERANCE = 1e-8
 # (e.g. the radius rule on a strongly graded set) gives |phi| of 1e4 and more while
 # still reproducing linear fields.  Such values are rejected.
 PHI_LIMIT = 1e3
+# Points per batched solve: the moment matrices of one block (block x (n+m)^2
+# doubles) stay in cache; measured on 12-node supports, 200k points: 41k points/s
+# in one block, 101k in blocks of 29,000, 138k in blocks of 4,000, 147k of 1,000.
+BLOCK = 2048
 
 
 @dataclass(frozen=True)
@@ -66,18 +70,20 @@ def shape_functions(points, nodes, supports, basis, degree):
             f"a '{degree}' polynomial needs at least {m} nodes in the support"
         )
     for n in np.unique(supports.count):
-        rows = np.flatnonzero(supports.count == n)
-        p, g = _fixed_size(points[rows], nodes, index[rows, :n], supports.dc[rows], basis, degree)
-        if p is None:
-            i = int(rows[g])
-            raise NumericalError(
-                f"the moment matrix is singular or ill-conditioned at the "
-                f"{_describe(points[i], n)} "
-                "(coincident or collinear nodes, too few nodes for the polynomial terms, or a support "
-                "far wider than the local node spacing: try support = \"nearest\" or a smaller alpha_s)"
-            )
-        phi[rows, :n] = p
-        grad[rows, :n] = g
+        same_size = np.flatnonzero(supports.count == n)
+        for start in range(0, len(same_size), BLOCK):
+            rows = same_size[start:start + BLOCK]
+            p, g = _fixed_size(points[rows], nodes, index[rows, :n], supports.dc[rows], basis, degree)
+            if p is None:
+                i = int(rows[g])
+                raise NumericalError(
+                    f"the moment matrix is singular or ill-conditioned at the "
+                    f"{_describe(points[i], n)} "
+                    "(coincident or collinear nodes, too few nodes for the polynomial terms, or a support "
+                    "far wider than the local node spacing: try support = \"nearest\" or a smaller alpha_s)"
+                )
+            phi[rows, :n] = p
+            grad[rows, :n] = g
     return ShapeFunctions(phi, grad)
 
 

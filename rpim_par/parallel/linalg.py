@@ -1,4 +1,4 @@
-"""Distributed PETSc objects: the stiffness matrix from COO triplets, vectors,
+"""Distributed PETSc objects: the stiffness matrix from each rank's rows, vectors,
 gathers.  DOF d = 2 * (solver node index) + component; rank r owns the DOFs of
 solver nodes ranges[r]:ranges[r+1]."""
 
@@ -10,18 +10,44 @@ from .petsc import init
 PREFIX = "rpim_"
 
 
-def create_matrix(n_owned_dofs, n_dofs, triplets):
-    """MPIAIJ matrix (block size 2) preallocated exactly from COO `triplets` =
-    (rows, cols, vals) in global DOF numbering; rows may belong to any rank
-    (PETSc sums duplicates and moves off-rank entries to their owners)."""
+def exchange_ghosts(ghosts, dof_ranges):
+    """Send each ghost triplet (rows, cols, vals) to the rank owning its row (DOF
+    offsets dof_ranges (nranks + 1,)); returns the triplets received for this
+    rank's rows.  Only partition-interface rows travel."""
+    from mpi4py import MPI
+
+    rows, cols, vals = ghosts
+    dest = np.searchsorted(dof_ranges, rows, side="right") - 1
+    sort = np.argsort(dest, kind="stable")
+    rows, cols, vals, dest = rows[sort], cols[sort], vals[sort], dest[sort]
+    send_counts = np.bincount(dest, minlength=COMM.size).astype(np.int64)
+    recv_counts = np.empty_like(send_counts)
+    COMM.Alltoall(send_counts, recv_counts)
+    send_displ = np.concatenate([[0], np.cumsum(send_counts)[:-1]])
+    recv_displ = np.concatenate([[0], np.cumsum(recv_counts)[:-1]])
+    out = []
+    for arr, mpi_type in ((rows, MPI.INT64_T), (cols, MPI.INT64_T), (vals, MPI.DOUBLE)):
+        got = np.empty(int(recv_counts.sum()), dtype=arr.dtype)
+        COMM.Alltoallv([np.ascontiguousarray(arr), send_counts, send_displ, mpi_type],
+                       [got, recv_counts, recv_displ, mpi_type])
+        out.append(got)
+    return tuple(out)
+
+
+def create_matrix_from_rows(owned, n_dofs, dof_ranges):
+    """MPIAIJ matrix (block size 2), exactly preallocated, from this rank's
+    core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
+    sums its rows into CSR, and PETSc takes the CSR arrays directly (no COO sort,
+    no off-process stash; peak memory about two copies of the local rows)."""
     PETSc = init()
-    rows, cols, vals = triplets
-    A = PETSc.Mat().create(comm=COMM)
-    A.setSizes(((n_owned_dofs, n_dofs), (n_owned_dofs, n_dofs)), bsize=2)
-    A.setType(PETSc.Mat.Type.AIJ)
+    received = exchange_ghosts(owned.ghosts(), dof_ranges)
+    csr = owned.owned_csr(extra=received)
+    n_owned = csr.shape[0]
+    A = PETSc.Mat().createAIJ(size=((n_owned, n_dofs), (n_owned, n_dofs)), bsize=2,
+                              csr=(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
+                                   csr.data), comm=COMM)
+    del csr
     A.setOptionsPrefix(PREFIX)
-    A.setPreallocationCOO(rows.astype(PETSc.IntType), cols.astype(PETSc.IntType))
-    A.setValuesCOO(vals.astype(PETSc.ScalarType), addv=PETSc.InsertMode.INSERT_VALUES)
     A.assemble()
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
     return A
@@ -58,28 +84,28 @@ def gather_rows_to_zero(local):
     return None if parts is None else np.concatenate(parts, axis=0)
 
 
-def rigid_body_modes(A, owned_coordinates):
+def rigid_body_modes(A, owned_coordinates, axial_only=False):
     """Near-nullspace of 2D elasticity (two translations, one rotation) for GAMG;
-    A is the matrix, or a Vec with the displacement layout."""
+    A is the matrix, or a Vec with the displacement layout.  Also the right one in
+    axisymmetry, where only the axial translation is an exact zero-energy mode:
+    GAMG needs the locally smooth modes of both displacement components to build
+    its coarse spaces (measured, 45,608-node indentation, CG + GAMG to 1e-8: 25
+    iterations with these three vectors, 304 with the axial translation alone).
+    axial_only: just the axial translation, kept for the displacement block of the
+    mixed system, whose SOR-smoothed GAMG fails in PCSetUp with the three vectors
+    (Lame cylinder, 231 nodes: DIVERGED_PC_FAILED; 6 iterations with axial_only)."""
     PETSc = init()
     coords = A.duplicate() if isinstance(A, PETSc.Vec) else A.createVecRight()
     coords.setBlockSize(2)
+    if axial_only:
+        arr = coords.getArray()
+        arr[:] = 0.0
+        arr[1::2] = 1.0
+        coords.normalize()
+        space = PETSc.NullSpace().create(vectors=[coords], comm=COMM)
+        coords.destroy()
+        return space
     coords.getArray()[:] = np.asarray(owned_coordinates, dtype=float).ravel()
     space = PETSc.NullSpace().createRigidBody(coords)
     coords.destroy()
-    return space
-
-
-def axial_translation(A):
-    """Near-nullspace of axisymmetric elasticity: the rigid translation along z
-    (u_z = 1 normalised; rotations and radial motions are not rigid on a ring)."""
-    PETSc = init()
-    v = A.duplicate() if isinstance(A, PETSc.Vec) else A.createVecRight()
-    v.setBlockSize(2)
-    arr = v.getArray()
-    arr[:] = 0.0
-    arr[1::2] = 1.0
-    v.normalize()
-    space = PETSc.NullSpace().create(vectors=[v], comm=COMM)
-    v.destroy()
     return space

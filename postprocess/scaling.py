@@ -1,0 +1,390 @@
+"""Scaling study of rpim_par: stage times, strong and weak scaling, matvec bandwidth, targets.
+
+    .venv/bin/python postprocess/scaling.py                     # cases/scaling/*.toml, 1 and 2 ranks
+    .venv/bin/python postprocess/scaling.py --cases cases/cantilever.toml --ranks 1 2 --repeat 3
+    .venv/bin/python postprocess/scaling.py --plot-only         # redraw from DIR/runs.json
+
+postprocess/stream.py first measures the memory bandwidth of R concurrent ranks (numpy copy
+and triad on 256 MiB arrays, best of 10; the triad is "the measured bandwidth"). Every case
+then runs on every rank count, `mpiexec -n R python -m rpim_par CASE --quiet --metrics FILE`,
+keeping the fastest of --repeat K; a failed run is kept with its exit code and stderr tail
+and left out of plots and targets. DIR (--out, default postprocess/results/scaling) gets
+runs.json (the metrics of every run), runs.csv, bandwidth.json, four plots and targets.md
+(each target: measured value, pass/fail, the run it came from). Every number is measured.
+
+  stage_times.png       time of each stage (max over ranks) against the DOFs, log-log, at the
+                        largest rank count; a stage steeper than the dotted O(N) line will
+                        dominate at larger sizes.
+  strong_scaling.png    one case on 1 and on R ranks: speed-up T1/TR (dotted: ideal) and
+                        efficiency T1/(R TR) of "shape functions + assembly" (shape_functions +
+                        local_matrices + assembly), "solver" (solver_setup + solve) and "end to
+                        end" (wall), against the DOFs; dashed: the 85% and 70% targets.
+  weak_scaling.png      case A on 1 rank (filled) beside case B with ~R times the nodes on R
+                        ranks (open), nodes per rank within 25%; labels: T1(A)/TR(B), 100% =
+                        ideal. The solver's loss includes the growth of the CG iterations.
+  matvec_bandwidth.png  GB/s of one stiffness MatMult against the DOFs per rank count; dashed:
+                        the triad bandwidth of as many ranks. Near its line, the matvec runs at
+                        the memory bandwidth, the bound of sparse matrix-vector products.
+"""
+
+import argparse
+import csv
+import glob
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+STAGES = ["nodes", "partition", "support_search", "shape_functions", "local_matrices", "assembly",
+          "boundary_conditions", "solver_setup", "solve", "stress_recovery", "output"]
+GROUPS = {"shape functions + assembly": ["shape_functions", "local_matrices", "assembly"],
+          "solver": ["solver_setup", "solve"], "end to end": None}  # None: wall_seconds
+COLORS = {"shape functions + assembly": "C0", "solver": "C1", "end to end": "k"}
+
+
+def tail(text, lines=15):
+    return "\n".join((text or "").strip().splitlines()[-lines:])
+
+
+def run_command(cmd, timeout):
+    """(exit code, stdout, stderr, seconds); on timeout kill the run's process group, code None."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+        code = proc.returncode
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        code, err = None, (err or "") + f"\ntimed out after {timeout} s"
+    return code, out, err, time.perf_counter() - t0
+
+
+def measure_bandwidth(args):
+    """postprocess/stream.py under mpiexec -n R for each R: {"ranks": {"R": result}}."""
+    result = {"measured": "triad", "ranks": {}}
+    for r in args.ranks:
+        cmd = [args.mpiexec, "-n", str(r), args.python, os.path.join(ROOT, "postprocess", "stream.py"),
+               "--doubles", str(args.stream_doubles)]
+        code, out, err, _ = run_command(cmd, args.timeout)
+        if code == 0:
+            d = result["ranks"][str(r)] = json.loads(out.strip().splitlines()[-1])
+            small = d["arrays_at_least_4x_cache"] is False
+            note = f"; arrays < 4x the {d['last_level_cache_bytes'] / 2**20:.0f} MiB cache" if small else ""
+            print(f"bandwidth {r} rank(s): copy {d['copy_gbps']:.1f} GB/s, triad {d['triad_gbps']:.1f} GB/s"
+                  f" (triad = the measured bandwidth{note})", flush=True)
+        else:
+            result["ranks"][str(r)] = {"error": tail(err)}
+            print(f"bandwidth {r} rank(s): FAILED (exit {code})\n{tail(err, 5)}", flush=True)
+    return result
+
+
+def run_case(args, case, ranks):
+    """One solver run: its metrics dict plus ranks, case_file, status (ok or failed)."""
+    rel = os.path.relpath(case, ROOT)
+    record = {"case_file": case if rel.startswith("..") else rel, "ranks": ranks}
+    with tempfile.TemporaryDirectory() as tmp:
+        metrics = os.path.join(tmp, "metrics.json")
+        cmd = [args.mpiexec, "-n", str(ranks), args.python, "-m", "rpim_par", case,
+               "--output", os.path.join(tmp, "output"), "--quiet", "--metrics", metrics]
+        code, out, err, seconds = run_command(cmd, args.timeout)
+        record["launch_seconds"] = seconds  # mpiexec start to exit, for the record only
+        if code == 0 and os.path.exists(metrics):
+            with open(metrics) as f:
+                return {**json.load(f), **record, "status": "ok"}
+    why = err or out or ("exit code 0 but no metrics file was written" if code == 0 else "")
+    return {**record, "status": "failed", "returncode": code, "stderr_tail": tail(why)}
+
+
+def sort_runs(runs):
+    return sorted(runs, key=lambda r: (r["status"] != "ok", r.get("n_nodes", 0), r["case_file"], r["ranks"]))
+
+
+def ok(runs, ranks=None):
+    return [r for r in runs if r["status"] == "ok" and (ranks is None or r["ranks"] == ranks)]
+
+
+def group_time(run, group):
+    """Seconds of a stage group (sum of its stages present), wall for "end to end"."""
+    if GROUPS[group] is None:
+        return run.get("wall_seconds")
+    times = [run["timings"][k] for k in GROUPS[group] if k in run.get("timings", {})]
+    return sum(times) if times else None
+
+
+def triad(bandwidth, ranks):
+    return bandwidth.get("ranks", {}).get(str(ranks), {}).get("triad_gbps")
+
+
+def solve_bound_ratio(run, bandwidth):
+    """Solve time over its bandwidth bound, iterations * bytes_per_iteration / triad bandwidth."""
+    gbps, solve = triad(bandwidth, run["ranks"]), run.get("timings", {}).get("solve")
+    per_it = run.get("solve_model", {}).get("bytes_per_iteration")
+    if not gbps or solve is None or not per_it or not run.get("iterations"):
+        return None
+    return solve / (run["iterations"] * per_it / (gbps * 1e9))
+
+
+def write_csv(path, runs, bandwidth):
+    head = ["case", "case_file", "ranks", "status", "nodes", "dofs", "quadrature_points", "evaluation_points",
+            "nonzeros", "iterations"] + [f"{s}_s" for s in STAGES] + [
+            "wall_s", "peak_rss_max_mb", "peak_rss_total_mb", "matvec_gbps", "solve_bound_ratio"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(head)
+        for r in runs:
+            rss, t = r.get("peak_rss_mb") or [], r.get("timings", {})
+            w.writerow([r.get("case", ""), r["case_file"], r["ranks"], r["status"], r.get("n_nodes", ""),
+                        r.get("n_dofs", ""), r.get("n_quadrature_points", ""), r.get("n_evaluation_points", ""),
+                        r.get("nonzeros", ""), r.get("iterations", "")] + [t.get(s, "") for s in STAGES] + [
+                        r.get("wall_seconds", ""), max(rss) if rss else "", sum(rss) if rss else "",
+                        r.get("matvec", {}).get("gbytes_per_second", ""),
+                        "" if r["status"] != "ok" else (solve_bound_ratio(r, bandwidth) or "")])
+
+
+def no_data(ax, text):
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
+
+
+def finish(fig, axes, path, **legend):
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, **legend)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_stage_times(path, runs):
+    fig, ax = plt.subplots(figsize=(8.5, 5))
+    top = max((r["ranks"] for r in ok(runs)), default=None)
+    sel = sorted(ok(runs, top), key=lambda r: r["n_dofs"])
+    for i, stage in enumerate(STAGES):
+        pts = [(r["n_dofs"], r["timings"][stage]) for r in sel if r.get("timings", {}).get(stage, 0) > 0]
+        if pts:
+            ax.loglog(*zip(*pts), "o-" if i < 10 else "^--", color=f"C{i % 10}", label=stage)
+    pts = [(r["n_dofs"], r["wall_seconds"]) for r in sel if r.get("wall_seconds")]
+    if pts:
+        ax.loglog(*zip(*pts), "s-", color="k", lw=2, label="wall (end to end)")
+        n = [pts[0][0], pts[-1][0]]
+        ax.loglog(n, [pts[0][1] * x / n[0] for x in n], ":", color="gray", label="O(N) from the smallest wall")
+    else:
+        no_data(ax, "no successful runs")
+    ax.set(xlabel="DOFs", ylabel="time (s, max over ranks)", title=f"Stage times on {top} rank(s)")
+    finish(fig, [ax], path, loc="center left", bbox_to_anchor=(1.01, 0.5))
+
+
+def strong_pairs(runs):
+    """(R, run on 1 rank, run on R ranks) for each case run on 1 and on R > 1 ranks."""
+    one = {r["case_file"]: r for r in ok(runs, 1)}
+    return [(r["ranks"], one[r["case_file"]], r) for r in ok(runs) if r["ranks"] > 1 and r["case_file"] in one]
+
+
+def plot_strong(path, runs):
+    fig, (ax_s, ax_e) = plt.subplots(1, 2, figsize=(12, 4.8))
+    pairs = strong_pairs(runs)
+    for R in sorted({p[0] for p in pairs}):
+        sel = sorted((p for p in pairs if p[0] == R), key=lambda p: p[1]["n_dofs"])
+        for g in GROUPS:
+            pts = [(a["n_dofs"], group_time(a, g) / group_time(b, g)) for _, a, b in sel
+                   if group_time(a, g) and group_time(b, g)]
+            if pts:
+                x, s = zip(*pts)
+                style = dict(color=COLORS[g], ls="-" if R == 2 else "--", marker="o", label=f"{g}, {R} ranks")
+                ax_s.semilogx(x, s, **style)
+                ax_e.semilogx(x, [100 * v / R for v in s], **style)
+        ax_s.axhline(R, ls=":", color="gray", label=f"ideal, {R} ranks")
+    ax_e.axhline(85, ls="--", lw=1, color=COLORS["shape functions + assembly"], label="target 85% (shape + assembly)")
+    ax_e.axhline(70, ls="--", lw=1, color=COLORS["end to end"], label="target 70% (end to end)")
+    if not pairs:
+        no_data(ax_s, "no case run on 1 and on more ranks")
+    ax_s.set(xlabel="DOFs", ylabel="speed-up T1 / TR", title="Strong scaling: speed-up")
+    ax_e.set(xlabel="DOFs", ylabel="efficiency T1 / (R TR) (%)", title="Strong scaling: parallel efficiency")
+    ax_e.set_ylim(bottom=0)
+    finish(fig, [ax_s, ax_e], path)
+
+
+def weak_pairs(runs):
+    """(R, A on 1 rank, B on R ranks) with B's nodes per rank within 25% of A's (the closest B)."""
+    pairs = []
+    for a in ok(runs, 1):
+        for R in sorted({r["ranks"] for r in ok(runs)} - {1}):
+            cands = [(abs(math.log(b["n_nodes"] / R / a["n_nodes"])), b) for b in ok(runs, R)]
+            cands = [c for c in cands if c[0] <= math.log(1.25)]
+            if cands:
+                pairs.append((R, a, min(cands, key=lambda c: c[0])[1]))
+    return pairs
+
+
+def plot_weak(path, runs):
+    fig, axes = plt.subplots(1, len(GROUPS), figsize=(14, 4.5), layout="constrained")
+    pairs = weak_pairs(runs)
+    for ax, g in zip(axes, GROUPS):
+        for R, a, b in pairs:
+            ta, tb = group_time(a, g), group_time(b, g)
+            if ta and tb:
+                xa, xb = a["n_nodes"], b["n_nodes"] / R
+                ax.loglog([xa, xb], [ta, tb], "-", color="gray", lw=0.8)
+                ax.loglog(xa, ta, "o", color=COLORS[g])
+                ax.loglog(xb, tb, "o", mfc="none", color=COLORS[g])
+                ax.annotate(f"{ta / tb:.0%}" + ("" if R == 2 else f" ({R} ranks)"), (xb, tb),
+                            textcoords="offset points", xytext=(6, 4), fontsize=8)
+        ax.set(xlabel="nodes per rank", ylabel="time (s)", title=g)
+        ax.plot([], [], "o", color="gray", label="A on 1 rank")
+        ax.plot([], [], "o", mfc="none", color="gray", label="B on R ranks; label T1(A) / TR(B)")
+    if not pairs:
+        no_data(axes[1], "no pair: a case on 1 rank and ~R times its nodes on R ranks")
+    fig.suptitle("Weak scaling: the same nodes per rank on 1 and on R ranks")
+    finish(fig, axes, path)
+
+
+def plot_matvec(path, runs, bandwidth):
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for i, R in enumerate(sorted({r["ranks"] for r in ok(runs)})):
+        pts = sorted((r["n_dofs"], r["matvec"]["gbytes_per_second"]) for r in ok(runs, R) if r.get("matvec"))
+        if pts:
+            ax.semilogx(*zip(*pts), "o-", color=f"C{i}", label=f"MatMult, {R} rank(s)")
+        if triad(bandwidth, R):
+            ax.axhline(triad(bandwidth, R), ls="--", color=f"C{i}",
+                       label=f"measured triad bandwidth, {R} rank(s): {triad(bandwidth, R):.1f} GB/s")
+    ax.set(xlabel="DOFs", ylabel="GB/s", title="Stiffness matrix-vector product throughput")
+    ax.set_ylim(bottom=0)
+    finish(fig, [ax], path)
+
+
+def label(r):
+    return f"{r.get('case', '?')} (`{r['case_file']}`), {r['n_nodes']:,} nodes, {r['ranks']} rank(s)"
+
+
+def targets(runs, bandwidth):
+    """Rows (target, measured, pass/fail/n/a, run) of the targets table."""
+    rows = []
+
+    def row(target, value, passed, run):
+        rows.append((target, value, "n/a" if passed is None else ("pass" if passed else "FAIL"), run))
+
+    R = max((r["ranks"] for r in ok(runs)), default=None)
+    at_r = sorted(ok(runs, R), key=lambda r: r["n_nodes"])
+    if not at_r:
+        return [("any successful run", "none", "n/a", "")]
+    small, big = at_r[0], at_r[-1]
+    row("(a) wall time of the largest run <= 120 s", f"{big['wall_seconds']:.1f} s", big["wall_seconds"] <= 120,
+        label(big))
+    gib = sum(big["peak_rss_mb"]) / 1024 if big.get("peak_rss_mb") else None
+    row("(a) peak memory of the largest run, sum over ranks <= 12 GiB", "n/a" if gib is None else f"{gib:.2f} GiB",
+        None if gib is None else gib <= 12, label(big))
+    t = group_time(big, "shape functions + assembly")
+    ev, qp = (big["n_evaluation_points"] / (R * t), big["n_quadrature_points"] / (R * t)) if t else (None, None)
+    row("(b) shape functions + assembly: evaluation points / (ranks x time) >= 200,000 / s / rank",
+        f"{ev:,.0f} / s / rank (quadrature points: {qp:,.0f} / s / rank)" if t else "no timings",
+        ev >= 200_000 if t else None, label(big))
+    pairs = sorted((p for p in strong_pairs(runs) if p[0] == R), key=lambda p: p[1]["n_nodes"])
+    for g, goal in (("shape functions + assembly", 0.85), ("end to end", 0.70)):
+        a, b = pairs[-1][1:] if pairs else (None, None)
+        e = group_time(a, g) / (R * group_time(b, g)) if a and group_time(a, g) and group_time(b, g) else None
+        row(f"(c) 1 -> {R} rank efficiency of the largest case run on both, {g} >= {goal:.0%}",
+            "no case run on 1 and on R ranks" if e is None else f"{e:.1%}", None if e is None else e >= goal,
+            "" if e is None else f"{label(b)} vs 1 rank")
+    growth = big["iterations"] / small["iterations"] if small is not big and small.get("iterations") else None
+    row(f"(d) CG iteration growth, smallest to largest case on {R} rank(s) <= 1.5x",
+        "needs two case sizes" if growth is None else f"{small['iterations']} -> {big['iterations']} iterations "
+        f"({growth:.2f}x), {small['n_nodes']:,} -> {big['n_nodes']:,} nodes",
+        None if growth is None else growth <= 1.5, f"{label(small)}; {label(big)}")
+    ratio = solve_bound_ratio(big, bandwidth)
+    row("(e) solve time / bandwidth bound (iterations x bytes per iteration / triad bandwidth) <= 2x",
+        "n/a" if ratio is None else f"{ratio:.2f}x (solve {big['timings']['solve']:.2f} s, {big['iterations']} "
+        f"iterations, triad {triad(bandwidth, R):.1f} GB/s)", None if ratio is None else ratio <= 2, label(big))
+    return rows
+
+
+def write_targets(path, runs, bandwidth):
+    rows = targets(runs, bandwidth)
+    lines = ["# Performance targets", "", "| target | measured | result | run |", "| --- | --- | --- | --- |"]
+    lines += [f"| {' | '.join(r)} |" for r in rows]
+    lines += ["", "The measured bandwidth is the triad of postprocess/stream.py, summed over concurrent ranks:"]
+    for R, d in sorted(bandwidth.get("ranks", {}).items(), key=lambda kv: int(kv[0])):
+        lines.append(f"- {R} rank(s): " + (f"triad {d['triad_gbps']:.1f} GB/s, copy {d['copy_gbps']:.1f} GB/s"
+                                           if "triad_gbps" in d else "measurement failed"))
+    lines += ["", "Peak memory: the sum of `peak_rss_mb` over ranks, read as MiB (1 GiB = 1024 MiB)."]
+    failed = [f"`{r['case_file']}` on {r['ranks']} rank(s) (exit {r.get('returncode')})"
+              for r in runs if r["status"] != "ok"]
+    if failed:
+        lines += ["", "Failed runs, left out: " + ", ".join(failed)]
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    for t, v, p, _ in rows:
+        print(f"{p:>4}  {t}: {v}")
+
+
+def run_study(args, cases, runs_path):
+    """Every case on every rank count, the fastest of args.repeat runs kept; runs.json after each."""
+    runs, total, i = [], len(cases) * len(args.ranks) * args.repeat, 0
+    for case in cases:
+        for ranks in args.ranks:
+            tries = []
+            for k in range(args.repeat):
+                i += 1
+                r = run_case(args, case, ranks)
+                info = (f"wall {r['wall_seconds']:.2f} s, {r['iterations']} iterations, {r['n_nodes']:,} nodes"
+                        if r["status"] == "ok" else
+                        f"FAILED (exit {r['returncode']}): " + (r["stderr_tail"].splitlines() or [""])[-1])
+                print(f"[{i}/{total}] {r['case_file']} on {ranks} rank(s), run {k + 1}: {info}", flush=True)
+                tries.append(r)
+            good = [r for r in tries if r["status"] == "ok"]
+            runs.append(min(good, key=lambda r: r["wall_seconds"]) if good else tries[-1])
+            with open(runs_path, "w") as f:
+                json.dump(sort_runs(runs), f, indent=1)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cases", nargs="+", help="case files (default: cases/scaling/*.toml)")
+    ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--out", default=os.path.join(ROOT, "postprocess", "results", "scaling"))
+    ap.add_argument("--repeat", type=int, default=1, help="runs per configuration, the fastest wall time kept")
+    ap.add_argument("--plot-only", action="store_true", help="redraw from DIR/runs.json and DIR/bandwidth.json")
+    ap.add_argument("--mpiexec", default=os.path.join(os.path.dirname(sys.executable), "mpiexec"))
+    ap.add_argument("--python", default=sys.executable)
+    ap.add_argument("--timeout", type=float, default=3600, help="seconds per run before it is killed")
+    ap.add_argument("--stream-doubles", type=int, default=2**25, help="STREAM array length (default 2**25)")
+    args = ap.parse_args()
+    runs_path, bw_path = os.path.join(args.out, "runs.json"), os.path.join(args.out, "bandwidth.json")
+    if args.plot_only and not os.path.exists(runs_path):
+        ap.error(f"--plot-only: no {runs_path}")
+    if not args.plot_only:
+        cases = [os.path.abspath(c) for c in args.cases] if args.cases else \
+            sorted(glob.glob(os.path.join(ROOT, "cases", "scaling", "*.toml")))
+        if not cases:
+            ap.error("no case files (cases/scaling/*.toml is empty; give --cases)")
+        os.makedirs(args.out, exist_ok=True)
+        with open(bw_path, "w") as f:
+            json.dump(measure_bandwidth(args), f, indent=1)
+        run_study(args, cases, runs_path)
+    with open(runs_path) as f:
+        runs = sort_runs(json.load(f))
+    bandwidth = {}
+    if os.path.exists(bw_path):
+        with open(bw_path) as f:
+            bandwidth = json.load(f)
+    out = lambda name: os.path.join(args.out, name)  # noqa: E731
+    write_csv(out("runs.csv"), runs, bandwidth)
+    plot_stage_times(out("stage_times.png"), runs)
+    plot_strong(out("strong_scaling.png"), runs)
+    plot_weak(out("weak_scaling.png"), runs)
+    plot_matvec(out("matvec_bandwidth.png"), runs, bandwidth)
+    write_targets(out("targets.md"), runs, bandwidth)
+    print(f"wrote {args.out}: runs.json, runs.csv, bandwidth.json, 4 plots, targets.md")
+
+
+if __name__ == "__main__":
+    main()
