@@ -10,7 +10,8 @@ then runs on every rank count, `mpiexec -n R python -m rpim_par CASE --quiet --m
 keeping the fastest of --repeat K; a failed run is kept with its exit code and stderr tail
 and left out of plots and targets. DIR (--out, default postprocess/results/scaling) gets
 runs.json (the metrics of every run), runs.csv, bandwidth.json, four plots and targets.md
-(each target: measured value, pass/fail, the run it came from). Every number is measured.
+(each target: measured value, pass/fail, the run it came from). Every number is measured:
+run the study on an otherwise idle machine, and one solver run at a time (as it does).
 
   stage_times.png       time of each stage (max over ranks) against the DOFs, log-log, at the
                         largest rank count; a stage steeper than the dotted O(N) line will
@@ -57,18 +58,17 @@ def tail(text, lines=15):
 
 
 def run_command(cmd, timeout):
-    """(exit code, stdout, stderr, seconds); on timeout kill the run's process group, code None."""
+    """(exit code, stdout, stderr, seconds) of cmd run in ROOT; on timeout its process group is killed."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout)
-        code = proc.returncode
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         out, err = proc.communicate()
-        code, err = None, (err or "") + f"\ntimed out after {timeout} s"
-    return code, out, err, time.perf_counter() - t0
+        err += f"\ntimed out after {timeout} s, killed"
+    return proc.returncode, out, err, time.perf_counter() - t0
 
 
 def measure_bandwidth(args):
@@ -77,7 +77,7 @@ def measure_bandwidth(args):
     for r in args.ranks:
         cmd = [args.mpiexec, "-n", str(r), args.python, os.path.join(ROOT, "postprocess", "stream.py"),
                "--doubles", str(args.stream_doubles)]
-        code, out, err, _ = run_command(cmd, args.timeout)
+        code, out, err, _ = run_command(cmd, 600)
         if code == 0:
             d = result["ranks"][str(r)] = json.loads(out.strip().splitlines()[-1])
             small = d["arrays_at_least_4x_cache"] is False
@@ -103,8 +103,8 @@ def run_case(args, case, ranks):
         if code == 0 and os.path.exists(metrics):
             with open(metrics) as f:
                 return {**json.load(f), **record, "status": "ok"}
-    why = err or out or ("exit code 0 but no metrics file was written" if code == 0 else "")
-    return {**record, "status": "failed", "returncode": code, "stderr_tail": tail(why)}
+    why = tail(err or out) if code else "exit code 0 but no metrics file (does the CLI take --metrics?)"
+    return {**record, "status": "failed", "returncode": code, "stderr_tail": why}
 
 
 def sort_runs(runs):
@@ -160,7 +160,8 @@ def no_data(ax, text):
 def finish(fig, axes, path, **legend):
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, **legend)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, **legend)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
@@ -240,9 +241,10 @@ def plot_weak(path, runs):
                 ax.annotate(f"{ta / tb:.0%}" + ("" if R == 2 else f" ({R} ranks)"), (xb, tb),
                             textcoords="offset points", xytext=(6, 4), fontsize=8)
         ax.set(xlabel="nodes per rank", ylabel="time (s)", title=g)
-        ax.plot([], [], "o", color="gray", label="A on 1 rank")
-        ax.plot([], [], "o", mfc="none", color="gray", label="B on R ranks; label T1(A) / TR(B)")
-    if not pairs:
+    if pairs:
+        axes[0].plot([], [], "o", color="gray", label="A on 1 rank")
+        axes[0].plot([], [], "o", mfc="none", color="gray", label="B on R ranks; label T1(A) / TR(B)")
+    else:
         no_data(axes[1], "no pair: a case on 1 rank and ~R times its nodes on R ranks")
     fig.suptitle("Weak scaling: the same nodes per rank on 1 and on R ranks")
     finish(fig, axes, path)
@@ -299,7 +301,7 @@ def targets(runs, bandwidth):
     row(f"(d) CG iteration growth, smallest to largest case on {R} rank(s) <= 1.5x",
         "needs two case sizes" if growth is None else f"{small['iterations']} -> {big['iterations']} iterations "
         f"({growth:.2f}x), {small['n_nodes']:,} -> {big['n_nodes']:,} nodes",
-        None if growth is None else growth <= 1.5, f"{label(small)}; {label(big)}")
+        None if growth is None else growth <= 1.5, label(big) if growth is None else f"{label(small)}; {label(big)}")
     ratio = solve_bound_ratio(big, bandwidth)
     row("(e) solve time / bandwidth bound (iterations x bytes per iteration / triad bandwidth) <= 2x",
         "n/a" if ratio is None else f"{ratio:.2f}x (solve {big['timings']['solve']:.2f} s, {big['iterations']} "
@@ -315,6 +317,8 @@ def write_targets(path, runs, bandwidth):
     for R, d in sorted(bandwidth.get("ranks", {}).items(), key=lambda kv: int(kv[0])):
         lines.append(f"- {R} rank(s): " + (f"triad {d['triad_gbps']:.1f} GB/s, copy {d['copy_gbps']:.1f} GB/s"
                                            if "triad_gbps" in d else "measurement failed"))
+    if not bandwidth.get("ranks"):
+        lines.append("- not measured (no bandwidth.json)")
     lines += ["", "Peak memory: the sum of `peak_rss_mb` over ranks, read as MiB (1 GiB = 1024 MiB)."]
     failed = [f"`{r['case_file']}` on {r['ranks']} rank(s) (exit {r.get('returncode')})"
               for r in runs if r["status"] != "ok"]
@@ -383,7 +387,7 @@ def main():
     plot_weak(out("weak_scaling.png"), runs)
     plot_matvec(out("matvec_bandwidth.png"), runs, bandwidth)
     write_targets(out("targets.md"), runs, bandwidth)
-    print(f"wrote {args.out}: runs.json, runs.csv, bandwidth.json, 4 plots, targets.md")
+    print(f"wrote {args.out}: runs.csv, 4 plots, targets.md (from runs.json, bandwidth.json)")
 
 
 if __name__ == "__main__":

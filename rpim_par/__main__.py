@@ -1,13 +1,18 @@
-"""Command line: python -m rpim_par CASE.toml [--output DIR] [--quiet] [PETSc options]
+"""Command line: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE] [PETSc options]
 
 Exit codes (the same on every rank): 0 success, 1 internal error (a bug: traceback
 shown), 2 invalid case file, 3 numerical failure of the discretisation (e.g. a
 singular moment matrix), 4 linear solver failure.
 """
 
+import json
+import os
 import sys
+import time
 
-USAGE = """usage: python -m rpim_par CASE.toml [--output DIR] [--quiet] [PETSc options]
+_T0 = time.perf_counter()
+
+USAGE = """usage: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE] [PETSc options]
        mpiexec -n 2 python -m rpim_par CASE.toml [...]
 
 Runs one RPIM elasticity case (see README.md for the case file format).
@@ -15,6 +20,9 @@ Runs one RPIM elasticity case (see README.md for the case file format).
   CASE.toml      the case file
   --output DIR   write results to DIR instead of the case's [output] directory
   --quiet        print only errors
+  --metrics FILE write the run's figures as JSON (sizes, time per stage, KSP
+                 iterations, peak memory per rank, MatMult throughput, bytes
+                 per solver iteration): what postprocess/scaling.py reads
   -h, --help     show this help
 
 Any other option goes to PETSc; the solver objects use the prefix 'rpim_'
@@ -27,9 +35,20 @@ exit codes: 0 ok, 1 internal error, 2 invalid case, 3 numerical failure,
 """
 
 
+def _option_value(argv, i, name):
+    """The value of `name` at argv[i] ('--name V' or '--name=V') and the next index."""
+    a = argv[i]
+    if a.startswith(name + "="):
+        return a.split("=", 1)[1], i + 1
+    if i + 1 >= len(argv):
+        print(f"error: {name} needs a value", file=sys.stderr)
+        raise SystemExit(2)
+    return argv[i + 1], i + 2
+
+
 def parse(argv):
-    """(case_path, output_dir, quiet, petsc_args) from argv, or raises SystemExit."""
-    case = output = None
+    """(case_path, output_dir, quiet, metrics_file, petsc_args) from argv, or raises SystemExit."""
+    case = output = metrics = None
     quiet = False
     petsc = []
     i = 0
@@ -38,16 +57,17 @@ def parse(argv):
         if a in ("-h", "--help"):
             print(USAGE)
             raise SystemExit(0)
-        if a == "--output":
-            if i + 1 >= len(argv):
-                print("error: --output needs a directory", file=sys.stderr)
-                raise SystemExit(2)
-            output = argv[i + 1]
-            i += 2
+        if a == "--output" or a.startswith("--output="):
+            output, i = _option_value(argv, i, "--output")
             continue
-        if a.startswith("--output="):
-            output = a.split("=", 1)[1]
-        elif a == "--quiet":
+        if a == "--metrics" or a.startswith("--metrics="):
+            metrics, i = _option_value(argv, i, "--metrics")
+            parent = os.path.dirname(os.path.abspath(metrics))
+            if not os.path.isdir(parent):
+                print(f"error: --metrics {metrics}: directory {parent} does not exist", file=sys.stderr)
+                raise SystemExit(2)
+            continue
+        if a == "--quiet":
             quiet = True
         elif case is None and not a.startswith("-") and (i == 0 or a.endswith(".toml")):
             case = a
@@ -57,12 +77,26 @@ def parse(argv):
     if case is None:
         print("error: no case file given\n" + USAGE, file=sys.stderr)
         raise SystemExit(2)
-    return case, output, quiet, petsc
+    return case, output, quiet, metrics, petsc
+
+
+def write_metrics(path, results):
+    """The run's figures as JSON (rank 0), written atomically."""
+    keys = ("case", "n_ranks", "n_nodes", "n_dofs", "n_quadrature_points", "n_evaluation_points",
+            "nonzeros", "iterations", "converged_reason", "ksp_type", "pc_type", "rtol", "timings",
+            "peak_rss_mb", "matvec", "solve_model")
+    out = {k: results[k] for k in keys if k in results}
+    out["wall_seconds"] = time.perf_counter() - _T0
+    out["reactions"] = {k: [float(x) for x in v] for k, v in results["reactions"].items()}
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as f:
+        json.dump(out, f, indent=1)
+    os.replace(tmp, path)
 
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    case_path, output, quiet, petsc_args = parse(argv)
+    case_path, output, quiet, metrics_path, petsc_args = parse(argv)
 
     from .errors import RpimError
     from .io import report
@@ -84,9 +118,11 @@ def main(argv=None):
         comm.agree(failure)
         solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed")
         log = None if quiet else report.progress
-        results = driver.run(case, output_dir=output, log=log)
+        results = driver.run(case, output_dir=output, log=log, measure=metrics_path is not None)
         if is_root and not quiet:
             report.summary(results)
+        if is_root and metrics_path is not None:
+            write_metrics(metrics_path, results)
     except RpimError as e:
         if is_root:
             report.error(str(e))

@@ -21,7 +21,7 @@ from .core.shape import shape_functions
 from .core.support import find_supports
 from .errors import CaseError
 from .io import output
-from .parallel import bcs, comm, linalg, mixed, solver
+from .parallel import bcs, comm, linalg, metrics, mixed, solver
 
 STAGES = (
     "nodes", "partition", "support_search", "shape_functions", "local_matrices", "assembly",
@@ -169,9 +169,11 @@ def traction_loads(case, pts, find, basis, exact, order, cells=None):
     return f
 
 
-def run(case, output_dir=None, log=None):
+def run(case, output_dir=None, log=None, measure=False):
     """Run `case` (an io.case.Case) on all ranks of COMM_WORLD; returns the results
-    dict on every rank (fields only on rank 0).  `log(msg)` prints progress on rank 0."""
+    dict on every rank (fields only on rank 0).  `log(msg)` prints progress on rank 0.
+    measure: also time one stiffness MatMult and model the bytes per solver
+    iteration (parallel.metrics), outside the timed stages."""
     rank, nranks = comm.rank(), comm.size()
     say = (lambda msg: log(msg)) if (log is not None and rank == 0) else (lambda msg: None)
     timings = {}
@@ -237,11 +239,11 @@ def run(case, output_dir=None, log=None):
         if qs.scheme == "gauss":
             owned_rows, kernel_times, (vol_rows, vol_weights) = assembly.stiffness_rows(
                 pts, quad, supports, basis, rp.polynomial, D, order, (2 * lo, 2 * hi),
-                axisymmetric=axi, **vol_args)
+                axisymmetric=axi, events=comm.event, **vol_args)
         else:
             owned_rows, kernel_times, (vol_rows, vol_weights) = assembly.smoothed_stiffness_rows(
                 cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, (2 * lo, 2 * hi),
-                axisymmetric=axi, **vol_args)
+                axisymmetric=axi, events=comm.event, **vol_args)
     n_evaluations = comm.sum_over_ranks(kernel_times["evaluations"])
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
@@ -292,6 +294,9 @@ def run(case, output_dir=None, log=None):
         sinfo = solver.solve(ksp, b, x)
     say(f"KSP {sinfo['ksp_type']}+{sinfo['pc_type']}: {sinfo['iterations']} iterations, "
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
+    performance = {}
+    if measure:
+        performance = {"matvec": metrics.matvec_throughput(A), "solve_model": metrics.solve_model(ksp)}
 
     with stage("stress_recovery"):
         if is_mixed:
@@ -339,7 +344,7 @@ def run(case, output_dir=None, log=None):
         "integration": qs.scheme,
         "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
-        "reactions": reactions, "timings": timings,
+        "reactions": reactions, "timings": timings, "rtol": float(ksp.getTolerances()[0]), **performance,
     }
     fields = None
     if rank == 0:
@@ -364,6 +369,7 @@ def run(case, output_dir=None, log=None):
 
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
+    results["peak_rss_mb"] = metrics.peak_rss_mb()
     for obj in (A, K_c, b, x, ksp, near) + ((schur, is_u, is_p) if is_mixed else ()):
         obj.destroy()
     return results

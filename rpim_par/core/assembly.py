@@ -7,6 +7,7 @@ one chunk exist at a time; each chunk's triplets are summed before they are kept
 """
 
 import time
+from contextlib import nullcontext
 
 import numpy as np
 import scipy.sparse as sp
@@ -18,6 +19,11 @@ from .shape import shape_functions
 # Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
 # of the batched moment matrices (about 5 arrays of this many doubles).
 CHUNK_BUDGET = 1 << 22
+
+
+def _event(events, name):
+    """events(name) (e.g. a PETSc log event), or a no-op without `events`."""
+    return nullcontext() if events is None else events(name)
 
 
 def chunks(counts, budget=CHUNK_BUDGET):
@@ -71,7 +77,7 @@ class _Accumulator:
         """b: strain operator (k npoints, ncols); w: weights; groups: group of each
         point; point_rows: int w div u per point (npoints, ncols), else w m^T B."""
         D = self.D if self.vol is None else self.vol.D_points
-        self.owned.add(*compressed_product(b, w, D, self.ndof))
+        self.owned.add(*compressed_product(b, w, D, self.ndof, self.owned.workspace))
         if self.vol is None:
             return
         if point_rows is None:
@@ -95,7 +101,7 @@ class _Accumulator:
 
 
 def stiffness_rows(nodes, quad, supports, basis, degree, D, order, rows, budget=CHUNK_BUDGET,
-                   axisymmetric=False, vol=None, groups=None, ngroups=0, condense=None):
+                   axisymmetric=False, vol=None, groups=None, ngroups=0, condense=None, events=None):
     """K = sum_q w_q B_q^T D B_q over the Gauss points of `quad` (weights times 2 pi r
     in axisymmetry, so that K is the stiffness of the whole ring), summed into the
     DOF rows [rows[0], rows[1]) of this rank.  Returns (core.rowsum.OwnedRows,
@@ -107,14 +113,17 @@ def stiffness_rows(nodes, quad, supports, basis, degree, D, order, rows, budget=
     Each chunk is summed as the sparse product B^T (W D) B on its own columns
     (core.rowsum.compressed_product), so no per-point local matrix is ever stored;
     with the points in Hilbert order the chunks are compact and overlap only at
-    their edges, so the kept triplets are about the size of the assembled rows."""
+    their edges, so the kept triplets are about the size of the assembled rows.
+    events(name), if given, wraps the shape-function and local-matrix work (for
+    PETSc's -log_view)."""
     ndof = 2 * len(nodes)
     acc = _Accumulator(ndof, D, rows, vol, ngroups, condense)
     t_shape = t_asm = 0.0
     for sl in chunks(supports.count, budget):
         sup = supports.subset(sl)
         t0 = time.perf_counter()
-        sf = shape_functions(quad.points[sl], nodes, sup, basis, degree)
+        with _event(events, "RPIM shape functions"):
+            sf = shape_functions(quad.points[sl], nodes, sup, basis, degree)
         t1 = time.perf_counter()
         w = quad.weights[sl]
         if axisymmetric:
@@ -123,7 +132,8 @@ def stiffness_rows(nodes, quad, supports, basis, degree, D, order, rows, budget=
             w = w * 2.0 * np.pi * r
         else:
             b = gauss_strain_operator(sf.grad, local_dofs(sup.index, order), ndof)
-        acc.add(b, w, None if groups is None else groups[sl])
+        with _event(events, "RPIM local matrices"):
+            acc.add(b, w, None if groups is None else groups[sl])
         t_shape += t1 - t0
         t_asm += time.perf_counter() - t1
     t0 = time.perf_counter()
@@ -134,7 +144,7 @@ def stiffness_rows(nodes, quad, supports, basis, degree, D, order, rows, budget=
 
 
 def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degree, order,
-                             axisymmetric=False, volumetric_rows=False):
+                             axisymmetric=False, volumetric_rows=False, events=None):
     """Sparse smoothed-strain operator B~ (k nchosen, ndof + 1) of the smoothing cells
     `chosen` (sorted ids in `cells`, a core.smoothing.SmoothingCells): row k c + i
     holds strain component i of the c-th chosen cell.  In axisymmetry (k = 4) the
@@ -154,8 +164,9 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
     pts, wts = smoothing.segment_points(cells, segs, edge_order)
     t0 = time.perf_counter()
     flat = pts.reshape(-1, 2)
-    sup = find(flat)
-    sf = shape_functions(flat, nodes, sup, basis, degree)
+    with _event(events, "RPIM shape functions"):
+        sup = find(flat)
+        sf = shape_functions(flat, nodes, sup, basis, degree)
     t_shape = time.perf_counter() - t0
     width = sup.index.shape[1]
     phi = sf.phi.reshape(len(segs), edge_order, width)[seg_of_inc]  # (ninc, g, n)
@@ -174,8 +185,9 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
     if axisymmetric:  # hoop strain at the cell centres
         centres = cells.centres[chosen]
         t0 = time.perf_counter()
-        csup = find(centres)
-        csf = shape_functions(centres, nodes, csup, basis, degree)
+        with _event(events, "RPIM shape functions"):
+            csup = find(centres)
+            csf = shape_functions(centres, nodes, csup, basis, degree)
         t_shape += time.perf_counter() - t0
         cd = local_dofs(csup.index, order)[:, 0::2]  # u_r DOFs
         hoop = csf.phi / centres[:, 0:1]
@@ -202,7 +214,7 @@ def smoothed_strain_operator(cells, chosen, edge_order, nodes, find, basis, degr
 
 def smoothed_stiffness_rows(cells, chosen, edge_order, nodes, find, basis, degree, D, order, rows,
                             budget=CHUNK_BUDGET, support_size=16, axisymmetric=False,
-                            vol=None, groups=None, ngroups=0, condense=None):
+                            vol=None, groups=None, ngroups=0, condense=None, events=None):
     """K = sum_c A_c B~_c^T D B~_c over the smoothing cells `chosen` (A_c times
     2 pi r_c in axisymmetry; best in Hilbert order), in chunks of cells, summed into
     the DOF rows [rows[0], rows[1]); returns what stiffness_rows returns (groups:
@@ -218,14 +230,15 @@ def smoothed_stiffness_rows(cells, chosen, edge_order, nodes, find, basis, degre
         sort = np.argsort(chosen[start:start + step])  # chunk in Hilbert order, cells sorted within
         chunk = chosen[start:start + step][sort]
         out = smoothed_strain_operator(cells, chunk, edge_order, nodes, find, basis, degree, order,
-                                       axisymmetric, volumetric_rows=vol is not None)
+                                       axisymmetric, volumetric_rows=vol is not None, events=events)
         b, ts = out[0], out[1]
         n_eval += out[-1]
         weights = cells.areas[chunk]
         if axisymmetric:
             weights = weights * 2.0 * np.pi * cells.centres[chunk, 0]
-        acc.add(b, weights, None if groups is None else groups[start:start + step][sort],
-                out[2] if vol is not None else None)
+        with _event(events, "RPIM local matrices"):
+            acc.add(b, weights, None if groups is None else groups[start:start + step][sort],
+                    out[2] if vol is not None else None)
         t_shape += ts
         t_asm += time.perf_counter() - t0 - ts
     t0 = time.perf_counter()

@@ -13,15 +13,32 @@ import numpy as np
 import scipy.sparse as sp
 
 
-def compressed_product(b, weights, D, ndof):
+def distinct(values, workspace):
+    """Sorted distinct entries of the non-negative int array `values` and the
+    position of each entry among them, in O(len(values)) plus a sort of the
+    distinct ones; workspace: int64 scratch array longer than values.max()
+    (contents irrelevant, overwritten).  np.unique sorts all of `values`: on the
+    chunk strain operators, 30x more entries than distinct ones."""
+    n = len(values)
+    workspace[values] = np.arange(n)
+    first = values[workspace[values] == np.arange(n)]  # one representative each
+    first.sort()
+    workspace[first] = np.arange(len(first))
+    return first, workspace[values]
+
+
+def compressed_product(b, weights, D, ndof, workspace=None):
     """B^T (W (x) D) B of a chunk, computed on the chunk's own columns only.
 
     b: CSR strain operator (k npoints, ndof + 1), column ndof a dummy for padding;
-    weights: (npoints,); D: (k, k).  Returns COO arrays (rows, cols, vals) in
-    global DOF numbering (int64, int64, float64), duplicates already summed.
-    The product never touches an array of size ndof, so a chunk costs what its
-    cells cost, whatever the problem size."""
-    cols, local = np.unique(b.indices, return_inverse=True)
+    weights: (npoints,); D: (k, k); workspace: optional int64 scratch (ndof + 1,)
+    for `distinct`.  Returns COO arrays (rows, cols, vals) in global DOF numbering
+    (int64, int64, float64), duplicates already summed.  The product never
+    touches an array of size ndof, so a chunk costs what its cells cost, whatever
+    the problem size."""
+    if workspace is None:
+        workspace = np.empty(ndof + 1, dtype=np.int64)
+    cols, local = distinct(b.indices, workspace)
     small = sp.csr_matrix((b.data, local.astype(np.int32), b.indptr), shape=(b.shape[0], len(cols)))
     wd = sp.kron(sp.diags(weights), sp.csr_matrix(D), format="csr")
     k = (small.T.tocsr() @ (wd @ small)).tocoo()
@@ -35,6 +52,7 @@ class OwnedRows:
 
     def __init__(self, lo, hi, ndof):
         self.lo, self.hi, self.ndof = lo, hi, ndof
+        self.workspace = np.empty(ndof + 1, dtype=np.int64)  # for compressed_product
         self._own = []
         self._ghost = []
 
@@ -58,8 +76,9 @@ class OwnedRows:
             self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32), v))
         rows, cols, vals = _concat(self._own)
         self._own = []
+        self.pieces = len(rows)  # contributions summed (a measure of chunk overlap)
         m = sp.coo_matrix((vals, (rows, cols)), shape=(self.hi - self.lo, self.ndof)).tocsr()
-        m.sum_duplicates()
+        m.sum_duplicates()  # (tocsr has summed and sorted: no-ops, kept as the contract)
         m.sort_indices()
         return m
 

@@ -40,11 +40,12 @@ def write(case, results, output_dir=None):
             written.append(path)
         if case.output.vtk:
             path = os.path.join(directory, f"{case.name}.vtu")
-            _atomic(path, lambda p: write_vtk(p, results))
+            triangles = vtk.triangulate(results["fields"]["coordinates"])  # once, for both halves
+            _atomic(path, lambda p: write_vtk(p, results, triangles))
             written.append(path)
             if case.model == "axisymmetric":
                 mirror = os.path.join(directory, f"{case.name}_mirror.vtu")
-                _atomic(mirror, lambda p: write_vtk(p, results, mirror=True))
+                _atomic(mirror, lambda p: write_vtk(p, results, triangles, mirror=True))
                 pvd = os.path.join(directory, f"{case.name}.pvd")
                 _atomic(pvd, lambda p: write_pvd(p, [os.path.basename(path), os.path.basename(mirror)]))
                 written += [mirror, pvd]
@@ -61,8 +62,9 @@ def write_pvd(path, files):
                 f"{parts}  </Collection>\n</VTKFile>\n")
 
 
-def write_vtk(path, results, mirror=False):
-    """Point fields on the node triangulation; mirror=True reflects x (= r) and u_x."""
+def write_vtk(path, results, triangles, mirror=False):
+    """Point fields on the node triangulation `triangles` (ntri, 3); mirror=True
+    reflects x (= r) and u_x (the triangles stay valid: reflection keeps them)."""
     f = results["fields"]
     coords, disp, stress = f["coordinates"], f["displacement"], f["stress"]
     if mirror:
@@ -75,7 +77,7 @@ def write_vtk(path, results, mirror=False):
         member = np.zeros(len(f["coordinates"]), dtype=np.uint8)
         member[ids] = 1
         data[f"set_{name}"] = member
-    vtk.write_vtu(path, coords, data, components={"stress": results["stress_components"]})
+    vtk.write_vtu(path, coords, data, cells=triangles, components={"stress": results["stress_components"]})
 
 
 def write_hdf5(path, case, results):

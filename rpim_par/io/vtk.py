@@ -42,11 +42,15 @@ def as3d(a):
 
 
 def write_vtu(path, points, point_data, cells="delaunay", components=None):
-    """Write points (N, 2) and point_data {name: (N,) or (N, k)} to `path`.
+    """Write points (N, 2) and point_data {name: (N,) or (N, k)} to `path`; cells:
+    "delaunay", "vertex", or given triangles (ntri, 3).
     components: {name: component names} for multi-component arrays."""
     components = components or {}
     n = len(points)
-    if cells == "delaunay" and n >= 3:
+    if isinstance(cells, np.ndarray):  # given triangles
+        conn = cells
+        ctype, per = VTK_TRIANGLE, 3
+    elif cells == "delaunay" and n >= 3:
         conn = triangulate(points)
         ctype, per = VTK_TRIANGLE, 3
     else:

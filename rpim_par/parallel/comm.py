@@ -64,6 +64,17 @@ def agree(exc=None):
             raise err
 
 
+_EVENTS = {}
+
+
+def event(name):
+    """PETSc log event `name` (a context manager), registered once: -log_view
+    shows it inside the stage where it runs."""
+    if name not in _EVENTS:
+        _EVENTS[name] = init().Log.Event(name)
+    return _EVENTS[name]
+
+
 class Stage:
     """Context manager: `with Stage("assembly", timings):` (collective)."""
 

@@ -12,9 +12,11 @@ from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
 # GAMG settings measured on the RPIM matrices (whose graphs are much denser than
-# FEM ones): with PETSc's defaults the 697-node cantilever takes 242 CG iterations
-# to rtol 1e-12, with these 94 (benchmarks/gamg_options.sh reruns the comparison).
-GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 0}
+# FEM ones; benchmarks/gamg_options.sh reruns the comparison): on the 45,608-node
+# scaling indentation, threshold 0.05 with aggressive coarsening of the first level
+# takes 30 CG iterations to 1e-8 with a 0.9 s set-up and a 1.4 s solve; without
+# aggressive coarsening 27 iterations but 2.4 s + 3.9 s (denser coarse levels).
+GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 1}
 _from_case = set()  # option names this module wrote (a later case may replace them)
 
 

@@ -1,0 +1,92 @@
+"""Performance figures of a run, for scaling studies (`--metrics FILE`).
+
+- peak resident memory of every rank;
+- the throughput of one stiffness MatMult (best of a few, in GB/s of the bytes
+  it must move);
+- a model of the bytes one CG + GAMG iteration must move: the operator and the
+  transfer operators of every level touched by the V-cycle, and the vectors the
+  smoothers stream.  Divided by a measured memory bandwidth it gives the lower
+  bound of the solve time (postprocess/scaling.py compares the two).
+
+Bytes of a MatMult y = A x on an AIJ matrix with nnz nonzeros and n rows:
+8 nnz (values) + 4 nnz (column indices) + 4 n (row starts) + 8 n (y) + 8 n (x,
+read once at best) = 12 nnz + 20 n.
+"""
+
+import resource
+
+import numpy as np
+
+from .comm import COMM
+from .petsc import init
+
+
+def peak_rss_mb():
+    """Peak resident set size of every rank (list, MB), on every rank."""
+    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux
+    return COMM.allgather(kb / 1024.0)
+
+
+def _sizes(M):
+    info = M.getInfo(M.InfoType.GLOBAL_SUM)
+    return int(M.getSize()[0]), int(info["nz_used"])
+
+
+def matmult_bytes(rows, nonzeros):
+    """Bytes one AIJ MatMult must move (see the module docstring)."""
+    return 12 * nonzeros + 20 * rows
+
+
+def matvec_throughput(A, repeats=10):
+    """{'seconds', 'bytes', 'gbytes_per_second'} of one MatMult of A (best of
+    `repeats`, all ranks synchronised; collective)."""
+    PETSc = init()
+    x, y = A.createVecs()
+    x.set(1.0)
+    A.mult(x, y)  # warm-up (ghost scatter set-up)
+    best = np.inf
+    for _ in range(repeats):
+        COMM.Barrier()
+        t0 = PETSc.Log.getTime()
+        A.mult(x, y)
+        COMM.Barrier()
+        best = min(best, PETSc.Log.getTime() - t0)
+    x.destroy()
+    y.destroy()
+    rows, nnz = _sizes(A)
+    nbytes = matmult_bytes(rows, nnz)
+    return {"seconds": float(best), "bytes": int(nbytes), "gbytes_per_second": float(nbytes / best / 1e9)}
+
+
+def solve_model(ksp):
+    """Bytes one Krylov iteration moves with a (G)AMG V-cycle: the outer MatMult and
+    4 vector streams of the Krylov method, and on every level but the coarsest
+    (smoother iterations down + up) x (MatMult + 4 vector streams: Chebyshev update
+    and Jacobi scaling) + 1 residual MatMult + restriction and interpolation; the
+    coarsest level counts one MatMult.  Returns {'bytes_per_iteration', 'levels':
+    [{'rows', 'nonzeros'}, ... finest first]}; for another preconditioner the outer
+    part only."""
+    PETSc = init()
+    A = ksp.getOperators()[0]
+    rows, nnz = _sizes(A)
+    total = matmult_bytes(rows, nnz) + 4 * 8 * rows
+    levels = [{"rows": rows, "nonzeros": nnz}]
+    pc = ksp.getPC()
+    if pc.getType() not in (PETSc.PC.Type.GAMG, PETSc.PC.Type.MG):
+        return {"bytes_per_iteration": int(total), "levels": levels}
+    n_levels = pc.getMGLevels()
+    levels = []
+    for level in range(n_levels - 1, -1, -1):  # PETSc numbers the coarsest 0
+        smoother = pc.getMGSmoother(level)
+        op = smoother.getOperators()[0]
+        n_l, nnz_l = _sizes(op)
+        levels.append({"rows": n_l, "nonzeros": nnz_l})
+        if level == 0:
+            total += matmult_bytes(n_l, nnz_l)
+            continue
+        its = smoother.getTolerances()[3]
+        total += (2 * its + 1) * matmult_bytes(n_l, nnz_l) + 2 * its * 4 * 8 * n_l
+        P = pc.getMGInterpolation(level)
+        p_rows, p_nnz = _sizes(P)
+        total += 2 * matmult_bytes(p_rows, p_nnz)
+    return {"bytes_per_iteration": int(total), "levels": levels}
