@@ -140,8 +140,12 @@ def smoothing_cells(case, pts, tree=None, refine_to=None):
     k = min(9, len(pts))
 
     def target(centres):
-        d, _ = tree.query(centres, k=k)
-        return refine_to * characteristic_length(d[:, -1], k)
+        """refine_to x the spacing at each centre; the k-d tree queries are split
+        over the ranks (every rank builds the same cells)."""
+        share = np.array_split(np.arange(len(centres)), comm.size())[comm.rank()]
+        d, _ = tree.query(centres[share], k=k)
+        spacing = np.concatenate(comm.allgather(characteristic_length(d.reshape(len(share), -1)[:, -1], k)))
+        return refine_to * spacing
 
     return smoothing.build_cells(case.geometry, qs.cells, 1, target)
 

@@ -92,3 +92,34 @@ def test_timoshenko_solution_satisfies_equilibrium_and_hookes_law(plane_strain):
     # the traction at x = L sums to -P
     q = side_quadrature(Rectangle(0, 48, -6, 6), "right", 4, 4)
     assert np.isclose(np.sum(q.weights * beam.stress(q.points)[:, 2]), -1000.0)
+
+
+def test_distinct_matches_numpy_unique():
+    """rowsum.distinct (used to compress each chunk's columns) = np.unique."""
+    from rpim_par.core.rowsum import distinct
+
+    rng = np.random.default_rng(3)
+    values = rng.integers(0, 500, 4000)
+    workspace = np.full(501, 7, dtype=np.int64)
+    got, where = distinct(values, workspace)
+    want, inverse = np.unique(values, return_inverse=True)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(where, inverse)
+
+
+def test_owned_rows_sum_equals_the_global_sum():
+    """OwnedRows keeps rows [lo, hi), sets the others aside, and sums duplicates."""
+    import scipy.sparse as sp
+
+    from rpim_par.core.rowsum import OwnedRows
+
+    rng = np.random.default_rng(4)
+    rows, cols = rng.integers(0, 10, 300), rng.integers(0, 10, 300)
+    vals = rng.standard_normal(300)
+    full = sp.coo_matrix((vals, (rows, cols)), shape=(10, 10)).toarray()
+    acc = OwnedRows(3, 7, 10)
+    acc.add(rows[:150], cols[:150], vals[:150])
+    acc.add(rows[150:], cols[150:], vals[150:])
+    g = acc.ghosts()
+    assert np.all((g[0] < 3) | (g[0] >= 7))
+    np.testing.assert_allclose(acc.owned_csr().toarray(), full[3:7], atol=1e-14)

@@ -127,7 +127,8 @@ def quadtree(rectangle, h0, slope, focus, h_max=None):
     corners = [np.concatenate([c, c + [s[0], 0.0], c + [0.0, s[1]], c + s]) for c, s in leaves if len(c)]
     pts = np.concatenate(corners)
     key = np.round((pts - [rectangle.x0, rectangle.y0]) / (1e-9 * rectangle.size)).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    key = key[:, 0] * (int(key[:, 1].max()) + 1) + key[:, 1]  # one int64 per point (< 2^61)
+    _, first = np.unique(key, return_index=True)
     return pts[np.sort(first)]
 
 

@@ -134,8 +134,15 @@ def build_cells(rectangle, cells, subcells=1, target=None):
     y_a = np.where(d == 3, y_lo + scale, y_lo)
     x_b = np.where(d >= 2, x_a + scale, x_a)
     y_b = np.where(d >= 2, y_a, y_a + scale)
-    seg_key = np.column_stack([x_a, y_a, x_b, y_b])
-    unique, inc_seg = np.unique(seg_key, axis=0, return_inverse=True)
+    # one int64 per segment: start point, orientation and level fix it (the end
+    # point follows); a 1-D unique is ~5x faster than np.unique(axis=0) on 4 columns
+    span_y = ny * 2**top + 1
+    if (nx * 2**top + 1) * span_y * 2 * (MAX_LEVELS + 1) < 2**62:
+        seg_key = ((x_a * span_y + y_a) * 2 + (d >= 2)) * (MAX_LEVELS + 1) + L
+        _, first, inc_seg = np.unique(seg_key, return_index=True, return_inverse=True)
+        unique = np.column_stack([x_a[first], y_a[first], x_b[first], y_b[first]])
+    else:
+        unique, inc_seg = np.unique(np.column_stack([x_a, y_a, x_b, y_b]), axis=0, return_inverse=True)
     fx, fy = hx0 / 2.0**top, hy0 / 2.0**top
     seg_start = np.column_stack([rectangle.x0 + unique[:, 0] * fx, rectangle.y0 + unique[:, 1] * fy])
     seg_end = np.column_stack([rectangle.x0 + unique[:, 2] * fx, rectangle.y0 + unique[:, 3] * fy])

@@ -39,13 +39,18 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges):
     core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
     sums its rows into CSR, and PETSc takes the CSR arrays directly (no COO sort,
     no off-process stash; peak memory about two copies of the local rows)."""
+    from .comm import event
+
     PETSc = init()
-    received = exchange_ghosts(owned.ghosts(), dof_ranges)
-    csr = owned.owned_csr(extra=received)
+    with event("RPIM ghost exchange"):
+        received = exchange_ghosts(owned.ghosts(), dof_ranges)
+    with event("RPIM sum rows"):
+        csr = owned.owned_csr(extra=received)
     n_owned = csr.shape[0]
-    A = PETSc.Mat().createAIJ(size=((n_owned, n_dofs), (n_owned, n_dofs)), bsize=2,
-                              csr=(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
-                                   csr.data), comm=COMM)
+    with event("RPIM MatCreate CSR"):
+        A = PETSc.Mat().createAIJ(size=((n_owned, n_dofs), (n_owned, n_dofs)), bsize=2,
+                                  csr=(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
+                                       csr.data), comm=COMM)
     del csr
     A.setOptionsPrefix(PREFIX)
     A.assemble()

@@ -12,11 +12,15 @@ from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
 # GAMG settings measured on the RPIM matrices (whose graphs are much denser than
-# FEM ones; benchmarks/gamg_options.sh reruns the comparison): on the 45,608-node
-# scaling indentation, threshold 0.05 with aggressive coarsening of the first level
-# takes 30 CG iterations to 1e-8 with a 0.9 s set-up and a 1.4 s solve; without
-# aggressive coarsening 27 iterations but 2.4 s + 3.9 s (denser coarse levels).
-GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 1}
+# FEM ones; benchmarks/gamg_options.sh reruns the comparison), CG to rtol 1e-8 on
+# 2 ranks: aggressive coarsening of the first level makes the coarse levels 5-25x
+# sparser (45,608-node indentation: set-up 2.4 -> 0.9 s, solve 3.9 -> 1.4 s, 27 -> 30
+# iterations).  Threshold 0.02 was 12% faster than 0.05 at 200,000 nodes but made
+# the preconditioner indefinite at 500,000 (DIVERGED_INDEFINITE_PC): 0.05 it is.
+# At 500,000 nodes 0.05 failed the same way with PETSc's Chebyshev bounds (1.1 x
+# the estimated largest eigenvalue); with 1.2 x it converges in 31 iterations.
+GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 1,
+                 "mg_levels_ksp_chebyshev_esteig": "0,0.1,0,1.2"}
 _from_case = set()  # option names this module wrote (a later case may replace them)
 
 
