@@ -172,7 +172,7 @@ def plot_stage_times(path, runs):
     sel = sorted(ok(runs, top), key=lambda r: r["n_dofs"])
     for i, stage in enumerate(STAGES):
         pts = [(r["n_dofs"], r["timings"][stage]) for r in sel if r.get("timings", {}).get(stage, 0) > 0]
-        if pts:
+        if pts and max(t for _, t in pts) >= 1e-3:  # leave out empty stages (e.g. a search done elsewhere)
             ax.loglog(*zip(*pts), "o-" if i < 10 else "^--", color=f"C{i % 10}", label=stage)
     pts = [(r["n_dofs"], r["wall_seconds"]) for r in sel if r.get("wall_seconds")]
     if pts:
