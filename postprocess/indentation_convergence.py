@@ -1,8 +1,10 @@
 """Node-convergence study of the punch force of cases/indentation.toml.
 
-Runs the case at refinement levels k (21k-19 x 33k-31 ... nodes: (20k+1) x (32k+1),
-background cells 11k x 21k, the paper's 11 x 21 at k = 1) on NP ranks and writes a
-CSV: nodes, k, nu, force_N, iterations, wall_s.
+Runs the case at refinement levels k on NP ranks and writes a CSV: nodes, k, nu,
+force_N, iterations, wall_s.  Graded tensor grids ("graded", "jittered", "grid"):
+(20k+1) x (32k+1) nodes and background cells 11k x 21k, the paper's 11 x 21 at
+k = 1.  Quadtree nodes: the spacing field h0 + slope d divided by k (about k^2
+times the nodes; the smoothing and volumetric cells follow the spacing).
 
     .venv/bin/python postprocess/indentation_convergence.py --levels 1 2 4 9 --np 2 \
         --out postprocess/results/indentation_convergence.csv
@@ -35,22 +37,25 @@ def main():
     ap.add_argument("--np", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(ROOT, "postprocess", "results", "indentation_convergence.csv"))
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--label", help="the 'run' column (default: the case file and --set items)")
     args = ap.parse_args()
     with open(args.case, "rb") as f:
         base = tomllib.load(f)
     for item in args.set:
         key, value = item.split("=", 1)
         base = variant(base, **{key: tomllib.loads(f"v = {value}")["v"]})
-    label = os.path.basename(args.case) + "".join(f" {s}" for s in args.set)
+    label = args.label or os.path.basename(args.case) + "".join(f" {s}" for s in args.set)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     rows = []
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
     for nu in args.nu:
         for k in args.levels:
-            n = [20 * k + 1, 32 * k + 1]
+            if base["nodes"]["generator"] == "quadtree":
+                refine = {"nodes.h0": base["nodes"]["h0"] / k, "nodes.slope": base["nodes"]["slope"] / k}
+            else:
+                refine = {"nodes.n": [20 * k + 1, 32 * k + 1], "quadrature.cells": [11 * k, 21 * k]}
             with tempfile.TemporaryDirectory() as d:
-                data = variant(base, **{"nodes.n": n, "quadrature.cells": [11 * k, 21 * k],
-                                        "material.nu": nu, "output.vtk": False, "output.directory": d})
+                data = variant(base, **refine, **{"material.nu": nu, "output.vtk": False, "output.directory": d})
                 path = os.path.join(d, "case.toml")
                 with open(path, "w") as f:
                     f.write(dumps(data))

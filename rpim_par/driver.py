@@ -282,7 +282,7 @@ def run(case, output_dir=None, log=None, measure=False):
 
     with stage("solver_setup"):
         def modes(like):
-            return linalg.rigid_body_modes(like, pts[owned], axial_only=axi and is_mixed and not __import__("os").environ.get("RPIM_MIXED_MODES"))
+            return linalg.rigid_body_modes(like, pts[owned])  # also in axisymmetry (see there)
 
         if is_mixed:
             is_u, is_p, near = mixed.field_splits(layout, modes)

@@ -98,7 +98,7 @@ def test_plane_strain_cantilever_at_nu_04999(tmp_path):
 def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path):
     """The same discrete solution as the condensed form, solved as a saddle-point
     system with PCFIELDSPLIT on 2 ranks.  Measured FGMRES iterations (21 x 11 nodes,
-    rtol 1e-12): mixed 6, 9, 10, 10 at nu = 0.3, 0.49, 0.4999, 0.49999; the
+    rtol 1e-12): mixed 10, 12, 12, 12 at nu = 0.3, 0.49, 0.4999, 0.49999; the
     condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
     from helpers import read_results, run_cli
 
@@ -114,5 +114,5 @@ def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path)
         its.append(int(attrs["iterations"]))
         errs.append(float(attrs["error_displacement"]))
     print("mixed iterations", its, "errors", errs)
-    assert its[3] - its[1] <= 2 and max(its) <= 15  # a plateau, measured 9, 10, 10
+    assert its[3] - its[1] <= 2 and max(its) <= 15  # a plateau, measured 12, 12, 12
     assert max(errs) < 2.2 * errs[0]  # the same discretisation as the condensed form

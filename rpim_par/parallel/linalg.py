@@ -89,27 +89,16 @@ def gather_rows_to_zero(local):
     return None if parts is None else np.concatenate(parts, axis=0)
 
 
-def rigid_body_modes(A, owned_coordinates, axial_only=False):
+def rigid_body_modes(A, owned_coordinates):
     """Near-nullspace of 2D elasticity (two translations, one rotation) for GAMG;
     A is the matrix, or a Vec with the displacement layout.  Also the right one in
     axisymmetry, where only the axial translation is an exact zero-energy mode:
     GAMG needs the locally smooth modes of both displacement components to build
     its coarse spaces (measured, 45,608-node indentation, CG + GAMG to 1e-8: 25
-    iterations with these three vectors, 304 with the axial translation alone).
-    axial_only: just the axial translation, kept for the displacement block of the
-    mixed system, whose SOR-smoothed GAMG fails in PCSetUp with the three vectors
-    (Lame cylinder, 231 nodes: DIVERGED_PC_FAILED; 6 iterations with axial_only)."""
+    iterations with these three vectors, 304 with the axial translation alone)."""
     PETSc = init()
     coords = A.duplicate() if isinstance(A, PETSc.Vec) else A.createVecRight()
     coords.setBlockSize(2)
-    if axial_only:
-        arr = coords.getArray()
-        arr[:] = 0.0
-        arr[1::2] = 1.0
-        coords.normalize()
-        space = PETSc.NullSpace().create(vectors=[coords], comm=COMM)
-        coords.destroy()
-        return space
     coords.getArray()[:] = np.asarray(owned_coordinates, dtype=float).ravel()
     space = PETSc.NullSpace().createRigidBody(coords)
     coords.destroy()

@@ -31,12 +31,17 @@ MIXED_DEFAULTS = {
     "fieldsplit_u_ksp_rtol": 1e-3,     # 9-12 outer iterations on Lame for nu 0.3..0.49999,
                                        # preonly GAMG: 72-221
     "fieldsplit_u_pc_type": "gamg",
+    # GAMG as for the single-field solve (parallel/solver.py: aggressive coarsening,
+    # Chebyshev/Jacobi smoothing with 1.2 x the largest eigenvalue estimate) and the
+    # three rigid-body modes also in axisymmetry.  Measured on quadtree-node
+    # indentations (nu = 0.4999, 2 ranks): 11,777 nodes 12.3 s vs 87 s with the
+    # SOR smoothing and axial-only modes used before (which failed in PCSetUp with
+    # the three modes); the outer iterations are unchanged (12).
     "fieldsplit_u_pc_gamg_threshold": 0.05,
-    "fieldsplit_u_pc_gamg_aggressive_coarsening": 0,
-    # SOR smoothing instead of Chebyshev/Jacobi: 5-10x faster inner solves (measured:
-    # Lame 861 nodes 13 s -> 3 s, indentation 2,665 nodes 89 s -> 17 s)
-    "fieldsplit_u_mg_levels_ksp_type": "richardson",
-    "fieldsplit_u_mg_levels_pc_type": "sor",
+    "fieldsplit_u_pc_gamg_aggressive_coarsening": 1,
+    "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
+    "fieldsplit_u_mg_levels_pc_type": "jacobi",
+    "fieldsplit_u_mg_levels_ksp_chebyshev_esteig": "0,0.1,0,1.2",
     "fieldsplit_p_ksp_type": "preonly",
     "fieldsplit_p_pc_type": "jacobi",
 }

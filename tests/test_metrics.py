@@ -1,0 +1,38 @@
+"""The --metrics JSON that postprocess/scaling.py reads: present, consistent with the
+HDF5 results, and a bad path refused before anything runs."""
+
+import json
+import os
+
+import pytest
+from helpers import CASES, read_results, run_cli
+
+
+@pytest.mark.mpi
+def test_metrics_file_matches_the_run(tmp_path):
+    path = tmp_path / "m.json"
+    proc = run_cli(os.path.join(CASES, "cantilever.toml"), 2,
+                   ["--output", str(tmp_path), "--quiet", "--metrics", str(path)])
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads(path.read_text())
+    _, attrs = read_results(tmp_path / "cantilever.h5")
+    assert m["n_ranks"] == 2 and m["n_nodes"] == attrs["n_nodes"] == 697
+    assert m["nonzeros"] == attrs["nonzeros"] and m["iterations"] == attrs["iterations"]
+    # smoothed cells: every cell has >= 4 edge points (2 per side), so more evaluations than cells
+    assert m["n_evaluation_points"] > m["n_quadrature_points"] == attrs["n_quadrature_points"]
+    assert len(m["peak_rss_mb"]) == 2 and all(50 < x < 4000 for x in m["peak_rss_mb"])
+    assert m["matvec"]["bytes"] == 12 * m["nonzeros"] + 20 * m["n_dofs"]
+    assert m["matvec"]["gbytes_per_second"] > 0
+    levels = m["solve_model"]["levels"]
+    assert levels[0] == {"rows": m["n_dofs"], "nonzeros": m["nonzeros"]} and len(levels) >= 2
+    assert m["solve_model"]["bytes_per_iteration"] > 3 * m["matvec"]["bytes"]  # V-cycle > 3 fine MatMults
+    assert set(m["timings"]) >= {"shape_functions", "assembly", "solver_setup", "solve"}
+    assert m["wall_seconds"] >= sum(m["timings"].values())
+
+
+def test_metrics_in_a_missing_directory_is_refused(tmp_path):
+    proc = run_cli(os.path.join(CASES, "cantilever.toml"), 1,
+                   ["--output", str(tmp_path / "out"), "--metrics", str(tmp_path / "no" / "m.json")])
+    assert proc.returncode == 2
+    assert "does not exist" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "out").exists()
