@@ -36,3 +36,21 @@ def test_metrics_in_a_missing_directory_is_refused(tmp_path):
     assert proc.returncode == 2
     assert "does not exist" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.mpi
+def test_smallest_scaling_case_keeps_gamg_effective(tmp_path):
+    """The scaling family's CG + GAMG iterations stay low (measured 30 at 12,505 nodes,
+    34 at 999,767): they rise to hundreds if GAMG loses the radial modes of the
+    axisymmetric near-nullspace (208 here, 304 at 45,608 nodes, with the axial
+    translation only; checked by mutation)
+    or the aggressive-coarsening/Chebyshev defaults."""
+    path = tmp_path / "m.json"
+    proc = run_cli(os.path.join(CASES, "scaling", "indentation_0012k.toml"), 2,
+                   ["--output", str(tmp_path), "--quiet", "--metrics", str(path)])
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads(path.read_text())
+    assert m["n_nodes"] == 12505 and m["converged_reason"] == "CONVERGED_RTOL"
+    assert m["iterations"] <= 40
+    force = -m["reactions"]["contact"][1]
+    assert abs(force - 0.782) < 0.01  # 0.7817 at 10^6 nodes (nu = 0.3, sticking punch)
