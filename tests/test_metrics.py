@@ -40,11 +40,10 @@ def test_metrics_in_a_missing_directory_is_refused(tmp_path):
 
 @pytest.mark.mpi
 def test_smallest_scaling_case_keeps_gamg_effective(tmp_path):
-    """The scaling family's CG + GAMG iterations stay low (measured 30 at 12,505 nodes,
-    34 at 999,767): they rise to hundreds if GAMG loses the radial modes of the
-    axisymmetric near-nullspace (208 here, 304 at 45,608 nodes, with the axial
-    translation only; checked by mutation)
-    or the aggressive-coarsening/Chebyshev defaults."""
+    """The scaling family's CG + GAMG iterations stay low (measured 24 at 12,505 nodes,
+    28 at 999,767): they rise to hundreds if GAMG loses the radial modes of the
+    axisymmetric near-nullspace (175 here with the axial translation only; checked
+    by mutation) or the aggressive-coarsening/Chebyshev defaults."""
     path = tmp_path / "m.json"
     proc = run_cli(os.path.join(CASES, "scaling", "indentation_0012k.toml"), 2,
                    ["--output", str(tmp_path), "--quiet", "--metrics", str(path)])
