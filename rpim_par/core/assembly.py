@@ -71,7 +71,6 @@ class _Accumulator:
         self.condense = (vol.kappa_cells if vol is not None else 0.0) if condense is None else condense
         self.rows = None
         self.weights = np.zeros(ngroups)
-        self.evaluations = 0  # shape-function evaluation points
 
     def add(self, b, w, groups=None, point_rows=None):
         """b: strain operator (k npoints, ncols); w: weights; groups: group of each
@@ -94,9 +93,8 @@ class _Accumulator:
         if self.condense > 0:  # add b^T kappa_c W^-1 b; the rest goes into the mixed system
             used = self.weights > 0
             scale = np.where(used, self.condense / np.where(used, self.weights, 1.0), 0.0)
-            k_vol = (self.rows.T @ sp.diags(scale) @ self.rows).tocoo()
-            real = (k_vol.row < self.ndof) & (k_vol.col < self.ndof)
-            self.owned.add(k_vol.row[real].astype(np.int64), k_vol.col[real].astype(np.int64), k_vol.data[real])
+            self.owned.add(*compressed_product(self.rows, scale, np.ones((1, 1)), self.ndof,
+                                               self.owned.workspace))
         return self.owned, self.rows[:, :self.ndof].tocsr(), self.weights
 
 

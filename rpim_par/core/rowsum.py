@@ -30,8 +30,8 @@ def distinct(values, workspace):
 def compressed_product(b, weights, D, ndof, workspace=None):
     """B^T (W (x) D) B of a chunk, computed on the chunk's own columns only.
 
-    b: CSR strain operator (k npoints, ndof + 1), column ndof a dummy for padding;
-    weights: (npoints,); D: (k, k); workspace: optional int64 scratch (ndof + 1,)
+    b: CSR strain operator (k npoints, ndof + 1), column ndof a dummy for padding
+    (or any CSR rows, e.g. volumetric rows with D = [[1]]); weights: (npoints,); D: (k, k); workspace: optional int64 scratch (ndof + 1,)
     for `distinct`.  Returns COO arrays (rows, cols, vals) in global DOF numbering
     (int64, int64, float64), duplicates already summed.  The product never
     touches an array of size ndof, so a chunk costs what its cells cost, whatever
@@ -76,7 +76,6 @@ class OwnedRows:
             self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32), v))
         rows, cols, vals = _concat(self._own)
         self._own = []
-        self.pieces = len(rows)  # contributions summed (a measure of chunk overlap)
         m = sp.coo_matrix((vals, (rows, cols)), shape=(self.hi - self.lo, self.ndof)).tocsr()
         m.sum_duplicates()  # (tocsr has summed and sorted: no-ops, kept as the contract)
         m.sort_indices()

@@ -3,8 +3,9 @@ gathers.  DOF d = 2 * (solver node index) + component; rank r owns the DOFs of
 solver nodes ranges[r]:ranges[r+1]."""
 
 import numpy as np
+from mpi4py import MPI
 
-from .comm import COMM
+from .comm import COMM, event
 from .petsc import init
 
 PREFIX = "rpim_"
@@ -14,8 +15,6 @@ def exchange_ghosts(ghosts, dof_ranges):
     """Send each ghost triplet (rows, cols, vals) to the rank owning its row (DOF
     offsets dof_ranges (nranks + 1,)); returns the triplets received for this
     rank's rows.  Only partition-interface rows travel."""
-    from mpi4py import MPI
-
     rows, cols, vals = ghosts
     dest = np.searchsorted(dof_ranges, rows, side="right") - 1
     sort = np.argsort(dest, kind="stable")
@@ -39,8 +38,6 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges):
     core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
     sums its rows into CSR, and PETSc takes the CSR arrays directly (no COO sort,
     no off-process stash; peak memory about two copies of the local rows)."""
-    from .comm import event
-
     PETSc = init()
     with event("RPIM ghost exchange"):
         received = exchange_ghosts(owned.ghosts(), dof_ranges)
