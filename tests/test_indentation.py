@@ -25,12 +25,16 @@ def test_punch_force_is_the_same_on_one_and_two_ranks(runs):
     # Equilibrium: the bottom carries what the punch pushes (these two sets hold every
     # node with a prescribed u_z; corner nodes also count in the axis set)
     assert abs(a1["reaction_bottom"][1] + a1["reaction_contact"][1]) < 1e-8
-    # Sneddon's half-space value is 0.928 N; this discretisation gives 0.975 N (693 nodes)
-    assert 0.9 < f1 < 1.1
+    # Sneddon's half-space value is 0.928 N; this discretisation gives 0.9747442 N (693
+    # nodes, measured; postprocess/results/indentation_convergence.csv): the only run of
+    # the Gauss-integrated axisymmetric path on a real case, held to 1e-6 so that any
+    # change of that path (weights 2 pi r, hoop strain, supports, d_c) shows
+    assert abs(f1 - 0.9747442) < 1e-6
 
 
 def test_mirrored_section_and_collection(runs):
-    pv = pytest.importorskip("pyvista")
+    import pyvista as pv  # a required dependency: its absence must fail, not skip
+
     d = runs[2]
     half = pv.read(str(d / "indentation.vtu"))
     mirror = pv.read(str(d / "indentation_mirror.vtu"))
@@ -39,7 +43,12 @@ def test_mirrored_section_and_collection(runs):
     assert half.point_data["stress"].shape[1] == 4  # rr, zz, tt, rz
     both = pv.read(str(d / "indentation.pvd"))
     assert both.n_blocks == 2
-    top = half.points[:, 1] == 80.0
-    contact = top & (half.points[:, 0] <= 5.0)
-    assert np.allclose(half.point_data["displacement"][contact, 1], -10.0)
+    # the top nodes sit at z = 80 only to round-off (80.00000000000001): select with a tolerance
+    top = np.isclose(half.points[:, 1], 80.0, rtol=0, atol=1e-9)
+    contact = top & (half.points[:, 0] <= 5.0 + 1e-9)
+    assert contact.sum() == 5  # the case's [sets.contact]: r <= 5 on the top face
+    # prescribed values are rows of the iterative solve (GMRES, rtol 1e-10): measured 5.8e-10 off
+    assert np.allclose(half.point_data["displacement"][contact, 1], -10.0, rtol=0, atol=1e-8)
+    assert np.allclose(half.point_data["displacement"][contact, 0], 0.0, rtol=0, atol=1e-8)
+    assert np.array_equal(half.point_data["set_contact"].astype(bool), contact)
     assert not any(".tmp" in name for name in os.listdir(d))

@@ -24,6 +24,13 @@ from helpers import load_toml, run_in_process, variant, write_case
 
 NUS = (0.3, 0.49, 0.4999, 0.49999)
 LU = {"ksp_type": "preonly", "pc_type": "lu"}
+# error(nu = 0.49999) / error(nu = 0.3) of the projected formulation, measured 1.544 (21x11)
+# and 1.569 (41x21); with half the point bulk modulus (point_bulk = 2) 1.642 and 1.856
+RATIO_BOUND = {(21, 11): 1.60, (41, 21): 1.70}
+# the error at nu = 0.49999: measured 2.62e-4 and 1.00e-4 (point_bulk = 2: 2.78e-4, 1.18e-4)
+ERROR_BOUND = {(21, 11): 2.9e-4, (41, 21): 1.1e-4}
+# nodal stress error, flat in nu: measured 1.96-2.39% and 1.38-1.41%
+STRESS_BOUND = {(21, 11): 0.03, (41, 21): 0.018}
 
 
 def _lame(tmp_path, form, n, nu):
@@ -38,6 +45,15 @@ def _lame(tmp_path, form, n, nu):
     return run_in_process(write_case(tmp_path, data, name + ".toml"), tmp_path / name)
 
 
+def _hoop_error(res, nu):
+    """Relative nodal l2 error of the recovered hoop stress sigma_tt."""
+    from rpim_par.core.exact import LameCylinder
+
+    pts = res["fields"]["coordinates"]
+    exact = LameCylinder(a=1.0, b=2.0, p=1.0, E=1000.0, nu=nu).stress(pts)[:, 2]
+    return float(np.linalg.norm(res["fields"]["stress"][:, 2] - exact) / np.linalg.norm(exact))
+
+
 @pytest.fixture(scope="module")
 def lame(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lame")
@@ -50,9 +66,15 @@ def test_projected_error_stays_flat_as_nu_approaches_one_half(lame, n):
     err = np.array([lame["projected", n, nu]["error_displacement"] for nu in NUS])
     print("projected", n, err)
     assert np.all(err[2:] / err[1] < 1.05)  # no growth beyond nu = 0.49 (measured 1.01-1.02)
-    assert np.all(err / err[0] < 2.0)  # the issue's criterion; measured at most 1.57
+    assert np.all(err / err[0] < RATIO_BOUND[n])
+    assert err[3] < ERROR_BOUND[n]
     stress = np.array([lame["projected", n, nu]["error_stress"] for nu in NUS])
-    assert np.all(stress < 0.03)  # measured 1.4-2.4%
+    print("projected stress errors", n, stress)
+    assert np.all(stress < STRESS_BOUND[n])
+    # the hoop stress (not in error_stress, which compares rr, zz, rz)
+    hoop = np.array([_hoop_error(lame["projected", n, nu], nu) for nu in NUS])
+    print("projected hoop stress errors", n, hoop)
+    assert np.all(hoop < 0.003)  # measured 0.18-0.20%
 
 
 @pytest.mark.parametrize("n", [(21, 11), (41, 21)])
@@ -65,19 +87,21 @@ def test_displacement_only_formulation_locks(lame, n):
 def test_projected_pressure_has_no_checkerboard(lame):
     """Exact mean stress of the Lame cylinder in plane strain: constant,
     -(1 + nu) 2 p a^2 / (3 (b^2 - a^2)).  A checkerboard would show as cell-to-cell
-    alternation of order one; measured: max deviation 2.3% of the exact value, and the
-    RMS of the cell-to-neighbour differences 0.4% of it."""
+    alternation of order one; measured: max deviation 2.26% of the exact value, and the
+    RMS of the cell-to-neighbour differences 0.30% of it."""
     nu = 0.4999
     res = lame["projected", (41, 21), nu]
     exact = -(1 + nu) * 2 * 1.0 / 3.0 / 3.0
     p = res["cell_pressure"]
-    assert np.max(np.abs(p - exact)) / abs(exact) < 0.03
+    print("cell pressure: max deviation", np.max(np.abs(p - exact)) / abs(exact))
+    assert np.max(np.abs(p - exact)) / abs(exact) < 0.028  # measured 2.26%
     # neighbour differences on the volumetric grid (20 x 10 cells, x fastest)
     centres = res["cell_centres"]
     order = np.lexsort((centres[:, 0], centres[:, 1]))
     grid = p[order].reshape(10, 20)
     jumps = np.concatenate([np.abs(np.diff(grid, axis=0)).ravel(), np.abs(np.diff(grid, axis=1)).ravel()])
-    assert np.sqrt(np.mean(jumps**2)) / abs(exact) < 0.01
+    print("neighbour jumps RMS", np.sqrt(np.mean(jumps**2)) / abs(exact))
+    assert np.sqrt(np.mean(jumps**2)) / abs(exact) < 0.005  # measured 0.30%
 
 
 def test_plane_strain_cantilever_at_nu_04999(tmp_path):
@@ -90,19 +114,27 @@ def test_plane_strain_cantilever_at_nu_04999(tmp_path):
 
     exact = TimoshenkoCantilever(48.0, 12.0, 3e7, 0.4999, 1000.0, plane_strain=True, origin=(0.0, 0.0))
     tip = res["probe_displacement"][0, 1]
-    assert abs(tip - exact.tip_deflection()) / abs(exact.tip_deflection()) < 0.02  # measured 0.29%
-    assert res["error_stress"] < 0.07  # measured 5.9%; the displacement formulation: 7.1 (710%)
+    tip_err = abs(tip - exact.tip_deflection()) / abs(exact.tip_deflection())
+    print("plane strain nu = 0.4999 projected: tip error", tip_err, "stress", res["error_stress"])
+    assert tip_err < 0.004  # measured 0.258%
+    assert res["error_stress"] < 0.07  # measured 5.7%; the displacement formulation: 7.1 (710%)
+    # out-of-plane stress of the projected recovery: sigma_zz = nu (sigma_xx + sigma_yy)
+    s = exact.stress(res["fields"]["coordinates"])
+    szz_exact = 0.4999 * (s[:, 0] + s[:, 1])
+    err_zz = np.linalg.norm(res["fields"]["stress"][:, 2] - szz_exact) / np.linalg.norm(szz_exact)
+    print("projected sigma_zz error", err_zz)
+    assert err_zz < 0.12  # measured 8.95%
 
 
 @pytest.mark.mpi
-def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path):
+def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path, lame):
     """The same discrete solution as the condensed form, solved as a saddle-point
     system with PCFIELDSPLIT on 2 ranks.  Measured FGMRES iterations (21 x 11 nodes,
     rtol 1e-12): mixed 10, 12, 12, 12 at nu = 0.3, 0.49, 0.4999, 0.49999; the
     condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
     from helpers import read_results, run_cli
 
-    its, errs = [], []
+    its, diffs = [], []
     for nu in NUS:
         data = variant(load_toml("lame.toml"), **{
             "material.nu": nu, "formulation": {"type": "projected", "solve": "mixed", "cells": [10, 5]},
@@ -110,9 +142,12 @@ def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path)
         })
         proc = run_cli(write_case(tmp_path, data, f"m{nu}.toml"), 2, ["--quiet"])
         assert proc.returncode == 0, proc.stderr
-        _, attrs = read_results(tmp_path / f"m{nu}" / "lame.h5")
+        u, attrs = read_results(tmp_path / f"m{nu}" / "lame.h5")
         its.append(int(attrs["iterations"]))
-        errs.append(float(attrs["error_displacement"]))
-    print("mixed iterations", its, "errors", errs)
+        condensed = lame["projected", (21, 11), nu]["fields"]["displacement"]  # LU, same discretisation
+        diffs.append(float(np.linalg.norm(u - condensed) / np.linalg.norm(condensed)))
+    print("mixed iterations", its, "relative difference to the condensed LU solution", diffs)
     assert its[3] - its[1] <= 2 and max(its) <= 15  # a plateau, measured 12, 12, 12
-    assert max(errs) < 2.2 * errs[0]  # the same discretisation as the condensed form
+    # the same discrete solution as the condensed form: measured 6e-14, 1.4e-13, 3.1e-11,
+    # 3.0e-10 (outer rtol 1e-10; the difference grows with the bulk modulus)
+    assert max(diffs) < 1e-9

@@ -50,7 +50,8 @@ def test_hdf5_layout(cantilever_runs):
 
 
 def test_vtu_opens_in_pyvista_with_the_fields(cantilever_runs):
-    pv = pytest.importorskip("pyvista")
+    import pyvista as pv  # a required dependency: its absence must fail, not skip
+
     d = cantilever_runs[2][0]
     mesh = pv.read(str(d / "cantilever.vtu"))
     u, _ = read_results(d / "cantilever.h5")

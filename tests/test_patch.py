@@ -2,9 +2,9 @@
 
 Measured relative nodal errors (displacement / stress), 13 x 7 jittered nodes, 8 x 4 cells:
 
-  boundary condition              gauss order 4   gauss order 8   smoothed (2x2 sub-cells)
-  tractions, 3 DOFs fixed         5.9e-3          (not run)       1e-13 / 2e-12
-  displacements on all nodes      1.0e-3 / 0.10   1.1e-3 / 0.11   1.4e-3 / 0.15
+  boundary condition          gauss order 2 / 4 / 8        smoothed (2x2 sub-cells)
+  tractions, 3 DOFs fixed     7.8e-3 / 5.9e-3 / 4.7e-3     2.6e-13 / 1.7e-12 (edge order 1)
+  displacements on all nodes  (order 4) 1.0e-3 / 0.10      1.4e-3 / 0.15
 
 Two things keep RPIM from passing the patch test, and the table separates them:
 1. Gauss integration: every Gauss point builds its shape functions on its own support,
@@ -51,15 +51,25 @@ def _run(tmp_path, data):
 def test_smoothed_rpim_passes_the_patch_test_exactly(tmp_path, edge_order):
     data = variant(PATCH, **TRACTIONS, **{"quadrature.edge_order": edge_order})
     res = _run(tmp_path, data)
-    assert res["error_displacement"] < 1e-11  # measured 1e-13
-    assert res["error_stress"] < 1e-10  # measured 2e-12
+    # round-off level: measured 2.6e-13 / 1.0e-13 (edge order 1 / 2) in displacement,
+    # 1.7e-12 / 1.2e-12 in stress, reactions 2.0e-12 / 3.5e-12
+    assert res["error_displacement"] < 1e-12
+    assert res["error_stress"] < 1e-11
     for reaction in res["reactions"].values():  # self-equilibrated tractions
-        assert np.all(np.abs(reaction) < 1e-9)
+        assert np.all(np.abs(reaction) < 2e-11)
 
 
-def test_gauss_integrated_rpim_misses_the_patch_test(tmp_path):
-    res = _run(tmp_path, variant(PATCH, **TRACTIONS, **GAUSS))
-    assert 1e-3 < res["error_displacement"] < 7e-3  # measured 5.9e-3
+# measured displacement errors of the Gauss-integrated patch test, by Gauss order
+# (measured 7.8e-3, 5.9e-3, 4.7e-3): more points do not make it pass
+GAUSS_MISS = {2: (1e-3, 1.2e-2), 4: (1e-3, 9e-3), 8: (1e-3, 7e-3)}
+
+
+@pytest.mark.parametrize("order", sorted(GAUSS_MISS))
+def test_gauss_integrated_rpim_misses_the_patch_test_whatever_the_order(tmp_path, order):
+    res = _run(tmp_path, variant(PATCH, **TRACTIONS, **{"quadrature": {"cells": [8, 4], "order": order}}))
+    print("gauss order", order, "patch error", res["error_displacement"])
+    lo, hi = GAUSS_MISS[order]
+    assert lo < res["error_displacement"] < hi
 
 
 @pytest.mark.parametrize("scheme,bound", [("smoothed", 1.6e-3), ("gauss", 1.2e-3)])
@@ -71,7 +81,8 @@ def test_patch_with_displacements_on_all_boundary_nodes(tmp_path, scheme, bound)
 def test_boundary_imposition_error_falls_with_the_nodal_spacing(tmp_path):
     h, err, rate = refinement_study(tmp_path, PATCH, [(13, 7), (25, 13), (49, 25)], 2.0)
     print("patch, displacements on the boundary nodes: h", h, "error", err, "rate", rate)
-    assert rate > 0.9
+    assert rate > 1.3  # measured 1.49 (errors 8.4e-4, 2.9e-4, 1.06e-4)
+    assert err[-1] < 1.6e-4
 
 
 def test_patch_test_holds_across_adaptive_smoothing_levels(tmp_path):
@@ -85,8 +96,8 @@ def test_patch_test_holds_across_adaptive_smoothing_levels(tmp_path):
     })
     res = _run(tmp_path, data)
     assert res["n_quadrature_points"] > 100
-    assert res["error_displacement"] < 1e-10  # measured 4.4e-12
-    assert res["error_stress"] < 1e-9
+    assert res["error_displacement"] < 2e-11  # measured 4.4e-12
+    assert res["error_stress"] < 4e-11  # measured 7.6e-12
 
 
 def test_cells_of_several_sizes_meet_in_the_adaptive_patch():

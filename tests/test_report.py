@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from helpers import CASES, ROOT, run_cli
+from helpers import CASES, ROOT, read_results, run_cli
 
 pytestmark = pytest.mark.mpi
 
@@ -26,3 +26,12 @@ def test_report_writes_pngs_and_table(tmp_path):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     text = (out / "report.md").read_text()
     assert "| paper, measured | 2.7100 |" in text and "Sneddon" in text and "| 693 | 0.4999 |" in text
+    # the force the report gives is the run's reaction (HDF5), and the ratios are right
+    _, attrs = read_results(tmp_path / "indentation.h5")
+    force = -float(attrs["reaction_contact"][1])
+    row = next(line for line in text.splitlines() if "punch force" in line)
+    assert f"| {force:.4f} |" in row, row
+    assert abs(force - 0.974744) < 1e-6  # the paper's scheme, 693 nodes (test_indentation.py)
+    sneddon = 2 * 5.0 * 6.96e-3 * 10.0 / (1 - 0.4999**2)
+    assert f"| Sneddon, half-space, nu = 0.4999 | {sneddon:.4f} | {force / sneddon:.3f} |" in text
+    assert f"| paper, measured | 2.7100 | {force / 2.71:.3f} |" in text

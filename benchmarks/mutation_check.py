@@ -1,0 +1,241 @@
+"""Mutation check of the test suite: does it catch small physics bugs?
+
+Each mutant is a one-line change to the package (an exact string replaced once) that
+breaks the physics the way a real bug would: a missing 2 pi r weight, a dropped hoop
+term, a wrong elastic constant, a configured parameter silently ignored, a sign flip.
+For each mutant the script copies the repository's tracked files to a scratch
+directory, applies the change, runs the test suite there (the copy's package comes
+first on PYTHONPATH, and the CLI tests run `python -m rpim_par` from the copy) and
+records which tests fail.  A mutant that no test catches is a hole in the suite.
+
+Run by hand after `make setup` (a full table: about 2 minutes per mutant):
+
+    .venv/bin/python benchmarks/mutation_check.py [--only ID ...] [--first] [--out FILE]
+
+--first stops each run at its first failing test (pytest -x; much faster, but lists
+one catching test per mutant).  The table (Markdown) is printed and, with --out,
+written to FILE as it grows.  The exit code is 1 if any mutant survives.
+"""
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# (id, file, exact text, replacement, what the bug is)
+MUTANTS = [
+    ("gauss-hoop", "rpim_par/core/elasticity.py",
+     "b[:, 2, 0::2] = phi / r[:, None]", "b[:, 2, 0::2] = 0.0 * phi / r[:, None]",
+     "Gauss-point strain operator without the hoop strain u_r / r"),
+    ("smoothed-hoop", "rpim_par/core/assembly.py",
+     "hoop = csf.phi / centres[:, 0:1]", "hoop = 0.0 * csf.phi / centres[:, 0:1]",
+     "smoothed strain operator without the hoop strain"),
+    ("gauss-ring-weight", "rpim_par/core/assembly.py",
+     "w = w * 2.0 * np.pi * r", "w = w * 2.0 * np.pi",
+     "Gauss weights without the radius of the ring (2 pi instead of 2 pi r)"),
+    ("smoothed-ring-weight", "rpim_par/core/assembly.py",
+     "weights = weights * 2.0 * np.pi * cells.centres[chunk, 0]", "weights = weights * 2.0 * np.pi",
+     "smoothing-cell weights without the radius of the ring"),
+    ("load-ring-weight", "rpim_par/core/assembly.py",
+     "w = quad.weights * (2.0 * np.pi * quad.points[:, 0] if axisymmetric else 1.0)",
+     "w = quad.weights * (2.0 * np.pi if axisymmetric else 1.0)",
+     "traction loads without the radius of the ring"),
+    ("volumetric-ring-weight", "rpim_par/core/assembly.py",
+     "r_w = (2.0 * np.pi * pts[..., 0] * wts)", "r_w = (2.0 * np.pi * wts)",
+     "projected volumetric rows (boundary integral of u.n) without the radius"),
+    ("plane-stress-shear", "rpim_par/core/materials.py",
+     "[0.0, 0.0, 0.5 * (1.0 - nu)]", "[0.0, 0.0, (1.0 - nu)]",
+     "plane-stress shear modulus doubled"),
+    ("plane-strain-coupling", "rpim_par/core/materials.py",
+     "[[1.0 - nu, nu, 0.0], [nu, 1.0 - nu, 0.0]", "[[1.0 - nu, 0.5 * nu, 0.0], [0.5 * nu, 1.0 - nu, 0.0]",
+     "plane-strain Poisson coupling halved"),
+    ("axi-hoop-coupling", "rpim_par/core/materials.py",
+     "[b, b, a, 0.0], [0.0, 0.0, 0.0, 0.5 - nu]", "[0.5 * b, 0.5 * b, a, 0.0], [0.0, 0.0, 0.0, 0.5 - nu]",
+     "axisymmetric hoop-stress coupling to e_rr, e_zz halved"),
+    ("plane-strain-szz", "rpim_par/core/materials.py",
+     "szz = nu * (sigma[:, 0] + sigma[:, 1])", "szz = 0.5 * (sigma[:, 0] + sigma[:, 1])",
+     "recovered plane-strain sigma_zz with 0.5 for nu"),
+    ("von-mises-shear", "rpim_par/core/materials.py",
+     "+ 3.0 * sxy**2)", "+ 6.0 * sxy**2)",
+     "von Mises stress with the shear counted twice"),
+    ("recovered-shear", "rpim_par/core/elasticity.py",
+     "gxy = np.einsum(\"pn,pn->p\", grad[:, :, 1], u[:, :, 0]) + ",
+     "gxy = 0.5 * np.einsum(\"pn,pn->p\", grad[:, :, 1], u[:, :, 0]) + ",
+     "recovered shear strain with half of du_x/dy"),
+    ("recovered-hoop", "rpim_par/core/elasticity.py",
+     "ett = np.where(on_axis, exx, ur / np.where(on_axis, 1.0, r))",
+     "ett = np.where(on_axis, exx, 0.0 * ur)",
+     "recovered (nodal) axisymmetric stress without the hoop strain"),
+    ("mq-exponent-ignored", "rpim_par/core/rbf.py",
+     "q=1.03 if q is None else q)", "q=1.03)",
+     "the configured multiquadric exponent q is silently ignored"),
+    ("mq-derivative", "rpim_par/core/rbf.py",
+     "return value, self.q * value / base", "return value, value / base",
+     "multiquadric derivative without the factor q"),
+    ("gaussian-shape-ignored", "rpim_par/core/rbf.py",
+     "return Gaussian(alpha_c=0.3 if alpha_c is None else alpha_c)", "return Gaussian(alpha_c=0.3)",
+     "the configured Gaussian shape parameter is silently ignored"),
+    ("tps-exponent", "rpim_par/core/rbf.py",
+     "half = 0.5 * self.eta", "half = 0.5 * (self.eta - 1.0)",
+     "thin-plate spline with the wrong exponent"),
+    ("shape-gradient-sign", "rpim_par/core/shape.py",
+     "rhs[:, :n, 1:] = -2.0 * r_der[..., None] * xi", "rhs[:, :n, 1:] = 2.0 * r_der[..., None] * xi",
+     "radial part of the shape-function gradients with the wrong sign"),
+    ("dc-eq7", "rpim_par/core/support.py",
+     "return np.sqrt(np.pi) * radius / (np.sqrt(count) - 1.0)", "return radius / (np.sqrt(count) - 1.0)",
+     "d_c of Eq. (7) without sqrt(pi) (support area r^2 instead of pi r^2)"),
+    ("alpha-s-ignored", "rpim_par/core/support.py",
+     "r_s = alpha_s * spacing", "r_s = 2.5 * spacing",
+     "the configured support size alpha_s is silently ignored"),
+    ("quadratic-term", "rpim_par/core/polynomial.py",
+     "cols += [x * x, x * y, y * y]", "cols += [x * x, x * y, y * y * y]",
+     "quadratic polynomial basis with y^3 for y^2"),
+    ("gauss-points", "rpim_par/core/quadrature.py",
+     "pts = (mid[:, None] + half[:, None] * xg[None, :]).ravel()",
+     "pts = (mid[:, None] + 0.5 * half[:, None] * xg[None, :]).ravel()",
+     "background-cell Gauss points pulled halfway toward the cell centres"),
+    ("edge-normal", "rpim_par/core/assembly.py",
+     "vals = np.stack(np.broadcast_arrays(wp * nx, wp * ny, wp * ny, wp * nx), axis=0)",
+     "vals = np.stack(np.broadcast_arrays(wp * nx, wp * ny, wp * ny, 0.5 * wp * nx), axis=0)",
+     "smoothed shear strain with half of du_y/dx"),
+    ("point-bulk-halved", "rpim_par/core/volumetric.py",
+     "k_cells = kappa - min(0.5 * kappa, point_bulk * mu)", "k_cells = kappa - min(0.5 * kappa, 0.5 * point_bulk * mu)",
+     "projected formulation keeps half the configured point bulk modulus"),
+    ("axi-volumetric-identity", "rpim_par/core/volumetric.py",
+     "m = np.array([1.0, 1.0, 1.0, 0.0])", "m = np.array([1.0, 1.0, 0.0, 0.0])",
+     "axisymmetric volumetric strain without the hoop strain"),
+    ("bulk-modulus", "rpim_par/core/volumetric.py",
+     "kappa = E / (3.0 * (1.0 - 2.0 * nu))", "kappa = E / (2.0 * (1.0 - 2.0 * nu))",
+     "bulk modulus of the volumetric split with 2 for 3"),
+    ("mixed-pressure-block", "rpim_par/parallel/mixed.py",
+     "vals = np.concatenate([v, b.data, b.data, -weights / kappa])",
+     "vals = np.concatenate([v, b.data, b.data, -2.0 * weights / kappa])",
+     "mixed u-p system with the pressure block doubled (not the condensed form any more)"),
+    ("mixed-pressure-recovery", "rpim_par/driver.py",
+     "p_cells = -(vol.kappa / k2) * q_local", "p_cells = -(vol.kappa_cells / k2) * q_local",
+     "cell pressure of the mixed solve recovered with the wrong modulus"),
+    ("projected-szz", "rpim_par/driver.py",
+     "szz = -p_nodes - 2.0 * mu / 3.0 * (eps[:, 0] + eps[:, 1])", "szz = -p_nodes + 2.0 * mu / 3.0 * (eps[:, 0] + eps[:, 1])",
+     "projected plane-strain sigma_zz with the deviatoric part's sign flipped"),
+    ("reaction-sign", "rpim_par/driver.py",
+     "r_local = r_vec.getArray() - f_full[c_owned]", "r_local = r_vec.getArray() + f_full[c_owned]",
+     "reactions K u + f instead of K u - f"),
+    ("exact-shear-traction", "rpim_par/driver.py",
+     "t = np.column_stack([s[:, 0] * n[:, 0] + s[:, -1] * n[:, 1], s[:, -1] * n[:, 0] + s[:, 1] * n[:, 1]])",
+     "t = np.column_stack([s[:, 0] * n[:, 0] + s[:, -1] * n[:, 1], -s[:, -1] * n[:, 0] + s[:, 1] * n[:, 1]])",
+     "exact traction sigma n with the shear part of t_y flipped"),
+    ("prescribed-value", "rpim_par/driver.py",
+     "comps = [(c, np.full(ids.size, v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]",
+     "comps = [(c, np.full(ids.size, 0.9 * v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]",
+     "prescribed displacement values scaled by 0.9"),
+    ("mirror-ur", "rpim_par/io/output.py",
+     "disp = disp * np.array([-1.0, 1.0])", "disp = disp * np.array([1.0, 1.0])",
+     "mirrored VTK half without u_r -> -u_r"),
+    ("edge-gauss-points", "rpim_par/core/smoothing.py",
+     "t = 0.5 * (1.0 + xg)", "t = 0.5 * (1.0 + 0.5 * xg)",
+     "edge Gauss points of the smoothing cells pulled toward the segment midpoints"),
+    ("subcells-ignored", "rpim_par/driver.py",
+     "return smoothing.build_cells(case.geometry, qs.cells, qs.subcells)",
+     "return smoothing.build_cells(case.geometry, qs.cells, 2)",
+     "the configured number of smoothing sub-cells is silently ignored"),
+    ("gauss-order-ignored", "rpim_par/driver.py",
+     "quad_all = cell_quadrature(case.geometry, qs.cells, qs.order)",
+     "quad_all = cell_quadrature(case.geometry, qs.cells, 4)",
+     "the configured Gauss order is silently ignored"),
+    ("volumetric-refine-ignored", "rpim_par/driver.py",
+     "coarse = smoothing_cells(case, pts, tree, fs.refine_to)",
+     "coarse = smoothing_cells(case, pts, tree, 2.0 * fs.refine_to)",
+     "quadtree volumetric cells refined to twice the configured size"),
+    ("partition-owner", "rpim_par/driver.py",
+     "return part.owner_of_points(group_centres)[groups]", "return part.owner_of_points(points)",
+     "volumetric groups split across ranks (each rank averages only its part of a cell)"),
+]
+
+
+def tracked_files():
+    out = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    return [f for f in out.splitlines() if f]
+
+
+def make_copy(dest):
+    for rel in tracked_files():
+        src = os.path.join(ROOT, rel)
+        if os.path.isfile(src):
+            os.makedirs(os.path.dirname(os.path.join(dest, rel)) or dest, exist_ok=True)
+            shutil.copy2(src, os.path.join(dest, rel))
+
+
+def apply(copy, rel, old, new):
+    path = os.path.join(copy, rel)
+    with open(path) as f:
+        text = f.read()
+    count = text.count(old)
+    if count != 1:
+        raise SystemExit(f"mutant text occurs {count} times in {rel} (must be exactly once): {old!r}")
+    with open(path, "w") as f:
+        f.write(text.replace(old, new))
+
+
+def run_suite(copy, first, timeout):
+    """(failing test ids, seconds, note) of pytest in `copy`."""
+    env = dict(os.environ, PYTHONPATH=copy, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--tb=no", "-rfE", "tests"]
+    if first:
+        cmd.insert(4, "-x")
+    t0 = time.time()
+    try:
+        proc = subprocess.run(cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return [], time.time() - t0, "timeout"
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
+    note = "" if failed or proc.returncode == 0 else f"pytest exit {proc.returncode}"
+    return failed, time.time() - t0, note
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="*", help="mutant ids to run (default: all)")
+    ap.add_argument("--first", action="store_true", help="stop each suite run at its first failure")
+    ap.add_argument("--out", help="write the Markdown table to this file as it grows")
+    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per suite run (900)")
+    ap.add_argument("--list", action="store_true", help="list the mutants (and check their text) and exit")
+    args = ap.parse_args()
+    mutants = [m for m in MUTANTS if not args.only or m[0] in args.only]
+    if args.list:
+        for mid, rel, old, _, what in mutants:
+            with open(os.path.join(ROOT, rel)) as f:
+                found = f.read().count(old)
+            print(f"{mid:28s} {rel:34s} {'ok' if found == 1 else f'TEXT FOUND {found} TIMES'}  {what}")
+        return 0
+    lines = ["| mutant | bug | failing tests |", "| --- | --- | --- |"]
+    survivors = []
+    with tempfile.TemporaryDirectory(prefix="rpim_mutants_") as scratch:
+        for mid, rel, old, new, what in mutants:
+            copy = os.path.join(scratch, mid)
+            make_copy(copy)
+            apply(copy, rel, old, new)
+            failed, seconds, note = run_suite(copy, args.first, args.timeout)
+            shutil.rmtree(copy, ignore_errors=True)
+            names = sorted({f.split("::", 1)[-1].split("[")[0] for f in failed})
+            if not failed:
+                survivors.append(mid)
+            caught = (f"{len(failed)}: " + ", ".join(names)) if failed else f"**none** {note}".strip()
+            lines.append(f"| `{mid}` | {what} | {caught} |")
+            print(f"[{seconds:6.1f} s] {mid}: {caught}", flush=True)
+            if args.out:
+                with open(args.out, "w") as f:
+                    f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"\n{len(mutants) - len(survivors)} of {len(mutants)} mutants caught"
+          + (f"; survivors: {', '.join(survivors)}" if survivors else ""))
+    return 1 if survivors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
