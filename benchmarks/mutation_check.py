@@ -10,10 +10,10 @@ records which tests fail.  A mutant that no test catches is a hole in the suite.
 
 Run by hand after `make setup` (a full table: about 2 minutes per mutant):
 
-    .venv/bin/python benchmarks/mutation_check.py [--only ID ...] [--first] [--out FILE]
+    .venv/bin/python benchmarks/mutation_check.py [--only ID ...] [--first | --maxfail N] [--out FILE]
 
---first stops each run at its first failing test (pytest -x; much faster, but lists
-one catching test per mutant).  The table (Markdown) is printed and, with --out,
+--first stops each run at its first failing test (pytest -x), --maxfail N after N
+(much faster than the full table, but lists only the first catching tests).  The table (Markdown) is printed and, with --out,
 written to FILE as it grows.  The exit code is 1 if any mutant survives.
 """
 
@@ -182,12 +182,12 @@ def apply(copy, rel, old, new):
         f.write(text.replace(old, new))
 
 
-def run_suite(copy, first, timeout):
+def run_suite(copy, maxfail, timeout):
     """(failing test ids, seconds, note) of pytest in `copy`."""
     env = dict(os.environ, PYTHONPATH=copy, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--tb=no", "-rfE", "tests"]
-    if first:
-        cmd.insert(4, "-x")
+    if maxfail:
+        cmd.insert(4, f"--maxfail={maxfail}")
     t0 = time.time()
     try:
         proc = subprocess.run(cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout)
@@ -202,6 +202,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="*", help="mutant ids to run (default: all)")
     ap.add_argument("--first", action="store_true", help="stop each suite run at its first failure")
+    ap.add_argument("--maxfail", type=int, default=0, help="stop each suite run after this many failures")
     ap.add_argument("--out", help="write the Markdown table to this file as it grows")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per suite run (900)")
     ap.add_argument("--list", action="store_true", help="list the mutants (and check their text) and exit")
@@ -216,11 +217,13 @@ def main():
     lines = ["| mutant | bug | failing tests |", "| --- | --- | --- |"]
     survivors = []
     with tempfile.TemporaryDirectory(prefix="rpim_mutants_") as scratch:
+        base = os.path.join(scratch, "_base")  # one snapshot: later edits of the tree do not leak in
+        make_copy(base)
         for mid, rel, old, new, what in mutants:
             copy = os.path.join(scratch, mid)
-            make_copy(copy)
+            shutil.copytree(base, copy)
             apply(copy, rel, old, new)
-            failed, seconds, note = run_suite(copy, args.first, args.timeout)
+            failed, seconds, note = run_suite(copy, 1 if args.first else args.maxfail, args.timeout)
             shutil.rmtree(copy, ignore_errors=True)
             names = sorted({f.split("::", 1)[-1].split("[")[0] for f in failed})
             if not failed:
