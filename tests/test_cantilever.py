@@ -143,3 +143,25 @@ def test_shape_parameters_reach_the_shape_functions(basis_runs):
         # measured 2.3e-5 (q), 2.3e-5 (q and alpha_c), 8.6e-5 (Gaussian alpha_c), 1.3e-4 (eta);
         # two runs of one case differ by round-off only (< 1e-12)
         assert diff > 2e-6, (a, b, diff)
+
+
+# One configured parameter changed at a time: (dotted change, measured displacement
+# difference to the default run, measured displacement error).  A parameter dropped
+# between the case file and the kernels leaves the run identical (difference < 1e-12).
+VARIANTS = {
+    "alpha_s": ({"rpim.alpha_s": 3.5}, 8.4e-6, 2.56e-3),
+    "subcells": ({"quadrature.subcells": 3}, 1.43e-3, 1.13e-3),
+    "edge_order": ({"quadrature.edge_order": 3}, 2.6e-6, 2.56e-3),
+}
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_every_configured_parameter_reaches_the_solution(tmp_path, basis_runs, name):
+    changes, diff_measured, err_measured = VARIANTS[name]
+    data = variant(load_toml("cantilever.toml"), **{"output.vtk": False, **changes})
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "out")
+    ref = basis_runs["mq_q1.03"]["fields"]["displacement"]  # the case as shipped
+    diff = np.linalg.norm(res["fields"]["displacement"] - ref) / np.linalg.norm(ref)
+    print(name, "difference", diff, "error", res["error_displacement"])
+    assert diff > 0.25 * diff_measured
+    assert res["error_displacement"] < 1.5 * err_measured

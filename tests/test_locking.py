@@ -45,6 +45,11 @@ def _lame(tmp_path, form, n, nu):
     return run_in_process(write_case(tmp_path, data, name + ".toml"), tmp_path / name)
 
 
+def _by_centre(centres, values):
+    """values sorted by their cell centres (y, then x), to compare runs on different ranks."""
+    return values[np.lexsort((centres[:, 0], centres[:, 1]))]
+
+
 def _hoop_error(res, nu):
     """Relative nodal l2 error of the recovered hoop stress sigma_tt."""
     from rpim_par.core.exact import LameCylinder
@@ -134,7 +139,9 @@ def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path,
     condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
     from helpers import read_results, run_cli
 
-    its, diffs = [], []
+    import h5py
+
+    its, diffs, p_diffs = [], [], []
     for nu in NUS:
         data = variant(load_toml("lame.toml"), **{
             "material.nu": nu, "formulation": {"type": "projected", "solve": "mixed", "cells": [10, 5]},
@@ -144,10 +151,17 @@ def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path,
         assert proc.returncode == 0, proc.stderr
         u, attrs = read_results(tmp_path / f"m{nu}" / "lame.h5")
         its.append(int(attrs["iterations"]))
-        condensed = lame["projected", (21, 11), nu]["fields"]["displacement"]  # LU, same discretisation
+        ref = lame["projected", (21, 11), nu]  # condensed, LU, the same discretisation
+        condensed = ref["fields"]["displacement"]
         diffs.append(float(np.linalg.norm(u - condensed) / np.linalg.norm(condensed)))
-    print("mixed iterations", its, "relative difference to the condensed LU solution", diffs)
+        with h5py.File(tmp_path / f"m{nu}" / "lame.h5") as f:  # cell pressures, matched by centre
+            p_mixed = _by_centre(np.array(f["cells/centres"]), np.array(f["cells/pressure"]))
+        p_cond = _by_centre(ref["cell_centres"], ref["cell_pressure"])
+        p_diffs.append(float(np.linalg.norm(p_mixed - p_cond) / np.linalg.norm(p_cond)))
+    print("mixed iterations", its, "relative difference to the condensed LU solution", diffs,
+          "pressure", p_diffs)
     assert its[3] - its[1] <= 2 and max(its) <= 15  # a plateau, measured 12, 12, 12
     # the same discrete solution as the condensed form: measured 6e-14, 1.4e-13, 3.1e-11,
     # 3.0e-10 (outer rtol 1e-10; the difference grows with the bulk modulus)
     assert max(diffs) < 1e-9
+    assert max(p_diffs) < 2e-9  # measured 8.8e-13, 7.9e-12, 7.7e-11, 6.7e-10
