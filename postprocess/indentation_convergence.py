@@ -24,9 +24,9 @@ import tomllib
 
 import h5py
 
+from rpim_par.io.case_writer import dumps, variant
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "tests"))
-from helpers import dumps, variant  # noqa: E402  (the TOML writer of the tests)
 
 
 def main():

@@ -20,13 +20,8 @@ from .core.rbf import make_basis
 from .core.shape import shape_functions
 from .core.support import find_supports
 from .errors import CaseError
-from .io import output
+from .io import node_files, output
 from .parallel import bcs, comm, linalg, metrics, mixed, solver
-
-STAGES = (
-    "nodes", "partition", "support_search", "shape_functions", "local_matrices", "assembly",
-    "boundary_conditions", "solver_setup", "solve", "stress_recovery", "output",
-)
 
 
 def build_nodes(case):
@@ -44,10 +39,7 @@ def build_nodes(case):
         pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward, spec.jitter, spec.seed)
     else:
         try:
-            if spec.file.endswith(".csv"):
-                pts = node_gen.read_csv(spec.file)
-            else:
-                pts = node_gen.read_hdf5(spec.file, spec.dataset)
+            pts = node_files.read_nodes(spec.file, spec.dataset)
         except (OSError, ValueError, KeyError, IndexError) as e:
             raise CaseError(f"{case.path}: [nodes] file {spec.file!r} could not be read ({e})") from None
     pts = np.ascontiguousarray(pts, dtype=float)

@@ -23,13 +23,6 @@ def strain_matrix(grad, phi=None, r=None):
     return b
 
 
-def stiffness_blocks(grad, D, weights):
-    """Local stiffness w B^T D B: (npoints, 2n, 2n) for gradients (npoints, n, 2)."""
-    b = strain_matrix(grad)
-    db = np.einsum("ij,pjk->pik", D, b)
-    return np.einsum("pji,pjk,p->pik", b, db, weights)
-
-
 def interpolate(phi, index, values):
     """Field at points: sum_i phi_i values[index_i]; phi (npoints, n), values (N, c)."""
     safe = np.where(index >= 0, index, 0)

@@ -4,8 +4,6 @@ Voigt order: plane models [xx, yy, xy]; axisymmetric [rr, zz, tt, rz] (x = r, y 
 
 import numpy as np
 
-MODELS = ("plane_stress", "plane_strain", "axisymmetric")
-
 
 def n_strains(model):
     """Number of strain components of the model (3 or 4)."""

@@ -1,5 +1,6 @@
-"""Node-set generators on a rectangle and node-file readers.  Every generator is
-deterministic (seeded), so all ranks build the same node set in the same order."""
+"""Node-set generators on a rectangle (node files are read by io/node_files.py).
+Every generator is deterministic (seeded), so all ranks build the same node set in
+the same order."""
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -140,27 +141,6 @@ def jittered(rectangle, n, jitter, seed):
     hx = (rectangle.x1 - rectangle.x0) / (n[0] - 1)
     hy = (rectangle.y1 - rectangle.y0) / (n[1] - 1)
     return _perturb(pts, np.tile([hx, hy], (len(pts), 1)), rectangle, jitter, seed)
-
-
-def read_csv(path):
-    """Nodes (N, 2) from a CSV file with two numeric columns (an optional header line)."""
-    with open(path) as f:
-        first = f.readline()
-    try:
-        [float(v) for v in first.replace(";", ",").split(",")[:2]]
-        skip = 0
-    except ValueError:
-        skip = 1
-    data = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2)
-    return data[:, :2].astype(float)
-
-
-def read_hdf5(path, dataset):
-    """Nodes (N, 2) from an HDF5 dataset."""
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        return np.asarray(f[dataset][...], dtype=float)[:, :2]
 
 
 def coincident_pairs(nodes, tol):

@@ -26,10 +26,6 @@ class Partition:
     lower: np.ndarray
     upper: np.ndarray
 
-    @property
-    def nparts(self):
-        return len(self.ranges) - 1
-
     def owned_nodes(self, part):
         """Node ids (case order) owned by `part`, in solver order."""
         return self.node_of[self.ranges[part]:self.ranges[part + 1]]

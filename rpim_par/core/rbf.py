@@ -12,13 +12,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The one place for the shape-parameter defaults (the case reader uses them too):
+# the paper's multiquadric a_c = 2, q = 1.03; a Gaussian exp(-0.3 (r/d_c)^2); TPS eta = 4.001.
+DEFAULTS = {
+    "multiquadric": {"alpha_c": 2.0, "q": 1.03},
+    "gaussian": {"alpha_c": 0.3},
+    "thin_plate_spline": {"eta": 4.001},
+}
+
 
 @dataclass(frozen=True)
 class Multiquadric:
     """R = (r^2 + (alpha_c d_c)^2)^q (paper Eq. 6); alpha_c >= 0, q not a non-negative integer."""
 
-    alpha_c: float = 2.0
-    q: float = 1.03
+    alpha_c: float = DEFAULTS["multiquadric"]["alpha_c"]
+    q: float = DEFAULTS["multiquadric"]["q"]
 
     def value(self, s):
         return (s + self.alpha_c**2) ** self.q
@@ -33,7 +41,7 @@ class Multiquadric:
 class Gaussian:
     """R = exp(-alpha_c (r / d_c)^2)."""
 
-    alpha_c: float = 0.3
+    alpha_c: float = DEFAULTS["gaussian"]["alpha_c"]
 
     def value(self, s):
         return np.exp(-self.alpha_c * s)
@@ -47,7 +55,7 @@ class Gaussian:
 class ThinPlateSpline:
     """R = (r / d_c)^eta with eta > 2 (not an even integer), e.g. 4.001."""
 
-    eta: float = 4.001
+    eta: float = DEFAULTS["thin_plate_spline"]["eta"]
 
     def value(self, s):
         return self.__call__(s)[0]
@@ -61,11 +69,11 @@ class ThinPlateSpline:
 
 
 def make_basis(name, alpha_c=None, q=None, eta=None):
-    """The basis called `name` ('multiquadric', 'gaussian', 'thin_plate_spline')."""
-    if name == "multiquadric":
-        return Multiquadric(alpha_c=2.0 if alpha_c is None else alpha_c, q=1.03 if q is None else q)
-    if name == "gaussian":
-        return Gaussian(alpha_c=0.3 if alpha_c is None else alpha_c)
-    if name == "thin_plate_spline":
-        return ThinPlateSpline(eta=4.001 if eta is None else eta)
-    raise ValueError(f"unknown radial basis {name!r}")
+    """The basis called `name` ('multiquadric', 'gaussian', 'thin_plate_spline'); a
+    parameter left as None takes its DEFAULTS value, and parameters the basis does not
+    have are ignored."""
+    if name not in DEFAULTS:
+        raise ValueError(f"unknown radial basis {name!r}")
+    given = {"alpha_c": alpha_c, "q": q, "eta": eta}
+    params = {k: (v if given[k] is None else given[k]) for k, v in DEFAULTS[name].items()}
+    return {"multiquadric": Multiquadric, "gaussian": Gaussian, "thin_plate_spline": ThinPlateSpline}[name](**params)

@@ -27,6 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+# Bulk modulus kept at every integration point, in shear moduli (split() says why 4).
+POINT_BULK = 4.0
+
 
 @dataclass(frozen=True)
 class VolumetricSplit:
@@ -44,7 +47,7 @@ class VolumetricSplit:
         return self.D_dev + (self.kappa - self.kappa_cells) * np.outer(self.m, self.m)
 
 
-def split(model, E, nu, D, point_bulk=4.0):
+def split(model, E, nu, D, point_bulk=POINT_BULK):
     """The split of the elasticity matrix D of a plane-strain or axisymmetric model.
 
     kappa_points = min(kappa / 2, point_bulk * mu) stays at every integration point: it

@@ -10,7 +10,7 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 
-from ..core import polynomial
+from ..core import polynomial, rbf, volumetric
 from ..core.geometry import SIDES, NodeSetRule, Rectangle
 from ..errors import CaseError
 
@@ -45,8 +45,8 @@ class MaterialSpec:
 class RpimSpec:
     basis: str = "multiquadric"
     alpha_c: float = None
-    q: float = 1.03
-    eta: float = 4.001
+    q: float = rbf.DEFAULTS["multiquadric"]["q"]
+    eta: float = rbf.DEFAULTS["thin_plate_spline"]["eta"]
     polynomial: str = "linear"
     support: str = "radius"
     n_support: int = 9
@@ -102,7 +102,7 @@ class FormulationSpec:
     cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
     refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
     solve: str = "condensed"  # projected: "condensed" (SPD, u only) or "mixed" (u and cell pressures)
-    point_bulk: float = 4.0  # projected: bulk modulus kept at the points, in shear moduli
+    point_bulk: float = volumetric.POINT_BULK  # projected: bulk modulus kept at the points, in shear moduli
 
 
 @dataclass(frozen=True)
@@ -250,7 +250,7 @@ def load_case(path):
     fcells = fr.get("cells", _pair(int), None) if ftype == "projected" else None
     frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
     fsolve = fr.get("solve", str, "condensed", choices=("condensed", "mixed")) if ftype == "projected" else "condensed"
-    fpoint = fr.get("point_bulk", float, 4.0) if ftype == "projected" else 4.0
+    fpoint = fr.get("point_bulk", float, volumetric.POINT_BULK) if ftype == "projected" else volumetric.POINT_BULK
     fr.done()
     if fpoint < 0:
         fr.fail(f"[formulation] point_bulk must be >= 0 (got {fpoint})")
@@ -371,9 +371,10 @@ def _material(r):
 
 def _rpim(r):
     basis = r.get("basis", str, "multiquadric", choices=("multiquadric", "gaussian", "thin_plate_spline"))
-    alpha_c = r.get("alpha_c", float, 2.0 if basis == "multiquadric" else 0.3)
-    q = r.get("q", float, 1.03)
-    eta = r.get("eta", float, 4.001)
+    defaults = {**rbf.DEFAULTS["multiquadric"], **rbf.DEFAULTS["thin_plate_spline"], **rbf.DEFAULTS[basis]}
+    alpha_c = r.get("alpha_c", float, defaults["alpha_c"])
+    q = r.get("q", float, defaults["q"])
+    eta = r.get("eta", float, defaults["eta"])
     poly = r.get("polynomial", str, "linear", choices=tuple(polynomial.TERMS))
     support = r.get("support", str, "radius", choices=("nearest", "radius"))
     n_support = r.get("n_support", int, 9)

@@ -34,10 +34,6 @@ def allgather(obj):
     return COMM.allgather(obj)
 
 
-def bcast(obj, root=0):
-    return COMM.bcast(obj, root=root)
-
-
 def max_over_ranks(value):
     return COMM.allreduce(value, op=MPI.MAX)
 

@@ -6,9 +6,8 @@ import numpy as np
 from mpi4py import MPI
 
 from .comm import COMM, event
+from .options import PREFIX
 from .petsc import init
-
-PREFIX = "rpim_"
 
 
 def exchange_ghosts(ghosts, dof_ranges):

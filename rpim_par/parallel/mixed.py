@@ -19,32 +19,8 @@ then the pressures of its volumetric cells.
 import numpy as np
 
 from .comm import COMM
+from .options import PREFIX
 from .petsc import init
-
-MIXED_DEFAULTS = {
-    "ksp_type": "fgmres",
-    "ksp_gmres_restart": 200,
-    "pc_type": "fieldsplit",
-    "pc_fieldsplit_type": "schur",
-    "pc_fieldsplit_schur_fact_type": "full",
-    "fieldsplit_u_ksp_type": "gmres",  # inner solves to 1e-3 (FGMRES outside): measured
-    "fieldsplit_u_ksp_rtol": 1e-3,     # 9-12 outer iterations on Lame for nu 0.3..0.49999,
-                                       # preonly GAMG: 72-221
-    "fieldsplit_u_pc_type": "gamg",
-    # GAMG as for the single-field solve (parallel/solver.py: aggressive coarsening,
-    # Chebyshev/Jacobi smoothing with 1.2 x the largest eigenvalue estimate) and the
-    # three rigid-body modes also in axisymmetry.  Measured on quadtree-node
-    # indentations (nu = 0.4999, 2 ranks): 11,777 nodes 12.3 s vs 87 s with the
-    # SOR smoothing and axial-only modes used before (which failed in PCSetUp with
-    # the three modes); the outer iterations are unchanged (12).
-    "fieldsplit_u_pc_gamg_threshold": 0.05,
-    "fieldsplit_u_pc_gamg_aggressive_coarsening": 1,
-    "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
-    "fieldsplit_u_mg_levels_pc_type": "jacobi",
-    "fieldsplit_u_mg_levels_ksp_chebyshev_esteig": "0,0.1,0,1.2",
-    "fieldsplit_p_ksp_type": "preonly",
-    "fieldsplit_p_pc_type": "jacobi",
-}
 
 
 class MixedLayout:
@@ -96,7 +72,7 @@ def create(layout, triplets):
     A = PETSc.Mat().create(comm=COMM)
     A.setSizes(((n, layout.n_total), (n, layout.n_total)))
     A.setType(PETSc.Mat.Type.AIJ)
-    A.setOptionsPrefix("rpim_")
+    A.setOptionsPrefix(PREFIX)
     A.setPreallocationCOO(rows.astype(PETSc.IntType), cols.astype(PETSc.IntType))
     A.setValuesCOO(vals.astype(PETSc.ScalarType), addv=PETSc.InsertMode.INSERT_VALUES)
     A.assemble()

@@ -7,20 +7,10 @@ case file's [solver] table, then the defaults of SolverSpec.
 
 from .. import errors
 from .comm import COMM
-from .linalg import PREFIX
+from .options import GAMG_DEFAULTS, MIXED_DEFAULTS, PREFIX
 from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
-# GAMG settings measured on the RPIM matrices (whose graphs are much denser than
-# FEM ones; benchmarks/gamg_options.sh reruns the comparison), CG to rtol 1e-8 on
-# 2 ranks: aggressive coarsening of the first level makes the coarse levels 5-25x
-# sparser (45,608-node indentation: set-up 2.4 -> 0.9 s, solve 3.9 -> 1.4 s, 27 -> 30
-# iterations).  Threshold 0.02 was 12% faster than 0.05 at 200,000 nodes but made
-# the preconditioner indefinite at 500,000 (DIVERGED_INDEFINITE_PC): 0.05 it is.
-# At 500,000 nodes 0.05 failed the same way with PETSc's Chebyshev bounds (1.1 x
-# the estimated largest eigenvalue); with 1.2 x it converges in 31 iterations.
-GAMG_DEFAULTS = {"pc_gamg_threshold": 0.05, "pc_gamg_aggressive_coarsening": 1,
-                 "mg_levels_ksp_chebyshev_esteig": "0,0.1,0,1.2"}
 _from_case = set()  # option names this module wrote (a later case may replace them)
 
 
@@ -42,8 +32,6 @@ def configure_options(spec, mixed=False):
         "ksp_max_it": spec.max_it,
     }
     if mixed:
-        from .mixed import MIXED_DEFAULTS
-
         case_opts.update(MIXED_DEFAULTS)
     elif spec.pc_type == "gamg":
         case_opts.update(GAMG_DEFAULTS)
