@@ -1,8 +1,9 @@
 """Command line: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE] [PETSc options]
 
 Exit codes (the same on every rank): 0 success, 1 internal error (a bug: traceback
-shown), 2 invalid case file, 3 numerical failure of the discretisation (e.g. a
-singular moment matrix), 4 linear solver failure.
+shown), 2 invalid case file (or one too large for this machine's memory), 3 numerical
+failure of the discretisation (e.g. a singular moment matrix), 4 linear solver
+failure (not converged, or a solver type or option value PETSc refuses).
 """
 
 import json
@@ -94,6 +95,39 @@ def write_metrics(path, results):
     os.replace(tmp, path)
 
 
+def check_memory(case):
+    """Raise CaseError when the case's estimated memory (core/memory.py) exceeds this
+    machine's physical memory (the same figures on every rank: no communication)."""
+    from .core import memory
+    from .errors import CaseError
+
+    estimate = memory.estimate(case)
+    if estimate is None:
+        return
+    nodes, need = estimate
+    have = memory.machine_bytes()
+    if need > have:
+        raise CaseError(f"{case.path}: [nodes] about {nodes:.1e} nodes need an estimated "
+                        f"{need / memory.GIB:,.0f} GiB, more than this machine's {have / memory.GIB:.0f} GiB")
+
+
+def prepare(case_path):
+    """The validated case, its memory checked and its [solver] table written to the PETSc
+    options; collective: any failure is raised on every rank (comm.agree)."""
+    from .io.case import load_case
+    from .parallel import comm, solver
+
+    case = failure = None
+    try:
+        case = load_case(case_path)
+        check_memory(case)
+        solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed", source=case.path)
+    except Exception as e:  # noqa: BLE001  (made collective just below)
+        failure = e
+    comm.agree(failure)
+    return case
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     case_path, output, quiet, metrics_path, petsc_args = parse(argv)
@@ -101,33 +135,30 @@ def main(argv=None):
     from .errors import RpimError
     from .io import report
     from .parallel import comm
-    from .parallel.petsc import init
+    from .parallel.petsc import init, quiet_unused_options
 
     init(petsc_args)
     is_root = comm.rank() == 0
+    code = 1  # until proven otherwise (also for an exception that escapes)
     try:
         from . import driver
-        from .io.case import load_case
-        from .parallel import solver
 
-        failure = None
-        try:
-            case = load_case(case_path)
-        except Exception as e:  # noqa: BLE001  (made collective just below)
-            failure = e
-        comm.agree(failure)
-        solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed")
+        case = prepare(case_path)
         log = None if quiet else report.progress
         results = driver.run(case, output_dir=output, log=log, measure=metrics_path is not None)
         if is_root and not quiet:
             report.summary(results)
         if is_root and metrics_path is not None:
             write_metrics(metrics_path, results)
+        code = 0
     except RpimError as e:
         if is_root:
             report.error(str(e))
-        return e.exit_code
-    return 0
+        code = e.exit_code
+    finally:
+        if code != 0:  # the run stopped early: options nobody read are no news
+            quiet_unused_options()
+    return code
 
 
 if __name__ == "__main__":

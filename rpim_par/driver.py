@@ -8,24 +8,25 @@ Every step runs inside a collective `Stage`, which times it, shows it in PETSc's
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .core import assembly, elasticity, materials, nodes as node_gen
+from .core import assembly, materials, nodes as node_gen
+from .core import smoothing, volumetric
+from .core.discretisation import Discretisation
 from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
+from .core.kinematics import kinematics
 from .core.ordering import hilbert_keys
 from .core.partition import make_partition
 from .core.quadrature import cell_quadrature, side_quadrature
-from .core import smoothing, volumetric
-from .core.support import characteristic_length
 from .core.rbf import make_basis
-from .core.shape import shape_functions
-from .core.support import find_supports
+from .core.shape import interpolate
+from .core.support import characteristic_length, find_supports
 from .errors import CaseError
 from .io import node_files, output
 from .parallel import bcs, comm, linalg, metrics, mixed, solver
 
 
-def build_nodes(case):
-    """Node coordinates (N, 2) of the case, in the case's fixed order."""
+def build_nodes(case, dim=2):
+    """Node coordinates (N, dim) of the case, in the case's fixed order."""
     spec, rect = case.nodes, case.geometry
     if spec.generator == "grid":
         pts = node_gen.grid(rect, spec.n)
@@ -39,12 +40,12 @@ def build_nodes(case):
         pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward, spec.jitter, spec.seed)
     else:
         try:
-            pts = node_files.read_nodes(spec.file, spec.dataset)
+            pts = node_files.read_nodes(spec.file, spec.dataset, dim)
         except (OSError, ValueError, KeyError, IndexError) as e:
             raise CaseError(f"{case.path}: [nodes] file {spec.file!r} could not be read ({e})") from None
     pts = np.ascontiguousarray(pts, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3:
-        raise CaseError(f"{case.path}: [nodes] must give at least 3 points with 2 coordinates each")
+    if pts.ndim != 2 or pts.shape[1] != dim or len(pts) < dim + 1:
+        raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
     if not np.all(np.isfinite(pts)):
         raise CaseError(f"{case.path}: [nodes] contains non-finite coordinates")
     tol = 1e-6 * case.geometry.size
@@ -92,8 +93,8 @@ def exact_solution(case, D):
     )
 
 
-def prescribed_dofs(case, pts, sets, exact):
-    """Constrained node DOFs (case order, 2*node + c) and their values; conflicting
+def prescribed_dofs(case, pts, sets, exact, dim):
+    """Constrained node DOFs (case order, dim * node + c) and their values; conflicting
     values for one DOF are a CaseError."""
     values = {}
     origin = {}
@@ -101,12 +102,12 @@ def prescribed_dofs(case, pts, sets, exact):
         ids = sets[bc.set]
         if bc.exact:
             u = exact.displacement(pts[ids])
-            comps = ((0, u[:, 0]), (1, u[:, 1]))
+            comps = [(c, u[:, c]) for c in range(dim)]
         else:
             comps = [(c, np.full(ids.size, v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]
         for c, vals in comps:
             for node, v in zip(ids, vals):
-                dof = 2 * int(node) + c
+                dof = dim * int(node) + c
                 if dof in values and abs(values[dof] - v) > 1e-12 * max(1.0, abs(v)):
                     raise CaseError(
                         f"{case.path}: [[displacement]] sets {origin[dof]!r} and {bc.set!r} prescribe "
@@ -142,11 +143,11 @@ def smoothing_cells(case, pts, tree=None, refine_to=None):
     return smoothing.build_cells(case.geometry, qs.cells, 1, target)
 
 
-def traction_loads(case, pts, find, basis, exact, order, cells=None):
-    """Load vector f (2N,) in solver numbering from the [[traction]] conditions.
+def traction_loads(case, disc, exact, cells=None):
+    """Load vector f (ndof,) in solver numbering from the [[traction]] conditions.
     With smoothing cells, the line integrals use the cells' boundary edge points,
     so that a linear field balances exactly (patch test)."""
-    f = np.zeros(2 * len(pts))
+    f = np.zeros(disc.ndof)
     g, q = case.geometry, case.quadrature
     for tr in case.tractions:
         axis = 1 if tr.side in ("left", "right") else 0
@@ -154,14 +155,11 @@ def traction_loads(case, pts, find, basis, exact, order, cells=None):
             quad = smoothing.side_quadrature(cells, g, tr.side, q.edge_order)
         else:
             quad = side_quadrature(g, tr.side, q.cells[axis], q.edge_order)
-        if tr.exact:  # t = sigma n from the in-plane components [0], [1] and the shear [-1]
-            s = exact.stress(quad.points)
-            n = quad.normals
-            t = np.column_stack([s[:, 0] * n[:, 0] + s[:, -1] * n[:, 1], s[:, -1] * n[:, 0] + s[:, 1] * n[:, 1]])
+        if tr.exact:  # t = sigma n from the exact in-plane stress tensor
+            t = np.einsum("pab,pb->pa", disc.kin.tensor(exact.stress(quad.points)), quad.normals)
         else:
             t = np.tile(np.asarray(tr.value, dtype=float), (len(quad), 1))
-        f += assembly.load_vector(pts, quad, find(quad.points), basis, case.rpim.polynomial, t, order,
-                                  axisymmetric=case.model == "axisymmetric")
+        f += assembly.load_vector(disc, quad, disc.find(quad.points), t)
     return f
 
 
@@ -175,21 +173,22 @@ def run(case, output_dir=None, log=None, measure=False):
     timings = {}
     rp = case.rpim
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
-    D = materials.elasticity_matrix(case.model, case.material.E, case.material.nu)
+    kin = kinematics(case.model)
+    dim = kin.dim
+    law = materials.LinearElastic(kin, case.material.E, case.material.nu)
+    D = law.D
     exact = exact_solution(case, D)
-    axi = case.model == "axisymmetric"
     projected = case.formulation.type == "projected"
     is_mixed = projected and case.formulation.solve == "mixed"
-    vol = (volumetric.split(case.model, case.material.E, case.material.nu, D, case.formulation.point_bulk)
-           if projected else None)
+    vol = volumetric.split(law, case.formulation.point_bulk) if projected else None
 
     def stage(name):
         return comm.Stage(name, timings)
 
     with stage("nodes"):
-        pts = build_nodes(case)
+        pts = build_nodes(case, dim)
         sets = node_sets(case, pts)
-        n_nodes, n_dofs = len(pts), 2 * len(pts)
+        n_nodes, n_dofs = len(pts), dim * len(pts)
     say(f"nodes: {n_nodes}  DOFs: {n_dofs}  ranks: {nranks}")
 
     with stage("partition"):
@@ -201,6 +200,7 @@ def run(case, output_dir=None, log=None, measure=False):
 
         part = make_partition(pts, nranks)
         order = part.order
+        disc = Discretisation(pts, order, kin, basis, rp.polynomial, find)
         owned = part.owned_nodes(rank)
         qs = case.quadrature
         cells = None
@@ -223,7 +223,7 @@ def run(case, output_dir=None, log=None, measure=False):
         vol_args = {}
         if projected:
             my_groups, groups = np.unique(my_group_ids, return_inverse=True)
-            mu = case.material.E / (2.0 * (1.0 + case.material.nu))
+            mu = law.shear_modulus
             k1, k2 = mixed.bulk_split(vol.kappa_cells, mu) if is_mixed else (vol.kappa_cells, 0.0)
             vol_args = dict(vol=vol, groups=groups, ngroups=len(my_groups), condense=k1)
 
@@ -231,26 +231,26 @@ def run(case, output_dir=None, log=None, measure=False):
         supports = find(quad.points) if qs.scheme == "gauss" else None
 
     lo, hi = part.ranges[rank], part.ranges[rank + 1]
+    dof_rows = (dim * lo, dim * hi)
+    tangent = law.evaluate(np.zeros((0, kin.n_strain)))[1]  # linear: one D everywhere
     with stage("shape_functions"):  # shape functions and local matrices, streamed in chunks
         if qs.scheme == "gauss":
             owned_rows, kernel_times, (vol_rows, vol_weights) = assembly.stiffness_rows(
-                pts, quad, supports, basis, rp.polynomial, D, order, (2 * lo, 2 * hi),
-                axisymmetric=axi, events=comm.event, **vol_args)
+                disc, quad, supports, tangent, dof_rows, events=comm.event, **vol_args)
         else:
             owned_rows, kernel_times, (vol_rows, vol_weights) = assembly.smoothed_stiffness_rows(
-                cells, my_cells, qs.edge_order, pts, find, basis, rp.polynomial, D, order, (2 * lo, 2 * hi),
-                axisymmetric=axi, events=comm.event, **vol_args)
+                disc, cells, my_cells, qs.edge_order, tangent, dof_rows, events=comm.event, **vol_args)
     n_evaluations = comm.sum_over_ranks(kernel_times["evaluations"])
     # the chunked kernel interleaves both; report their shares (max over ranks)
     timings["shape_functions"] = comm.max_over_ranks(kernel_times["shape_functions"])
     timings["local_matrices"] = comm.max_over_ranks(kernel_times["assembly"])
     with stage("assembly"):
         if is_mixed:
-            layout = mixed.MixedLayout(2 * lo, 2 * (hi - lo), len(my_groups))
+            layout = mixed.MixedLayout(dim * lo, dim * (hi - lo), len(my_groups), dim)
             A = mixed.create(layout, mixed.mixed_triplets(layout, owned_rows.triplets(), vol_rows, vol_weights, k2))
             to_row = layout.u_index  # matrix row of a solver DOF
         else:
-            A = linalg.create_matrix_from_rows(owned_rows, n_dofs, 2 * part.ranges)
+            A = linalg.create_matrix_from_rows(owned_rows, n_dofs, dim * part.ranges, dim)
             to_row = lambda d: d  # noqa: E731
         del owned_rows
         minfo = linalg.matrix_info(A)
@@ -258,17 +258,17 @@ def run(case, output_dir=None, log=None, measure=False):
     say(f"{what}: {n_quad}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
 
     with stage("boundary_conditions"):
-        c_dofs_case, c_vals = prescribed_dofs(case, pts, sets, exact)
-        c_dofs = 2 * order[c_dofs_case // 2] + c_dofs_case % 2  # solver numbering
-        owned_mask = (c_dofs >= 2 * lo) & (c_dofs < 2 * hi)
+        c_dofs_case, c_vals = prescribed_dofs(case, pts, sets, exact, dim)
+        c_dofs = dim * order[c_dofs_case // dim] + c_dofs_case % dim  # solver numbering
+        owned_mask = (c_dofs >= dof_rows[0]) & (c_dofs < dof_rows[1])
         c_owned, v_owned = c_dofs[owned_mask], c_vals[owned_mask]
         sort = np.argsort(c_owned)
         c_owned, v_owned = c_owned[sort], v_owned[sort]
-        f_full = traction_loads(case, pts, find, basis, exact, order, cells)
-        rhs = f_full[2 * lo:2 * hi]
+        f_full = traction_loads(case, disc, exact, cells)
+        rhs = f_full[dof_rows[0]:dof_rows[1]]
         if is_mixed:
             rhs = np.concatenate([rhs, np.zeros(layout.n_p)])
-        b = linalg.vector_from_owned(A, rhs, bsize=1 if is_mixed else 2)
+        b = linalg.vector_from_owned(A, rhs, bsize=1 if is_mixed else dim)
         K_c = bcs.reaction_rows(A, to_row(c_owned))
         bcs.apply_dirichlet(A, b, to_row(c_owned), v_owned)
 
@@ -297,16 +297,13 @@ def run(case, output_dir=None, log=None, measure=False):
     with stage("stress_recovery"):
         if is_mixed:
             u_local, q_local = mixed.split_solution(layout, x)
-            u_solver = np.concatenate(comm.allgather(u_local)).reshape(-1, 2)
+            u_solver = np.concatenate(comm.allgather(u_local)).reshape(-1, dim)
         else:
-            u_solver = linalg.gather_to_all(x).reshape(-1, 2)
+            u_solver = linalg.gather_to_all(x).reshape(-1, dim)
         u = u_solver[order]  # case node order
         node_sup = find(pts[owned])
-        sf = shape_functions(pts[owned], pts, node_sup, basis, rp.polynomial)
-        if axi:
-            eps = elasticity.strain(sf.grad, node_sup.index, u, sf.phi, pts[owned, 0])
-        else:
-            eps = elasticity.strain(sf.grad, node_sup.index, u)
+        sf = disc.shape_functions(pts[owned], node_sup)
+        eps = kin.strain(sf.grad, node_sup.index, u, sf.phi, pts[owned, 0])
         if projected:  # deviatoric stress at the nodes, pressure from the cell projection
             centres = group_centres[my_groups]
             if is_mixed:  # q = k2 theta_cell
@@ -317,13 +314,9 @@ def run(case, output_dir=None, log=None, measure=False):
             cell_centres = np.concatenate([g[0] for g in gathered])
             cell_pressure = np.concatenate([g[1] for g in gathered])
             p_nodes = volumetric.nodal_pressure(pts[owned], cell_centres, cell_pressure)
-            sigma_owned = eps @ vol.D_dev.T - p_nodes[:, None] * vol.m[None, :]
-            if case.model == "plane_strain":  # sigma_zz = -p + deviatoric part -2 mu/3 (e_xx + e_yy)
-                mu = case.material.E / (2.0 * (1.0 + case.material.nu))
-                szz = -p_nodes - 2.0 * mu / 3.0 * (eps[:, 0] + eps[:, 1])
-                sigma_owned = np.column_stack([sigma_owned[:, :2], szz, sigma_owned[:, 2]])
+            sigma_owned = volumetric.recovered_stress(vol, law, eps, p_nodes)
         else:
-            sigma_owned = materials.full_stress(case.model, case.material.nu, eps @ D.T)
+            sigma_owned = law.stored_stress(law.evaluate(eps)[0])
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
         # reactions R = K u - f at the constrained DOFs (solver numbering)
         r_vec = K_c.createVecLeft()
@@ -332,7 +325,7 @@ def run(case, output_dir=None, log=None, measure=False):
         gathered = comm.allgather((c_owned, r_local))
         r_dofs = np.concatenate([g[0] for g in gathered])
         r_vals = np.concatenate([g[1] for g in gathered])
-        reactions = _reactions(case, sets, order, r_dofs, r_vals)
+        reactions = _reactions(case, sets, order, r_dofs, r_vals, dim)
 
     results = {
         "case": case.name, "n_nodes": n_nodes, "n_dofs": n_dofs, "n_ranks": nranks,
@@ -347,21 +340,21 @@ def run(case, output_dir=None, log=None, measure=False):
         stress = np.empty_like(sigma_solver)
         stress[part.node_of] = sigma_solver
         fields = {"coordinates": pts, "displacement": u, "stress": stress,
-                  "von_mises": materials.von_mises(case.model, stress)}
+                  "von_mises": materials.von_mises(kin.stored_stress, stress)}
         if exact is not None:
-            results.update(_errors(case, exact, pts, u, stress))
+            results.update(_errors(kin, exact, pts, u, stress))
         if case.output.probes:
             probes = np.asarray(case.output.probes, dtype=float)
             psup = find(probes)
-            psf = shape_functions(probes, pts, psup, basis, rp.polynomial)
+            psf = disc.shape_functions(probes, psup)
             results["probes"] = probes
-            results["probe_displacement"] = elasticity.interpolate(psf.phi, psup.index, u)
+            results["probe_displacement"] = interpolate(psf.phi, psup.index, u)
     if projected:
         results["cell_centres"], results["cell_pressure"] = cell_centres, cell_pressure
     results["formulation"] = case.formulation.type
     results["fields"] = fields
     results["sets"] = sets
-    results["stress_components"] = materials.stress_components(case.model)
+    results["stress_components"] = kin.stored_stress
 
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
@@ -400,25 +393,28 @@ def _owner(part, points, groups, group_centres):
     return part.owner_of_points(group_centres)[groups]
 
 
-def _reactions(case, sets, order, r_dofs, r_vals):
-    """{set: [Rx, Ry]} summed over the set's constrained DOFs (N)."""
+def _reactions(case, sets, order, r_dofs, r_vals, dim):
+    """{set: reaction (dim,)} summed over the set's constrained DOFs (N)."""
     lookup = dict(zip(r_dofs.tolist(), r_vals.tolist()))
     out = {}
     for name in sorted({bc.set for bc in case.displacements}):
-        total = np.zeros(2)
+        total = np.zeros(dim)
         for node in sets[name]:
-            for c in (0, 1):
-                total[c] += lookup.get(2 * int(order[node]) + c, 0.0)
+            for c in range(dim):
+                total[c] += lookup.get(dim * int(order[node]) + c, 0.0)
         out[name] = total
     return out
 
 
-def _errors(case, exact, pts, u, stress):
-    """Relative nodal (discrete l2) errors of displacement and in-plane stress."""
+def _errors(kin, exact, pts, u, stress):
+    """Relative nodal (discrete l2) errors of displacement and in-plane stress (the
+    Voigt components without the hoop stress)."""
     ue = exact.displacement(pts)
     se = exact.stress(pts)
-    cmp = [0, 1, -1]  # in-plane normal components and the shear
+    names = [n for i, n in enumerate(kin.strains) if i != kin.hoop]
+    got = stress[:, [kin.stored_stress.index(n) for n in names]]
+    want = se[:, [kin.strains.index(n) for n in names]]
     return {
         "error_displacement": float(np.linalg.norm(u - ue) / np.linalg.norm(ue)),
-        "error_stress": float(np.linalg.norm(stress[:, cmp] - se[:, cmp]) / np.linalg.norm(se[:, cmp])),
+        "error_stress": float(np.linalg.norm(got - want) / np.linalg.norm(want)),
     }

@@ -8,7 +8,8 @@ class RpimError(Exception):
 
 
 class CaseError(RpimError):
-    """The case file (or a file it names) is invalid."""
+    """The case file (or a file it names) is invalid, or the run it describes would not
+    fit in this machine's memory (rpim_par/core/memory.py)."""
 
     exit_code = 2
 
@@ -20,6 +21,6 @@ class NumericalError(RpimError):
 
 
 class SolverError(RpimError):
-    """The linear solver did not converge."""
+    """The linear solver did not converge, or PETSc refused one of its types or options."""
 
     exit_code = 4

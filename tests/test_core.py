@@ -42,6 +42,62 @@ def test_hilbert_keys_visit_a_grid_cell_by_neighbouring_cell():
     assert np.all(steps == 1)
 
 
+def _old_hilbert_keys_2d(points, lower, upper, bits=16):
+    """The 2D quadrant-rotation loop hilbert_keys used before it became
+    dimension-generic: the reference its 2D keys must equal (same partitions)."""
+    span = np.where(upper > lower, upper - lower, 1.0)
+    side = 1 << bits
+    q = np.clip(((points - lower) / span * (side - 1)).astype(np.int64), 0, side - 1)
+    x, y = q[:, 0].copy(), q[:, 1].copy()
+    key = np.zeros(len(points), dtype=np.int64)
+    s = side >> 1
+    while s > 0:
+        rx = (x & s) > 0
+        ry = (y & s) > 0
+        key += s * s * ((3 * rx) ^ ry)
+        flip = ~ry
+        swap_x = np.where(flip & rx, s - 1 - x, x)
+        swap_y = np.where(flip & rx, s - 1 - y, y)
+        x = np.where(flip, swap_y, swap_x)
+        y = np.where(flip, swap_x, swap_y)
+        x &= s - 1
+        y &= s - 1
+        s >>= 1
+    return key
+
+
+def test_hilbert_keys_2d_equal_the_old_loop():
+    rng = np.random.default_rng(5)
+    pts = np.vstack([rng.uniform(-3.0, 7.0, (20000, 2)), [[-3.0, -3.0], [7.0, 7.0], [-3.0, 7.0]]])
+    lower, upper = np.array([-3.0, -3.0]), np.array([7.0, 7.0])
+    np.testing.assert_array_equal(hilbert_keys(pts, lower, upper), _old_hilbert_keys_2d(pts, lower, upper))
+    # every cell of a fine corner block and of a degenerate (flat) box
+    g = np.array([(i, j) for i in range(64) for j in range(64)], dtype=float)
+    upper = np.array([65535.0, 65535.0])
+    np.testing.assert_array_equal(hilbert_keys(g, np.zeros(2), upper), _old_hilbert_keys_2d(g, np.zeros(2), upper))
+    flat = np.column_stack([g[:, 0], np.zeros(len(g))])
+    np.testing.assert_array_equal(hilbert_keys(flat, np.zeros(2), np.array([63.0, 0.0])),
+                                  _old_hilbert_keys_2d(flat, np.zeros(2), np.array([63.0, 0.0])))
+
+
+def test_hilbert_keys_3d_visit_a_grid_cell_by_neighbouring_cell():
+    from rpim_par.core.ordering import bits_per_axis
+
+    assert bits_per_axis(3) == 21
+    n = 8
+    g = np.array([(i, j, k) for i in range(n) for j in range(n) for k in range(n)], dtype=float)
+    keys = hilbert_keys(g, np.zeros(3), np.full(3, n - 1.0))
+    assert keys.min() >= 0 and len(np.unique(keys)) == n**3
+    walk = g[np.argsort(keys)]
+    steps = np.abs(np.diff(walk, axis=0)).sum(axis=1)
+    assert np.all(steps == 1)
+    # the full 21-bit range: keys stay non-negative and distinct, and the curve,
+    # which starts at the origin, ends at a corner next to it with key 2^63 - 1
+    corners = np.array([[0, 0, 0], [1, 1, 1], [1, 0, 0], [0, 1, 1]], dtype=float)
+    k = hilbert_keys(corners, np.zeros(3), np.ones(3))
+    assert k.min() == 0 and len(np.unique(k)) == 4 and k.max() == 2**63 - 1
+
+
 def test_partition_is_balanced_and_consistent():
     pts = gen.jittered(RECT, (41, 17), 0.3, 1)
     part = make_partition(pts, 3)

@@ -1,13 +1,20 @@
-"""Linear isotropic elasticity matrices D, engineering shear strains.
+"""Material laws.  A law gives, at a batch of points, the stress and the consistent
+tangent for a given strain, and carries its state (none for elasticity):
 
-Voigt order: plane models [xx, yy, xy]; axisymmetric [rr, zz, tt, rz] (x = r, y = z)."""
+    stress, tangent, state = law.evaluate(strain, state)
+
+with strain and stress (npoints, n_strain) in the model's Voigt order
+(core.kinematics, engineering shear strains) and tangent either one (n_strain,
+n_strain) matrix valid at every point or (npoints, n_strain, n_strain).  The
+assembly (core.assembly) takes either.  Linear isotropic elasticity is the first law;
+core.volumetric splits it for the projected formulation.
+"""
+
+from dataclasses import dataclass, field
 
 import numpy as np
 
-
-def n_strains(model):
-    """Number of strain components of the model (3 or 4)."""
-    return 4 if model == "axisymmetric" else 3
+from .kinematics import Kinematics
 
 
 def elasticity_matrix(model, E, nu):
@@ -25,31 +32,42 @@ def elasticity_matrix(model, E, nu):
     raise ValueError(f"unknown model {model!r}")
 
 
-def stress_components(model):
-    """Names of the stored stress components, in storage order."""
-    if model == "plane_strain":
-        return ("xx", "yy", "zz", "xy")
-    if model == "axisymmetric":
-        return ("rr", "zz", "tt", "rz")
-    return ("xx", "yy", "xy")
+@dataclass(frozen=True)
+class LinearElastic:
+    """sigma = D eps, isotropic: Young's modulus E (stress units), Poisson's ratio nu."""
+
+    kin: Kinematics
+    E: float
+    nu: float
+    D: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "D", elasticity_matrix(self.kin.model, self.E, self.nu))
+
+    @property
+    def shear_modulus(self):
+        return self.E / (2.0 * (1.0 + self.nu))
+
+    def evaluate(self, strain, state=None):
+        """(stress (npoints, k), tangent D (k, k) at every point, state unchanged)."""
+        return strain @ self.D.T, self.D, state
+
+    def stored_stress(self, stress, strain=None):
+        """The stored stress components (kin.stored_stress) from the Voigt stress:
+        plane strain adds sigma_zz = nu (sigma_xx + sigma_yy)."""
+        if "zz" in self.kin.stored_stress and "zz" not in self.kin.strains:
+            szz = self.nu * (stress[:, 0] + stress[:, 1])
+            return np.column_stack([stress[:, 0], stress[:, 1], szz, stress[:, 2]])
+        return stress.copy()
 
 
-def full_stress(model, nu, sigma):
-    """Stored stress (npoints, k) from the model's Voigt stress: adds
-    sigma_zz = nu (sigma_xx + sigma_yy) in plane strain."""
-    if model == "axisymmetric":
-        return sigma.copy()
-    if model == "plane_strain":
-        szz = nu * (sigma[:, 0] + sigma[:, 1])
-        return np.column_stack([sigma[:, 0], sigma[:, 1], szz, sigma[:, 2]])
-    return sigma.copy()
-
-
-def von_mises(model, stress):
-    """Von Mises stress (npoints,) from stored stress (npoints, k)."""
-    if model in ("plane_strain", "axisymmetric"):  # both store [a, b, out-of-plane, shear]
-        sxx, syy, szz, sxy = stress.T
-    else:
-        sxx, syy, sxy = stress.T
-        szz = np.zeros_like(sxx)
-    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy**2)
+def von_mises(names, stress):
+    """Von Mises stress (npoints,) from stored stress (npoints, k) with component names
+    `names` (normal components have equal letters, e.g. 'xx', 'tt'; absent normal
+    components are zero, as sigma_zz in plane stress)."""
+    normal = [i for i, c in enumerate(names) if c[0] == c[1]]
+    shear = [i for i, c in enumerate(names) if c[0] != c[1]]
+    s = np.zeros((len(stress), 3))
+    s[:, :len(normal)] = stress[:, normal]
+    d = (s[:, 0] - s[:, 1]) ** 2 + (s[:, 1] - s[:, 2]) ** 2 + (s[:, 2] - s[:, 0]) ** 2
+    return np.sqrt(0.5 * d + 3.0 * np.sum(stress[:, shear] ** 2, axis=1))

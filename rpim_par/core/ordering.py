@@ -2,31 +2,61 @@
 
 import numpy as np
 
-BITS = 16
+BITS = 16  # bits per axis in 2D (kept: the partition of every 2D run depends on it)
+
+
+def bits_per_axis(dim):
+    """Quantisation bits per axis: 16 in 2D, else as many as fit a non-negative
+    int64 key (63 // dim: 21 in 3D)."""
+    return BITS if dim == 2 else 63 // dim
 
 
 def hilbert_keys(points, lower, upper):
-    """Hilbert-curve index (npoints,) int64 of 2D points in the box [lower, upper];
-    points close on the curve are close in space."""
+    """Hilbert-curve index (npoints,) int64 of points (npoints, dim), dim >= 2, in the
+    box [lower, upper]; points close on the curve are close in space.  Each axis is
+    quantised to bits_per_axis(dim) bits, then mapped by Skilling's transpose
+    algorithm (J. Skilling, "Programming the Hilbert curve", AIP Conf. Proc. 707,
+    2004), vectorised over the points.  In 2D it gives the same keys as the
+    quadrant-rotation loop used before (checked bit for bit by tests/test_core.py)."""
+    points = np.asarray(points, dtype=float)
+    dim = points.shape[1]
+    bits = bits_per_axis(dim)
+    side = 1 << bits
     span = np.where(upper > lower, upper - lower, 1.0)
-    side = 1 << BITS
     q = np.clip(((points - lower) / span * (side - 1)).astype(np.int64), 0, side - 1)
-    x, y = q[:, 0].copy(), q[:, 1].copy()
-    key = np.zeros(len(points), dtype=np.int64)
-    s = side >> 1
-    while s > 0:
-        rx = (x & s) > 0
-        ry = (y & s) > 0
-        key += s * s * ((3 * rx) ^ ry)
-        # rotate the quadrant so that the curve stays continuous
-        flip = ~ry
-        swap_x = np.where(flip & rx, s - 1 - x, x)
-        swap_y = np.where(flip & rx, s - 1 - y, y)
-        x = np.where(flip, swap_y, swap_x)
-        y = np.where(flip, swap_x, swap_y)
-        x &= s - 1  # keep the lower bits only (bits above s are already encoded)
-        y &= s - 1
-        s >>= 1
+    return _interleave(_axes_to_transpose(q, bits), bits)
+
+
+def _axes_to_transpose(q, bits):
+    """Skilling's AxestoTranspose on integer coordinates q (npoints, dim) < 2^bits:
+    the Hilbert index in transpose form, one int64 array per axis (bit b of axis i
+    is bit dim*b + dim-1-i of the key)."""
+    x = [q[:, i].copy() for i in range(q.shape[1])]  # contiguous columns: faster
+    for level in range(bits - 1, 0, -1):  # inverse undo, from the top bit down
+        p = (1 << level) - 1
+        for i in range(len(x)):
+            high = -((x[i] >> level) & 1)  # all ones where bit `level` of axis i is set
+            x[0] ^= p & high  # bit set: invert the low bits of x0
+            if i > 0:  # bit clear: exchange the low bits of x0 and xi
+                t = (x[0] ^ x[i]) & p & ~high
+                x[0] ^= t
+                x[i] ^= t
+    for i in range(1, len(x)):  # Gray encode
+        x[i] ^= x[i - 1]
+    t = np.zeros(len(q), dtype=np.int64)
+    for level in range(bits - 1, 0, -1):
+        t ^= ((1 << level) - 1) & -((x[-1] >> level) & 1)
+    return [xi ^ t for xi in x]
+
+
+def _interleave(x, bits):
+    """Key (npoints,) from the transpose form: per bit level, most significant first,
+    one bit of each axis in axis order."""
+    key = np.zeros(len(x[0]), dtype=np.int64)
+    for b in range(bits - 1, -1, -1):
+        for xi in x:
+            key <<= 1
+            key |= (xi >> b) & 1
     return key
 
 

@@ -27,11 +27,22 @@ def distinct(values, workspace):
     return first, workspace[values]
 
 
+def weighted_tangent(weights, D):
+    """Block-diagonal CSR (k npoints, k npoints) of w_p D_p: D (k, k) the same at every
+    point, or (npoints, k, k) one per point (a nonlinear law's consistent tangent)."""
+    if np.ndim(D) == 2:
+        return sp.kron(sp.diags(weights), sp.csr_matrix(D), format="csr")
+    npts, k, _ = D.shape
+    blocks = weights[:, None, None] * D
+    return sp.bsr_matrix((blocks, np.arange(npts), np.arange(npts + 1)), shape=(k * npts, k * npts)).tocsr()
+
+
 def compressed_product(b, weights, D, ndof, workspace=None):
     """B^T (W (x) D) B of a chunk, computed on the chunk's own columns only.
 
     b: CSR strain operator (k npoints, ndof + 1), column ndof a dummy for padding
-    (or any CSR rows, e.g. volumetric rows with D = [[1]]); weights: (npoints,); D: (k, k); workspace: optional int64 scratch (ndof + 1,)
+    (or any CSR rows, e.g. volumetric rows with D = [[1]]); weights: (npoints,); D: (k, k)
+    or per point (npoints, k, k); workspace: optional int64 scratch (ndof + 1,)
     for `distinct`.  Returns COO arrays (rows, cols, vals) in global DOF numbering
     (int64, int64, float64), duplicates already summed.  The product never
     touches an array of size ndof, so a chunk costs what its cells cost, whatever
@@ -40,7 +51,7 @@ def compressed_product(b, weights, D, ndof, workspace=None):
         workspace = np.empty(ndof + 1, dtype=np.int64)
     cols, local = distinct(b.indices, workspace)
     small = sp.csr_matrix((b.data, local.astype(np.int32), b.indptr), shape=(b.shape[0], len(cols)))
-    wd = sp.kron(sp.diags(weights), sp.csr_matrix(D), format="csr")
+    wd = weighted_tangent(weights, D)
     k = (small.T.tocsr() @ (wd @ small)).tocoo()
     rows, cols_k = cols[k.row], cols[k.col]
     real = (rows < ndof) & (cols_k < ndof)  # drop the dummy row/column

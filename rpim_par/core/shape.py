@@ -156,3 +156,9 @@ def _untrusted(g, rhs, sol, xi, n, m):
         ok &= np.abs(np.einsum("pn,pnk->pk", phi, xi)).max(axis=1) < UNITY_TOLERANCE
     ok &= np.abs(phi).max(axis=1) < PHI_LIMIT
     return np.flatnonzero(~ok)
+
+
+def interpolate(phi, index, values):
+    """Field at points: sum_i phi_i values[index_i]; phi (npoints, n), values (N, c)."""
+    safe = np.where(index >= 0, index, 0)
+    return np.einsum("pn,pnc->pc", phi, values[safe])

@@ -47,8 +47,10 @@ class VolumetricSplit:
         return self.D_dev + (self.kappa - self.kappa_cells) * np.outer(self.m, self.m)
 
 
-def split(model, E, nu, D, point_bulk=POINT_BULK):
-    """The split of the elasticity matrix D of a plane-strain or axisymmetric model.
+def split(law, point_bulk=POINT_BULK):
+    """The split of a linear elastic law (core.materials.LinearElastic) whose
+    kinematics has a volumetric strain in all three directions (plane strain,
+    axisymmetry; not plane stress).
 
     kappa_points = min(kappa / 2, point_bulk * mu) stays at every integration point: it
     penalises volumetric oscillations inside a volumetric cell, which the cell
@@ -56,16 +58,26 @@ def split(model, E, nu, D, point_bulk=POINT_BULK):
     Measured on the Lame cylinder (21 x 11 .. 81 x 41 nodes): the displacement error at
     nu = 0.49999 over the one at nu = 0.3 is 1.97-2.22 with point_bulk = 0, 1.64-1.93
     with 2, 1.54-1.69 with 4."""
-    if model == "plane_strain":
-        m = np.array([1.0, 1.0, 0.0])
-    elif model == "axisymmetric":
-        m = np.array([1.0, 1.0, 1.0, 0.0])
-    else:
-        raise ValueError(f"the projected formulation needs plane strain or axisymmetry, not {model!r}")
+    kin, E, nu = law.kin, law.E, law.nu
+    if kin.model == "plane_stress":
+        raise ValueError("the projected formulation needs plane strain or axisymmetry, not 'plane_stress'")
+    m = kin.identity
     kappa = E / (3.0 * (1.0 - 2.0 * nu))
     mu = E / (2.0 * (1.0 + nu))
     k_cells = kappa - min(0.5 * kappa, point_bulk * mu)
-    return VolumetricSplit(D - kappa * np.outer(m, m), m, kappa, k_cells)
+    return VolumetricSplit(law.D - kappa * np.outer(m, m), m, kappa, k_cells)
+
+
+def recovered_stress(vol, law, strain, pressure):
+    """Stored stress (npoints, len(kin.stored_stress)) of the projected formulation:
+    the deviatoric part from the strain (npoints, k) plus the projected pressure
+    (npoints,); in plane strain also sigma_zz = -p + 2 mu (e_zz - tr(e) / 3) with e_zz = 0."""
+    sigma = strain @ vol.D_dev.T - pressure[:, None] * vol.m[None, :]
+    kin = law.kin
+    if "zz" in kin.stored_stress and "zz" not in kin.strains:
+        szz = -pressure - 2.0 * law.shear_modulus / 3.0 * (strain[:, 0] + strain[:, 1])
+        sigma = np.column_stack([sigma[:, :2], szz, sigma[:, 2]])
+    return sigma
 
 
 def group_rows(b, weights, m, groups, ngroups):

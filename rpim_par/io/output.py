@@ -1,6 +1,6 @@
 """Result files of a run (written on rank 0 only, each atomically: temporary name, then rename).
 
-<dir>/<name>.h5   HDF5 in the layout of DESIGN.md ("HDF5 result layout")
+<dir>/<name>.h5   HDF5 in the layout of docs/architecture.md ("HDF5 result layout")
 <dir>/<name>.vtu  the same point fields for ParaView / pyvista
 axisymmetric models also get, so that the full section is seen as in the paper:
 <dir>/<name>_mirror.vtu  the section mirrored about the axis (r -> -r, u_r -> -u_r)

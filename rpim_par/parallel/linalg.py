@@ -1,6 +1,6 @@
 """Distributed PETSc objects: the stiffness matrix from each rank's rows, vectors,
-gathers.  DOF d = 2 * (solver node index) + component; rank r owns the DOFs of
-solver nodes ranges[r]:ranges[r+1]."""
+gathers.  DOF d = dim * (solver node index) + component; rank r owns the DOFs of
+solver nodes ranges[r]:ranges[r+1]; the block size is dim."""
 
 import numpy as np
 from mpi4py import MPI
@@ -32,8 +32,8 @@ def exchange_ghosts(ghosts, dof_ranges):
     return tuple(out)
 
 
-def create_matrix_from_rows(owned, n_dofs, dof_ranges):
-    """MPIAIJ matrix (block size 2), exactly preallocated, from this rank's
+def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
+    """MPIAIJ matrix (block size bsize = dim), exactly preallocated, from this rank's
     core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
     sums its rows into CSR, and PETSc takes the CSR arrays directly (no COO sort,
     no off-process stash; peak memory about two copies of the local rows)."""
@@ -44,7 +44,7 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges):
         csr = owned.owned_csr(extra=received)
     n_owned = csr.shape[0]
     with event("RPIM MatCreate CSR"):
-        A = PETSc.Mat().createAIJ(size=((n_owned, n_dofs), (n_owned, n_dofs)), bsize=2,
+        A = PETSc.Mat().createAIJ(size=((n_owned, n_dofs), (n_owned, n_dofs)), bsize=bsize,
                                   csr=(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
                                        csr.data), comm=COMM)
     del csr
@@ -60,7 +60,7 @@ def matrix_info(A):
     return {"nonzeros": int(info["nz_used"]), "mallocs": int(info["mallocs"])}
 
 
-def vector_from_owned(A, owned_values, bsize=2):
+def vector_from_owned(A, owned_values, bsize):
     """Distributed vector (layout of A's columns) holding this rank's `owned_values`."""
     v = A.createVecRight()
     v.setBlockSize(bsize)
@@ -86,16 +86,18 @@ def gather_rows_to_zero(local):
 
 
 def rigid_body_modes(A, owned_coordinates):
-    """Near-nullspace of 2D elasticity (two translations, one rotation) for GAMG;
-    A is the matrix, or a Vec with the displacement layout.  Also the right one in
+    """Near-nullspace of elasticity (dim translations and dim (dim - 1) / 2 rotations)
+    for GAMG from owned node coordinates (n, dim); A is the matrix, or a Vec with the
+    displacement layout.  Also the right one in
     axisymmetry, where only the axial translation is an exact zero-energy mode:
     GAMG needs the locally smooth modes of both displacement components to build
     its coarse spaces (measured, 45,608-node indentation, CG + GAMG to 1e-8: 25
     iterations with these three vectors, 304 with the axial translation alone)."""
     PETSc = init()
     coords = A.duplicate() if isinstance(A, PETSc.Vec) else A.createVecRight()
-    coords.setBlockSize(2)
-    coords.getArray()[:] = np.asarray(owned_coordinates, dtype=float).ravel()
+    owned_coordinates = np.asarray(owned_coordinates, dtype=float)
+    coords.setBlockSize(owned_coordinates.shape[1])
+    coords.getArray()[:] = owned_coordinates.ravel()
     space = PETSc.NullSpace().createRigidBody(coords)
     coords.destroy()
     return space

@@ -26,8 +26,8 @@ from .petsc import init
 class MixedLayout:
     """Monolithic numbering of displacement DOFs and cell pressures (collective)."""
 
-    def __init__(self, u_lo, n_u, n_p):
-        self.n_u, self.n_p = n_u, n_p
+    def __init__(self, u_lo, n_u, n_p, dim):
+        self.n_u, self.n_p, self.dim = n_u, n_p, dim
         sizes = np.array(COMM.allgather(n_u + n_p))
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self.start = int(self.offsets[COMM.rank])
@@ -85,7 +85,7 @@ def field_splits(layout, near_nullspace_from):
     PETSc = init()
     is_u = PETSc.IS().createStride(layout.n_u, first=layout.start, step=1, comm=COMM)
     is_p = PETSc.IS().createStride(layout.n_p, first=layout.start + layout.n_u, step=1, comm=COMM)
-    template = PETSc.Vec().createMPI((layout.n_u, PETSc.DECIDE), bsize=2, comm=COMM)
+    template = PETSc.Vec().createMPI((layout.n_u, PETSc.DECIDE), bsize=layout.dim, comm=COMM)
     space = near_nullspace_from(template)
     is_u.compose("nearnullspace", space)
     template.destroy()

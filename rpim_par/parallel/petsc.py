@@ -17,3 +17,13 @@ def init(petsc_args=()):
     from petsc4py import PETSc
 
     return PETSc
+
+
+def quiet_unused_options():
+    """Keep PetscFinalize from listing the options no PETSc object read ("WARNING! There
+    are options you set that were not used!", "Option left: ..."): after an error exit
+    they are expected (the run stopped before reading them) and would bury the error
+    line.  An -options_left given on the command line still wins."""
+    opts = init().Options()
+    if not opts.hasName("options_left"):
+        opts["options_left"] = "0"

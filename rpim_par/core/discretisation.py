@@ -1,0 +1,44 @@
+"""The RPIM approximation of a case: nodes, their solver numbering, the model's
+kinematics, the radial basis, the polynomial terms and the support rule, bundled so
+that kernels take one argument instead of six."""
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .kinematics import Kinematics
+from .shape import shape_functions
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """nodes (N, dim) in the case's order; order (N,) the solver index of each node
+    (the partition order); kin the model's Kinematics; basis (core.rbf) and degree
+    ('none', 'linear', 'quadratic') of the shape functions; find(points) -> the
+    supports (core.support.Supports) of evaluation points (npoints, dim)."""
+
+    nodes: np.ndarray
+    order: np.ndarray
+    kin: Kinematics
+    basis: object
+    degree: str
+    find: Callable
+
+    @property
+    def dim(self):
+        return self.kin.dim
+
+    @property
+    def ndof(self):
+        """Number of global DOFs, dim per node."""
+        return self.kin.dim * len(self.nodes)
+
+    def shape_functions(self, points, supports):
+        """core.shape.ShapeFunctions at points (npoints, dim) for their supports."""
+        return shape_functions(points, self.nodes, supports, self.basis, self.degree)
+
+    def local_dofs(self, index):
+        """(npoints, dim n) global DOFs of each point's support nodes, -1 for padding."""
+        node = np.where(index >= 0, self.order[np.where(index >= 0, index, 0)], -1)
+        return self.kin.dofs(node).reshape(index.shape[0], -1)

@@ -1,0 +1,124 @@
+"""What a model is kinematically: the dimension, the Voigt strain components and the
+strain-displacement operator built from shape-function gradients.
+
+Every model-dependent literal of the solver comes from here (DOFs per node, block
+size, strain components, the volumetric identity, the ring weight 2 pi r of
+axisymmetry), so that a new model (e.g. a 3D solid) is one more entry of MODELS.
+
+Voigt order: plane [xx, yy, xy]; axisymmetric (x = r, y = z) [rr, zz, tt, rz];
+solid [xx, yy, zz, yz, xz, xy]; engineering shear strains.  Local DOF order at a point
+with n support nodes: [u_0(1), ..., u_{dim-1}(1), ..., u_0(n), ..., u_{dim-1}(n)].
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """dim: spatial dimension = DOFs per node (= the PETSc block size);
+    strains: Voigt strain names; normal: (axis of each normal component, its row);
+    shear: ((axis a, axis b), row) of each engineering shear strain; hoop: row of
+    u_r / r in axisymmetry, else None; stored: names of the stored stress components
+    (plane strain adds sigma_zz)."""
+
+    model: str
+    dim: int
+    strains: tuple
+    normal: tuple
+    shear: tuple
+    hoop: int = None
+    stored: tuple = None
+
+    @property
+    def n_strain(self):
+        return len(self.strains)
+
+    @property
+    def axisymmetric(self):
+        return self.hoop is not None
+
+    @property
+    def stored_stress(self):
+        return self.stored or self.strains
+
+    @property
+    def identity(self):
+        """Voigt identity m (n_strain,): m . eps is the volumetric strain."""
+        m = np.zeros(self.n_strain)
+        m[[row for _, row in self.normal]] = 1.0
+        if self.hoop is not None:
+            m[self.hoop] = 1.0
+        return m
+
+    def dofs(self, node):
+        """Global DOFs (..., dim) of solver node indices `node` (-1 stays -1)."""
+        node = np.asarray(node)
+        out = self.dim * node[..., None] + np.arange(self.dim)
+        return np.where(node[..., None] >= 0, out, -1)
+
+    def ring_weight(self, points):
+        """Integration weight factor (npoints,): 2 pi r in axisymmetry (every integral
+        over the whole ring, so reactions are total forces), else 1."""
+        if self.hoop is None:
+            return np.ones(len(points))
+        return 2.0 * np.pi * points[:, 0]
+
+    def tensor(self, voigt):
+        """In-plane (dim, dim) tensors (npoints, dim, dim) from Voigt stresses (npoints,
+        n_strain) (the hoop component, out of plane, is left out)."""
+        t = np.zeros((len(voigt), self.dim, self.dim))
+        for axis, row in self.normal:
+            t[:, axis, axis] = voigt[:, row]
+        for (a, c), row in self.shear:
+            t[:, a, c] = t[:, c, a] = voigt[:, row]
+        return t
+
+    def strain_operator(self, grad, phi=None, r=None):
+        """B (npoints, n_strain, dim n) from gradients (npoints, n, dim); axisymmetry
+        also needs phi (npoints, n) and r (npoints,) > 0 for the hoop row."""
+        npts, n, _ = grad.shape
+        b = np.zeros((npts, self.n_strain, self.dim * n))
+        for axis, row in self.normal:
+            b[:, row, axis::self.dim] = grad[:, :, axis]
+        for (a, c), row in self.shear:
+            b[:, row, a::self.dim] = grad[:, :, c]
+            b[:, row, c::self.dim] = grad[:, :, a]
+        if self.hoop is not None:
+            b[:, self.hoop, 0::self.dim] = phi / r[:, None]
+        return b
+
+    def strain(self, grad, index, displacement, phi=None, r=None):
+        """Voigt strain (npoints, n_strain) at points from nodal displacements (N, dim);
+        in axisymmetry on the axis (r = 0) e_tt = e_rr."""
+        safe = np.where(index >= 0, index, 0)
+        u = displacement[safe]  # (npoints, n, dim)
+        du = np.einsum("pnc,pnk->pck", u, grad)  # du[:, c, k] = d u_c / d x_k
+        eps = np.zeros((len(index), self.n_strain))
+        for axis, row in self.normal:
+            eps[:, row] = du[:, axis, axis]
+        for (a, c), row in self.shear:
+            eps[:, row] = du[:, a, c] + du[:, c, a]
+        if self.hoop is not None:
+            ur = np.einsum("pn,pn->p", phi, u[:, :, 0])
+            on_axis = r <= 1e-12 * max(1.0, float(np.max(r, initial=0.0)))
+            eps[:, self.hoop] = np.where(on_axis, du[:, 0, 0], ur / np.where(on_axis, 1.0, r))
+        return eps
+
+
+MODELS = {
+    "plane_stress": Kinematics("plane_stress", 2, ("xx", "yy", "xy"), ((0, 0), (1, 1)), (((0, 1), 2),)),
+    "plane_strain": Kinematics("plane_strain", 2, ("xx", "yy", "xy"), ((0, 0), (1, 1)), (((0, 1), 2),),
+                               stored=("xx", "yy", "zz", "xy")),
+    "axisymmetric": Kinematics("axisymmetric", 2, ("rr", "zz", "tt", "rz"), ((0, 0), (1, 1)), (((0, 1), 3),),
+                               hoop=2),
+}
+
+
+def kinematics(model):
+    """The Kinematics of `model` (a key of MODELS)."""
+    try:
+        return MODELS[model]
+    except KeyError:
+        raise ValueError(f"unknown model {model!r}") from None

@@ -1,0 +1,109 @@
+"""Sparse strain operators of a chunk of integration points or smoothing cells, in
+global DOF columns (pure numpy/scipy).
+
+Both return a CSR matrix B (n_strain npoints, ndof + 1): row n_strain p + i holds
+strain component i at point (or cell) p; padded support entries go to the dummy
+column ndof, dropped after the products (core.rowsum)."""
+
+import time
+from contextlib import nullcontext
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import smoothing
+
+
+def event(events, name):
+    """events(name) (e.g. a PETSc log event), or a no-op without `events`."""
+    return nullcontext() if events is None else events(name)
+
+
+def gauss_strain_operator(kin, grad, dofs, ndof, phi=None, r=None):
+    """B at Gauss points from shape-function gradients (npoints, n, dim) and the
+    support DOFs (npoints, dim n); phi and r (the radius) for the hoop strain."""
+    b = kin.strain_operator(grad, phi, r)  # (npts, k, dim n)
+    npts, k, width = b.shape
+    cols = np.where(dofs >= 0, dofs, ndof)
+    cols = np.broadcast_to(cols[:, None, :], b.shape).ravel()
+    indptr = np.arange(0, k * npts * width + 1, width)
+    return sp.csr_matrix((b.ravel(), cols, indptr), shape=(k * npts, ndof + 1))
+
+
+def _edge_entries(kin, local_cell, wp, normals, dofs):
+    """COO pieces (rows, cols, vals) of the smoothed strain of each incidence: normal
+    component of axis a: w phi n_a on u_a; shear (a, c): w phi n_c on u_a, w phi n_a on u_c.
+    wp (ninc, g, n) weights times shape functions, normals (ninc, dim), dofs (ninc, g, n, dim)."""
+    k = kin.n_strain
+    base = (k * local_cell)[:, None, None]
+    rows, cols, vals = [], [], []
+
+    def put(row, axis, normal_axis):
+        v = wp * normals[:, normal_axis][:, None, None]
+        c = dofs[..., axis]
+        keep = (c >= 0) & (v != 0.0)
+        rows.append(np.broadcast_to(base + row, c.shape)[keep])
+        cols.append(c[keep])
+        vals.append(v[keep])
+
+    for axis, row in kin.normal:
+        put(row, axis, axis)
+    for (a, c), row in kin.shear:
+        put(row, a, c)
+        put(row, c, a)
+    return rows, cols, vals
+
+
+def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None):
+    """Smoothed-strain operator B~ of the smoothing cells `chosen` (sorted ids in
+    `cells`, a core.smoothing.SmoothingCells): the boundary integral of phi n over each
+    cell divided by its area.  In axisymmetry the hoop strain u_r / r is taken at the
+    cell centre.  Returns (B~, seconds in support search and shape functions[, bv],
+    number of evaluation points); with volumetric_rows also bv (nchosen, ndof + 1):
+    int_{boundary} (ring weight) u . n dGamma, by the divergence theorem exactly
+    int_cell (2 pi r) div u dA, also where the cell-centre hoop strain is approximate."""
+    kin, ndof, dim = disc.kin, disc.ndof, disc.dim
+    inc = cells.incidences(chosen)
+    local_cell = np.searchsorted(chosen, cells.inc_cell[inc])
+    segs, seg_of_inc = np.unique(cells.inc_seg[inc], return_inverse=True)
+    pts, wts = smoothing.segment_points(cells, segs, edge_order)
+    t0 = time.perf_counter()
+    flat = pts.reshape(-1, dim)
+    with event(events, "RPIM shape functions"):
+        sup = disc.find(flat)
+        sf = disc.shape_functions(flat, sup)
+    t_shape = time.perf_counter() - t0
+    width = sup.index.shape[1]
+    phi = sf.phi.reshape(len(segs), edge_order, width)[seg_of_inc]  # (ninc, g, n)
+    dofs = disc.local_dofs(sup.index).reshape(len(segs), edge_order, width, dim)[seg_of_inc]
+    w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
+    normals = cells.inc_normal[inc]
+    rows, cols, vals = _edge_entries(kin, local_cell, w[..., None] * phi, normals, dofs)
+    n_eval = len(flat)
+    if kin.hoop is not None:  # hoop strain at the cell centres
+        centres = cells.centres[chosen]
+        t0 = time.perf_counter()
+        with event(events, "RPIM shape functions"):
+            csup = disc.find(centres)
+            csf = disc.shape_functions(centres, csup)
+        t_shape += time.perf_counter() - t0
+        cd = disc.local_dofs(csup.index)[:, 0::dim]  # u_r DOFs
+        hoop = csf.phi / centres[:, 0:1]
+        crow = np.broadcast_to((kin.n_strain * np.arange(len(chosen)) + kin.hoop)[:, None], cd.shape)
+        ok = cd >= 0
+        rows.append(crow[ok])
+        cols.append(cd[ok])
+        vals.append(hoop[ok])
+        n_eval += len(chosen)
+    b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(kin.n_strain * len(chosen), ndof + 1)).tocsr()
+    if not volumetric_rows:
+        return b, t_shape, n_eval
+    ring = kin.ring_weight(flat).reshape(wts.shape)
+    vr = ((ring * wts)[seg_of_inc])[..., None] * phi  # (ninc, g, n)
+    vcols = np.moveaxis(dofs, -1, 0)  # (dim, ninc, g, n)
+    vvals = np.stack([vr * normals[:, a][:, None, None] for a in range(dim)], axis=0)
+    vrows = np.broadcast_to(local_cell[:, None, None], vcols.shape)
+    ok = (vcols >= 0) & (vvals != 0.0)
+    bv = sp.coo_matrix((vvals[ok], (vrows[ok], vcols[ok])), shape=(len(chosen), ndof + 1)).tocsr()
+    return b, t_shape, bv, n_eval

@@ -1,0 +1,93 @@
+"""The dimension- and law-generic building blocks: kinematics of every model, the
+material-law interface, assembly with per-point tangents and the internal force."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from rpim_par.core import nodes as gen
+from rpim_par.core.discretisation import Discretisation
+from rpim_par.core.geometry import Rectangle
+from rpim_par.core.kinematics import MODELS, kinematics
+from rpim_par.core.materials import LinearElastic
+from rpim_par.core.quadrature import cell_quadrature
+from rpim_par.core.rbf import make_basis
+from rpim_par.core.rowsum import compressed_product
+from rpim_par.core.strain_operators import gauss_strain_operator
+from rpim_par.core.support import find_supports
+
+RECT = Rectangle(1.0, 3.0, 0.0, 1.0)  # r >= 1: valid for axisymmetry too
+NODES = gen.jittered(RECT, (11, 6), 0.3, seed=2)
+
+
+def _disc(model):
+    tree = cKDTree(NODES)
+    return Discretisation(NODES, np.arange(len(NODES)), kinematics(model), make_basis("multiquadric"), "linear",
+                          lambda p: find_supports(tree, p, "nearest", 12))
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_strain_operator_and_nodal_strain_of_a_linear_field(model):
+    """u = G x: B u gives the Voigt strain of G (and u_r / r in axisymmetry) at Gauss
+    points, and kin.strain the same from nodal values."""
+    disc = _disc(model)
+    kin = disc.kin
+    G = np.array([[0.1, -0.03], [0.02, 0.05]])
+    u = NODES @ G.T
+    quad = cell_quadrature(RECT, (4, 2), 2)
+    sup = disc.find(quad.points)
+    sf = disc.shape_functions(quad.points, sup)
+    b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, quad.points[:, 0])
+    eps = (b[:, :disc.ndof] @ u.ravel()).reshape(-1, kin.n_strain)
+    want = {"xx": G[0, 0], "yy": G[1, 1], "xy": G[0, 1] + G[1, 0], "rr": G[0, 0], "zz": G[1, 1],
+            "rz": G[0, 1] + G[1, 0]}
+    hoop = (quad.points @ G.T)[:, 0] / quad.points[:, 0]  # u_r / r
+    for i, name in enumerate(kin.strains):
+        assert np.allclose(eps[:, i], hoop if name == "tt" else want[name], atol=1e-10), name
+    eps_nodes = kin.strain(sf.grad, sup.index, u, sf.phi, quad.points[:, 0])
+    assert np.allclose(eps_nodes, eps, atol=1e-10)
+    assert np.isclose(kin.identity.sum(), 3.0 if kin.axisymmetric else 2.0)
+
+
+def test_kinematics_tensor_is_symmetric_and_places_the_shear():
+    kin = kinematics("axisymmetric")
+    t = kin.tensor(np.array([[1.0, 2.0, 3.0, 4.0]]))
+    assert np.array_equal(t[0], [[1.0, 4.0], [4.0, 2.0]])
+
+
+def test_per_point_tangents_give_the_constant_tangent_product():
+    """The assembly of a law with one tangent per point (the nonlinear path) equals the
+    one with a single D when all the per-point tangents are D."""
+    disc = _disc("plane_strain")
+    law = LinearElastic(disc.kin, 1000.0, 0.3)
+    quad = cell_quadrature(RECT, (4, 2), 2)
+    sup = disc.find(quad.points)
+    sf = disc.shape_functions(quad.points, sup)
+    b = gauss_strain_operator(disc.kin, sf.grad, disc.local_dofs(sup.index), disc.ndof)
+    _, D, _ = law.evaluate(np.zeros((len(quad), 3)))
+    one = compressed_product(b, quad.weights, D, disc.ndof)
+    many = compressed_product(b, quad.weights, np.broadcast_to(D, (len(quad), 3, 3)).copy(), disc.ndof)
+    K1 = sp.coo_matrix((one[2], (one[0], one[1])), shape=(disc.ndof, disc.ndof)).toarray()
+    K2 = sp.coo_matrix((many[2], (many[0], many[1])), shape=(disc.ndof, disc.ndof)).toarray()
+    assert np.allclose(K1, K2, rtol=0, atol=1e-12 * np.abs(K1).max())
+
+
+def test_internal_force_of_the_linear_law_is_K_u():
+    """The residual path: f_int = B^T (W sigma(B u)) equals K u for the linear law."""
+    from rpim_par.core.assembly import internal_force
+
+    disc = _disc("axisymmetric")
+    law = LinearElastic(disc.kin, 1000.0, 0.3)
+    quad = cell_quadrature(RECT, (4, 2), 2)
+    sup = disc.find(quad.points)
+    sf = disc.shape_functions(quad.points, sup)
+    x = quad.points
+    b = gauss_strain_operator(disc.kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, x[:, 0])
+    w = quad.weights * disc.kin.ring_weight(x)
+    rows, cols, vals = compressed_product(b, w, law.D, disc.ndof)
+    K = sp.coo_matrix((vals, (rows, cols)), shape=(disc.ndof, disc.ndof)).tocsr()
+    u = np.random.default_rng(1).standard_normal(disc.ndof)
+    stress, _, _ = law.evaluate((b[:, :disc.ndof] @ u).reshape(-1, disc.kin.n_strain))
+    f = internal_force(b, w, stress, disc.ndof)
+    assert np.allclose(f, K @ u, rtol=0, atol=1e-10 * np.abs(K @ u).max())
