@@ -48,8 +48,9 @@ def _check(proc, code, pattern, tmp_path):
     assert not os.path.exists(tmp_path / "out")
 
 
-@pytest.mark.parametrize("ranks", [1, pytest.param(2, marks=pytest.mark.mpi)])
-@pytest.mark.parametrize("name", sorted(SOLVER_BAD))
+# every kind on 1 rank, one of them also on 2 (the error path is the same collective one)
+@pytest.mark.parametrize("name,ranks", [(n, 1) for n in sorted(SOLVER_BAD)]
+                         + [pytest.param(sorted(SOLVER_BAD)[0], 2, marks=pytest.mark.mpi)])
 def test_invalid_solver_option(tmp_path, name, ranks):
     changes, pattern = SOLVER_BAD[name]
     proc = run_cli(_case(tmp_path, **changes), ranks, ["-ksp_monitor"], timeout=120)
@@ -80,8 +81,8 @@ def test_other_error_exits_leave_no_option_listing(tmp_path):
     _check(proc, 4, r"did not converge: DIVERGED_MAX_IT after 2 iterations", tmp_path)
 
 
-@pytest.mark.parametrize("ranks", [1, pytest.param(2, marks=pytest.mark.mpi)])
-@pytest.mark.parametrize("name", sorted(TOO_BIG))
+@pytest.mark.parametrize("name,ranks", [(n, 1) for n in sorted(TOO_BIG)]
+                         + [pytest.param(sorted(TOO_BIG)[0], 2, marks=pytest.mark.mpi)])
 def test_case_too_big_for_memory(tmp_path, name, ranks):
     changes, pattern = TOO_BIG[name]
     proc = run_cli(_case(tmp_path, **changes), ranks, timeout=120)

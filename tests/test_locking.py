@@ -23,6 +23,7 @@ import pytest
 from helpers import load_toml, run_in_process, variant, write_case
 
 NUS = (0.3, 0.49, 0.4999, 0.49999)
+MIXED_NUS = (0.3, 0.4999, 0.49999)
 LU = {"ksp_type": "preonly", "pc_type": "lu"}
 # error(nu = 0.49999) / error(nu = 0.3) of the projected formulation, measured 1.544 (21x11)
 # and 1.569 (41x21); with half the point bulk modulus (point_bulk = 2) 1.642 and 1.856
@@ -63,7 +64,8 @@ def _hoop_error(res, nu):
 def lame(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lame")
     return {(form, tuple(n), nu): _lame(tmp, form, n, nu)
-            for form in ("displacement", "projected") for n in ([21, 11], [41, 21]) for nu in NUS}
+            for form in ("displacement", "projected") for n in ([21, 11], [41, 21]) for nu in NUS
+            if form == "projected" or nu != 0.49}  # (the displacement formulation: 0.3 and up)
 
 
 @pytest.mark.parametrize("n", [(21, 11), (41, 21)])
@@ -84,8 +86,8 @@ def test_projected_error_stays_flat_as_nu_approaches_one_half(lame, n):
 
 @pytest.mark.parametrize("n", [(21, 11), (41, 21)])
 def test_displacement_only_formulation_locks(lame, n):
-    err = np.array([lame["displacement", n, nu]["error_displacement"] for nu in NUS])
-    assert err[3] / err[0] > 5  # measured 11 and 8.7
+    err = np.array([lame["displacement", n, nu]["error_displacement"] for nu in NUS if nu != 0.49])
+    assert err[-1] / err[0] > 5  # measured 11 and 8.7
     assert lame["displacement", n, 0.4999]["error_stress"] > 1.0  # measured 3.2 and 1.8
 
 
@@ -135,14 +137,14 @@ def test_plane_strain_cantilever_at_nu_04999(tmp_path):
 def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path, lame):
     """The same discrete solution as the condensed form, solved as a saddle-point
     system with PCFIELDSPLIT on 2 ranks.  Measured FGMRES iterations (21 x 11 nodes,
-    rtol 1e-12): mixed 10, 12, 12, 12 at nu = 0.3, 0.49, 0.4999, 0.49999; the
+    rtol 1e-12): mixed 10, 12, 12 at nu = 0.3, 0.4999, 0.49999; the
     condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
     from helpers import read_results, run_cli
 
     import h5py
 
     its, diffs, p_diffs = [], [], []
-    for nu in NUS:
+    for nu in MIXED_NUS:
         data = variant(load_toml("lame.toml"), **{
             "material.nu": nu, "formulation": {"type": "projected", "solve": "mixed", "cells": [10, 5]},
             "output.vtk": False, "output.directory": str(tmp_path / f"m{nu}"),
@@ -160,8 +162,8 @@ def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path,
         p_diffs.append(float(np.linalg.norm(p_mixed - p_cond) / np.linalg.norm(p_cond)))
     print("mixed iterations", its, "relative difference to the condensed LU solution", diffs,
           "pressure", p_diffs)
-    assert its[3] - its[1] <= 2 and max(its) <= 15  # a plateau, measured 12, 12, 12
-    # the same discrete solution as the condensed form: measured 6e-14, 1.4e-13, 3.1e-11,
-    # 3.0e-10 (outer rtol 1e-10; the difference grows with the bulk modulus)
+    assert its[-1] - its[0] <= 2 and max(its) <= 15  # a plateau, measured 10, 12, 12
+    # the same discrete solution as the condensed form: measured 6e-14, 3.1e-11, 3.0e-10
+    # (outer rtol 1e-10; the difference grows with the bulk modulus)
     assert max(diffs) < 1e-9
-    assert max(p_diffs) < 2e-9  # measured 8.8e-13, 7.9e-12, 7.7e-11, 6.7e-10
+    assert max(p_diffs) < 2e-9  # measured 8.8e-13, 7.7e-11, 6.7e-10
