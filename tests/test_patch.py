@@ -60,8 +60,10 @@ def test_smoothed_rpim_passes_the_patch_test_exactly(tmp_path, edge_order):
 
 
 # measured displacement errors of the Gauss-integrated patch test, by Gauss order
-# (measured 7.8e-3, 5.9e-3, 4.7e-3): more points do not make it pass
-GAUSS_MISS = {2: (1e-3, 1.2e-2), 4: (1e-3, 9e-3), 8: (1e-3, 7e-3)}
+# (measured 7.78e-3, 5.90e-3, 4.68e-3): more points do not make it pass.  The windows are
+# +-20% around the measured values, so that each order is seen to be the one used (an
+# ignored order gives the order-4 value).
+GAUSS_MISS = {2: (6.2e-3, 9.4e-3), 4: (4.7e-3, 7.1e-3), 8: (3.8e-3, 5.6e-3)}
 
 
 @pytest.mark.parametrize("order", sorted(GAUSS_MISS))
