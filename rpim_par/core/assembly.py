@@ -47,10 +47,12 @@ class _Accumulator:
         self.rows = None
         self.weights = np.zeros(ngroups)
 
-    def add(self, b, w, groups=None, point_rows=None):
+    def add(self, b, w, groups=None, point_rows=None, tangent=None):
         """b: strain operator (k npoints, ncols); w: weights; groups: group of each
-        point; point_rows: int w div u per point (npoints, ncols), else w m^T B."""
-        self.owned.add(*compressed_product(b, w, self.tangent, self.ndof, self.owned.workspace))
+        point; point_rows: int w div u per point (npoints, ncols), else w m^T B;
+        tangent: this chunk's per-point tangents (npoints, k, k), else the constant one."""
+        C = self.tangent if tangent is None else tangent
+        self.owned.add(*compressed_product(b, w, C, self.ndof, self.owned.workspace))
         if self.vol is None:
             return
         if point_rows is None:
@@ -84,6 +86,8 @@ def stiffness_rows(disc, quad, supports, tangent, rows, budget=CHUNK_BUDGET,
     if given, wraps the shape-function and local-matrix work (PETSc's -log_view)."""
     kin = disc.kin
     per_point = np.ndim(tangent) == 3
+    if per_point and vol is not None:
+        raise ValueError("per-point tangents with the projected volumetric split are not implemented")
     acc = _Accumulator(disc.ndof, None if per_point else tangent, rows, vol, ngroups, condense)
     t_shape = t_asm = 0.0
     for sl in chunks(supports.count, budget):
@@ -95,10 +99,8 @@ def stiffness_rows(disc, quad, supports, tangent, rows, budget=CHUNK_BUDGET,
         x = quad.points[sl]
         w = quad.weights[sl] * kin.ring_weight(x)
         b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, x[:, 0])
-        if per_point:
-            acc.tangent = tangent[sl]
         with event(events, "RPIM local matrices"):
-            acc.add(b, w, None if groups is None else groups[sl])
+            acc.add(b, w, None if groups is None else groups[sl], tangent=tangent[sl] if per_point else None)
         t_shape += t1 - t0
         t_asm += time.perf_counter() - t1
     t0 = time.perf_counter()
