@@ -3,7 +3,6 @@ strain smoothing (the case) and with the paper's Gauss integration, displacement
 and recovered nodal stresses (the hoop component included) against the exact field."""
 
 import numpy as np
-import pytest
 
 from helpers import CASES, load_toml, refinement_study, run_in_process, variant, write_case
 from rpim_par.core.exact import LameCylinder

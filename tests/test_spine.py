@@ -91,3 +91,78 @@ def test_internal_force_of_the_linear_law_is_K_u():
     stress, _, _ = law.evaluate((b[:, :disc.ndof] @ u).reshape(-1, disc.kin.n_strain))
     f = internal_force(b, w, stress, disc.ndof)
     assert np.allclose(f, K @ u, rtol=0, atol=1e-10 * np.abs(K @ u).max())
+
+
+def _integrations(disc):
+    """A Gauss and a smoothed integration of RECT, all units (one rank)."""
+    from rpim_par.core.integration import GaussIntegration, SmoothedIntegration
+    from rpim_par.core.smoothing import build_cells
+
+    gauss = GaussIntegration(cell_quadrature(RECT, (5, 3), 3), RECT, (5, 3), 2)
+    smoothed = SmoothedIntegration(build_cells(RECT, (5, 3), 2), RECT, 2)
+    return {"gauss": gauss, "smoothed": smoothed}
+
+
+def _csr(owned, ndof):
+    return owned.owned_csr().toarray()[:, :ndof]
+
+
+@pytest.mark.parametrize("scheme", ["gauss", "smoothed"])
+def test_tangent_and_residual_of_the_linear_law(scheme):
+    """From cached chunks, the consistent tangent of the linear law is the linear
+    stiffness (streamed chunks, one D) and the residual is K u; a second call from the
+    same cache gives the same matrix (the cache is not consumed)."""
+    from rpim_par.core import assembly
+
+    disc = _disc("axisymmetric")
+    law = LinearElastic(disc.kin, 1000.0, 0.3)
+    integration = _integrations(disc)[scheme]
+    rows = (0, disc.ndof)
+    K = _csr(assembly.stiffness_rows(disc, integration.chunks(disc), law.D, rows)[0], disc.ndof)
+    cached = assembly.cache_chunks(disc, integration)
+    assert assembly.chunk_bytes(cached) > 0
+    u = np.random.default_rng(3).standard_normal(disc.ndof)
+    owned, f, states = assembly.tangent_and_residual(disc, cached, law, u, rows)
+    assert np.allclose(_csr(owned, disc.ndof), K, rtol=0, atol=1e-12 * np.abs(K).max())
+    assert np.allclose(f, K @ u, rtol=0, atol=1e-11 * np.abs(K @ u).max())
+    assert len(states) == len(cached)
+    again, _, _ = assembly.tangent_and_residual(disc, cached, law, 2 * u, rows)
+    assert np.allclose(_csr(again, disc.ndof), K, rtol=0, atol=1e-12 * np.abs(K).max())
+
+
+def test_newton_step_on_a_refilled_matrix_solves_the_linear_problem():
+    """A nonlinear loop's linear algebra: assemble the tangent at u = 0, solve for the
+    Newton update with the Dirichlet values, refill the same PETSc matrix with the
+    tangent at the new u (no new nonzeros, no mallocs), and find a zero residual:
+    for the linear law one Newton step is the linear solution."""
+    from rpim_par.core import assembly
+    from rpim_par.parallel import linalg
+    from rpim_par.parallel.petsc import init
+    from rpim_par.parallel.systems import DisplacementSystem
+
+    init()
+    disc = _disc("plane_strain")
+    law = LinearElastic(disc.kin, 1000.0, 0.3)
+    cached = assembly.cache_chunks(disc, _integrations(disc)["smoothed"])
+    rows = (0, disc.ndof)
+    left = np.flatnonzero(NODES[:, 0] < RECT.x0 + 1e-9)
+    right = np.flatnonzero(NODES[:, 0] > RECT.x1 - 1e-9)
+    fixed = np.concatenate([disc.kin.dofs(left).ravel(), 2 * right])  # clamp left, pull right in x
+    values = np.concatenate([np.zeros(2 * len(left)), np.full(len(right), 0.01)])
+    sort = np.argsort(fixed)
+    fixed, values = fixed[sort], values[sort]
+    system = DisplacementSystem(2, np.array([0, disc.ndof]), 0)
+    owned, f, _ = assembly.tangent_and_residual(disc, cached, law, np.zeros(disc.ndof), rows)
+    info = system.assemble(owned)
+    A = system.A
+    system.constrain(-f, fixed, values)
+    system.make_solver(lambda like: linalg.rigid_body_modes(like, NODES)).setTolerances(rtol=1e-12, atol=0.0)
+    system.solve()
+    u = system.displacement().ravel()
+    owned, f, _ = assembly.tangent_and_residual(disc, cached, law, u, rows)
+    info2 = system.assemble(owned)
+    assert system.A is A and info2["nonzeros"] == info["nonzeros"] and info2["mallocs"] == 0
+    free = np.setdiff1d(np.arange(disc.ndof), fixed)
+    assert np.abs(f[free]).max() < 1e-10 * np.abs(f[fixed]).max()  # measured 4.5e-13 (rtol 1e-12)
+    assert np.allclose(u[fixed], values, atol=1e-12)
+    system.destroy()

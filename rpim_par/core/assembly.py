@@ -15,22 +15,7 @@ import numpy as np
 
 from . import volumetric
 from .rowsum import OwnedRows, compressed_product
-from .strain_operators import event, gauss_strain_operator, smoothed_strain_operator
-
-# Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
-# of the batched moment matrices (about 5 arrays of this many doubles).
-CHUNK_BUDGET = 1 << 22
-
-
-def chunks(counts, budget=CHUNK_BUDGET):
-    """Consecutive slices of points whose sum of counts^2 stays within `budget`."""
-    cost = np.cumsum(np.asarray(counts, dtype=np.int64) ** 2)
-    start = 0
-    while start < len(cost):
-        base = cost[start - 1] if start else 0
-        stop = max(int(np.searchsorted(cost, base + budget, side="right")), start + 1)
-        yield slice(start, stop)
-        start = stop
+from .strain_operators import event
 
 
 class _Accumulator:
@@ -74,72 +59,70 @@ class _Accumulator:
         return self.owned, self.rows[:, :self.ndof].tocsr(), self.weights
 
 
-def stiffness_rows(disc, quad, supports, tangent, rows, budget=CHUNK_BUDGET,
-                   vol=None, groups=None, ngroups=0, condense=None, events=None):
-    """K = sum_q w_q B_q^T C_q B_q over the Gauss points of `quad` (weights times the
-    kinematics' ring weight, 2 pi r in axisymmetry), summed into the DOF rows
-    [rows[0], rows[1]) of this rank; tangent C (k, k), or (npoints, k, k) in the
-    order of `quad`.  Returns (core.rowsum.OwnedRows, stats {'shape_functions',
+def stiffness_rows(disc, chunks, tangent, rows, vol=None, groups=None, ngroups=0, condense=None,
+                   events=None):
+    """K = sum_q w_q B_q^T C_q B_q over the chunks of an integration (core.integration:
+    integration.chunks(disc, ...) or a cached list of them), summed into the DOF rows
+    [rows[0], rows[1]) of this rank; tangent C (k, k), or (nunits, k, k) one per unit of
+    the rank's integration.  Returns (core.rowsum.OwnedRows, stats {'shape_functions',
     'assembly': seconds, 'evaluations': points}, and with a volumetric split `vol`
-    (groups: volumetric cell of each point, 0..ngroups-1) the rows b_V and weights of
+    (groups: volumetric cell of each unit, 0..ngroups-1) the rows b_V and weights of
     the projected formulation (core.volumetric), else (None, zeros)).  events(name),
-    if given, wraps the shape-function and local-matrix work (PETSc's -log_view)."""
-    kin = disc.kin
+    if given, wraps the local-matrix work (PETSc's -log_view)."""
     per_point = np.ndim(tangent) == 3
     if per_point and vol is not None:
         raise ValueError("per-point tangents with the projected volumetric split are not implemented")
     acc = _Accumulator(disc.ndof, None if per_point else tangent, rows, vol, ngroups, condense)
-    t_shape = t_asm = 0.0
-    for sl in chunks(supports.count, budget):
-        sup = supports.subset(sl)
-        t0 = time.perf_counter()
-        with event(events, "RPIM shape functions"):
-            sf = disc.shape_functions(quad.points[sl], sup)
+    stats = {"shape_functions": 0.0, "assembly": 0.0, "evaluations": 0}
+    t_end = time.perf_counter()
+    for ch in chunks:
+        t0 = time.perf_counter()  # time before this: producing the chunk (not cached)
+        with event(events, "RPIM local matrices"):
+            acc.add(ch.b, ch.weights, None if groups is None else groups[ch.units], ch.volume_rows,
+                    tangent[ch.units] if per_point else None)
         t1 = time.perf_counter()
-        x = quad.points[sl]
-        w = quad.weights[sl] * kin.ring_weight(x)
-        b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, x[:, 0])
-        with event(events, "RPIM local matrices"):
-            acc.add(b, w, None if groups is None else groups[sl], tangent=tangent[sl] if per_point else None)
-        t_shape += t1 - t0
-        t_asm += time.perf_counter() - t1
+        stats["shape_functions"] += ch.seconds
+        stats["assembly"] += (t0 - t_end - ch.seconds) + (t1 - t0)
+        stats["evaluations"] += ch.evaluations
+        t_end = t1
     t0 = time.perf_counter()
     owned, vol_rows, weights = acc.result()
-    t_asm += time.perf_counter() - t0
-    stats = {"shape_functions": t_shape, "assembly": t_asm, "evaluations": len(quad)}
+    stats["assembly"] += time.perf_counter() - t0
     return owned, stats, (vol_rows, weights)
 
 
-def smoothed_stiffness_rows(disc, cells, chosen, edge_order, tangent, rows, budget=CHUNK_BUDGET,
-                            support_size=16, vol=None, groups=None, ngroups=0, condense=None, events=None):
-    """K = sum_c A_c B~_c^T C B~_c over the smoothing cells `chosen` (A_c times the
-    ring weight at the cell centre; best in Hilbert order), in chunks of cells, summed
-    into the DOF rows [rows[0], rows[1]); returns what stiffness_rows returns (groups:
-    volumetric cell of each chosen cell)."""
-    per_cell = 2 * disc.dim * edge_order * support_size**2
-    step = max(1, budget // per_cell)
-    acc = _Accumulator(disc.ndof, tangent, rows, vol, ngroups, condense)
-    t_shape = t_asm = 0.0
-    n_eval = 0
-    for start in range(0, len(chosen), step):
-        t0 = time.perf_counter()
-        sort = np.argsort(chosen[start:start + step])  # chunk in Hilbert order, cells sorted within
-        chunk = chosen[start:start + step][sort]
-        out = smoothed_strain_operator(disc, cells, chunk, edge_order, volumetric_rows=vol is not None,
-                                       events=events)
-        b, ts = out[0], out[1]
-        n_eval += out[-1]
-        weights = cells.areas[chunk] * disc.kin.ring_weight(cells.centres[chunk])
-        with event(events, "RPIM local matrices"):
-            acc.add(b, weights, None if groups is None else groups[start:start + step][sort],
-                    out[2] if vol is not None else None)
-        t_shape += ts
-        t_asm += time.perf_counter() - t0 - ts
-    t0 = time.perf_counter()
-    owned, vol_rows, weights = acc.result()
-    t_asm += time.perf_counter() - t0
-    stats = {"shape_functions": t_shape, "assembly": t_asm, "evaluations": n_eval}
-    return owned, stats, (vol_rows, weights)
+def cache_chunks(disc, integration, events=None):
+    """The list of an integration's chunks, to be reused by every assembly of a
+    nonlinear loop (strain operators kept instead of shape functions recomputed)."""
+    integration.prepare(disc)
+    return list(integration.chunks(disc, events=events))
+
+
+def chunk_bytes(chunks):
+    """Memory held by cached chunks (bytes): the CSR arrays of their strain operators."""
+    return sum(ch.b.data.nbytes + ch.b.indices.nbytes + ch.b.indptr.nbytes + ch.weights.nbytes for ch in chunks)
+
+
+def tangent_and_residual(disc, chunks, law, u, rows, states=None):
+    """Consistent tangent rows and internal force of `law` at the displacement u (ndof,)
+    in solver numbering (the DOFs of every support the chunks touch must be set):
+    per chunk, eps = B u, (sigma, C, state) = law.evaluate(eps, state),
+    K += B^T (W C) B, f_int += B^T (W sigma).  Returns (core.rowsum.OwnedRows,
+    f_int (ndof,) of this rank's units, the new states (list per chunk))."""
+    acc = _Accumulator(disc.ndof, None, rows)
+    f = np.zeros(disc.ndof)
+    u1 = np.append(u, 0.0)  # the dummy column
+    k = disc.kin.n_strain
+    new_states = []
+    for i, ch in enumerate(chunks):
+        eps = (ch.b @ u1).reshape(-1, k)
+        stress, tangent, state = law.evaluate(eps, None if states is None else states[i])
+        if np.ndim(tangent) == 2:
+            tangent = np.broadcast_to(tangent, (len(eps), k, k))
+        acc.add(ch.b, ch.weights, tangent=tangent)
+        f += internal_force(ch.b, ch.weights, stress, disc.ndof)
+        new_states.append(state)
+    return acc.result()[0], f, new_states
 
 
 def internal_force(b, weights, stress, ndof):

@@ -16,7 +16,8 @@ class Discretisation:
     """nodes (N, dim) in the case's order; order (N,) the solver index of each node
     (the partition order); kin the model's Kinematics; basis (core.rbf) and degree
     ('none', 'linear', 'quadratic') of the shape functions; find(points) -> the
-    supports (core.support.Supports) of evaluation points (npoints, dim)."""
+    supports (core.support.Supports) of evaluation points (npoints, dim); tree the
+    k-d tree (scipy cKDTree) over the nodes that `find` searches."""
 
     nodes: np.ndarray
     order: np.ndarray
@@ -24,6 +25,7 @@ class Discretisation:
     basis: object
     degree: str
     find: Callable
+    tree: object = None
 
     @property
     def dim(self):

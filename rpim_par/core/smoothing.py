@@ -67,15 +67,35 @@ def build_cells(rectangle, cells, subcells=1, target=None):
     subcells x subcells; with `target(points) -> sizes`, a leaf is split again while
     its larger side exceeds target(centre)."""
     nx, ny = cells[0] * subcells, cells[1] * subcells
-    hx0 = (rectangle.x1 - rectangle.x0) / nx
-    hy0 = (rectangle.y1 - rectangle.y0) / ny
+    h0 = ((rectangle.x1 - rectangle.x0) / nx, (rectangle.y1 - rectangle.y0) / ny)
+    (lv, ci, cj), split = _leaves(rectangle, nx, ny, h0, target)
+    top = int(lv.max()) if len(lv) else 0
+    width = max(nx, ny) * 2 ** (top + 1) + 2
+    split_keys = np.sort(np.concatenate([_key(*s, width) for s in split])) if split else np.zeros(0, np.int64)
+    hx, hy = h0[0] / 2.0**lv, h0[1] / 2.0**lv
+    centres = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
+    c, L, i_, j_, d = _sides(lv, ci, cj, nx, ny, split_keys, width)
+    seg_start, seg_end, inc_seg = _segments(rectangle, L, i_, j_, d, nx, ny, h0, top)
+    order = np.argsort(c, kind="stable")
+    return SmoothingCells(centres, hx * hy, seg_start, seg_end, c[order], inc_seg.ravel()[order],
+                          _NORMALS[d[order]], lv, ci, cj)
+
+
+# sides 0..3 = left, right, bottom, top: outward normals and the offset of the cell across
+_NORMALS = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
+_SHIFT = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])
+
+
+def _leaves(rectangle, nx, ny, h0, target):
+    """((level, i, j) of the leaf cells, [(level, i, j) of the cells that were split])
+    of the quadtree over the nx x ny level-0 grid of cell sizes h0."""
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     pending = [(np.zeros(nx * ny, dtype=np.int64), i.ravel().astype(np.int64), j.ravel().astype(np.int64))]
     leaves, split = [], []
     level = 0
     while pending and level <= MAX_LEVELS:
         lv, ci, cj = pending.pop()
-        hx, hy = hx0 / 2**level, hy0 / 2**level
+        hx, hy = h0[0] / 2**level, h0[1] / 2**level
         if target is not None and level < MAX_LEVELS:
             centre = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
             refine = max(hx, hy) > target(centre)
@@ -89,26 +109,20 @@ def build_cells(rectangle, cells, subcells=1, target=None):
             cj2 = np.concatenate([sj, sj, sj + 1, sj + 1])
             pending.append((np.full(len(ci2), level + 1, dtype=np.int64), ci2, cj2))
         level += 1
-    lv, ci, cj = (np.concatenate(x) for x in zip(*leaves))
-    top = int(lv.max()) if len(lv) else 0
-    width = max(nx, ny) * 2 ** (top + 1) + 2
-    split_keys = np.sort(np.concatenate([_key(*s, width) for s in split])) if split else np.zeros(0, np.int64)
+    return tuple(np.concatenate(x) for x in zip(*leaves)), split
 
-    hx, hy = hx0 / 2.0**lv, hy0 / 2.0**lv
-    centres = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
-    areas = hx * hy
 
-    # Sides: (cell, level, i, j, direction) with direction 0..3 = left, right, bottom, top.
-    # A side is split in two while the same-level cell across it is itself split.
-    normals = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
-    shift = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])
+def _sides(lv, ci, cj, nx, ny, split_keys, width):
+    """Boundary pieces (cell, level, i, j, side) of every leaf: a side is split in two
+    while the same-level cell across it is itself split, so that neighbours share
+    their pieces."""
     cell_ids = np.arange(len(lv))
     todo = [(np.repeat(cell_ids, 4), np.repeat(lv, 4), np.repeat(ci, 4), np.repeat(cj, 4),
              np.tile(np.arange(4), len(lv)))]
     done = []
     while todo:
         c, L, i_, j_, d = todo.pop()
-        ni, nj = i_ + shift[d, 0], j_ + shift[d, 1]
+        ni, nj = i_ + _SHIFT[d, 0], j_ + _SHIFT[d, 1]
         inside = (ni >= 0) & (nj >= 0) & (ni < nx * 2**L) & (nj < ny * 2**L)
         k = _key(L, np.where(inside, ni, 0), np.where(inside, nj, 0), width)
         if len(split_keys):
@@ -126,7 +140,12 @@ def build_cells(rectangle, cells, subcells=1, target=None):
             b_j = np.where(d >= 2, a_j, a_j + 1)
             todo.append((np.concatenate([c, c]), np.concatenate([L, L]) + 1, np.concatenate([a_i, b_i]),
                          np.concatenate([a_j, b_j]), np.concatenate([d, d])))
-    c, L, i_, j_, d = (np.concatenate(x) for x in zip(*done))
+    return tuple(np.concatenate(x) for x in zip(*done))
+
+
+def _segments(rectangle, L, i_, j_, d, nx, ny, h0, top):
+    """(segment starts (nseg, 2), ends (nseg, 2), segment of each side piece): pieces
+    shared by two cells become one segment."""
     # segment end points in units of the finest lattice, made canonical for sharing
     scale = 2 ** (top - L)
     x_lo, y_lo = i_ * scale, j_ * scale
@@ -143,12 +162,10 @@ def build_cells(rectangle, cells, subcells=1, target=None):
         unique = np.column_stack([x_a[first], y_a[first], x_b[first], y_b[first]])
     else:
         unique, inc_seg = np.unique(np.column_stack([x_a, y_a, x_b, y_b]), axis=0, return_inverse=True)
-    fx, fy = hx0 / 2.0**top, hy0 / 2.0**top
+    fx, fy = h0[0] / 2.0**top, h0[1] / 2.0**top
     seg_start = np.column_stack([rectangle.x0 + unique[:, 0] * fx, rectangle.y0 + unique[:, 1] * fy])
     seg_end = np.column_stack([rectangle.x0 + unique[:, 2] * fx, rectangle.y0 + unique[:, 3] * fy])
-    order = np.argsort(c, kind="stable")
-    return SmoothingCells(centres, areas, seg_start, seg_end, c[order], inc_seg.ravel()[order],
-                          normals[d[order]], lv, ci, cj)
+    return seg_start, seg_end, inc_seg
 
 
 def containing_cell(coarse, fine):

@@ -5,218 +5,34 @@ the key, e.g. "cases/x.toml: [material] E must be > 0 (got -1.0)".
 The full list of keys, with defaults, is in README.md ("Case file reference").
 """
 
-import math
 import os
 import tomllib
-from dataclasses import dataclass, field
 
 from ..core import polynomial, rbf, volumetric
 from ..core.geometry import SIDES, NodeSetRule, Rectangle
 from ..errors import CaseError
-
-REQUIRED = object()
-
-
-@dataclass(frozen=True)
-class NodesSpec:
-    generator: str
-    n: tuple = None
-    jitter: float = 0.25
-    seed: int = 0
-    ratio: tuple = (1.0, 1.0)
-    toward: tuple = ()
-    h0: tuple = None
-    fine: tuple = (0.0, 0.0)
-    growth: tuple = (1.0, 1.0)
-    slope: float = None
-    focus: tuple = None
-    h_max: float = None
-    file: str = None
-    dataset: str = "nodes"
+from .case_spec import (Case, DisplacementBC, ExactSpec, FormulationSpec, MaterialSpec, NodesSpec,  # noqa: F401
+                        OutputSpec, QuadratureSpec, RpimSpec, SolverSpec, TractionBC)
+from .toml_reader import Reader, pair
 
 
-@dataclass(frozen=True)
-class MaterialSpec:
-    E: float
-    nu: float
-
-
-@dataclass(frozen=True)
-class RpimSpec:
-    basis: str = "multiquadric"
-    alpha_c: float = None
-    q: float = rbf.DEFAULTS["multiquadric"]["q"]
-    eta: float = rbf.DEFAULTS["thin_plate_spline"]["eta"]
-    polynomial: str = "linear"
-    support: str = "radius"
-    n_support: int = 9
-    alpha_s: float = 2.5
-
-
-@dataclass(frozen=True)
-class QuadratureSpec:
-    cells: tuple
-    scheme: str = "gauss"
-    order: int = 4
-    subcells: int = 2
-    edge_order: int = 4
-    refine_to: float = None
-
-
-@dataclass(frozen=True)
-class DisplacementBC:
-    set: str
-    ux: float = None
-    uy: float = None
-    exact: bool = False
-
-
-@dataclass(frozen=True)
-class TractionBC:
-    side: str
-    value: tuple = None
-    exact: bool = False
-
-
-@dataclass(frozen=True)
-class ExactSpec:
-    type: str
-    P: float = None
-    coefficients: tuple = None
-    pressure: float = None
-
-
-@dataclass(frozen=True)
-class SolverSpec:
-    ksp_type: str = "cg"
-    pc_type: str = "gamg"
-    rtol: float = 1e-10
-    atol: float = 1e-50
-    max_it: int = 2000
-    petsc_options: dict = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class FormulationSpec:
-    type: str = "displacement"
-    cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
-    refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
-    solve: str = "condensed"  # projected: "condensed" (SPD, u only) or "mixed" (u and cell pressures)
-    point_bulk: float = volumetric.POINT_BULK  # projected: bulk modulus kept at the points, in shear moduli
-
-
-@dataclass(frozen=True)
-class OutputSpec:
-    directory: str = None
-    vtk: bool = True
-    hdf5: bool = True
-    probes: tuple = ()
-
-
-@dataclass(frozen=True)
-class Case:
-    name: str
-    path: str
-    model: str
-    geometry: Rectangle
-    nodes: NodesSpec
-    material: MaterialSpec
-    rpim: RpimSpec
-    quadrature: QuadratureSpec
-    sets: dict
-    displacements: tuple
-    tractions: tuple
-    exact: ExactSpec
-    solver: SolverSpec
-    output: OutputSpec
-    formulation: FormulationSpec = FormulationSpec()
-
-
-class _Reader:
-    """Type-checked access to one TOML table; remembers which keys were read."""
-
-    def __init__(self, fname, where, table):
-        self.fname, self.where = fname, where
-        if not isinstance(table, dict):
-            self.fail(f"{where} must be a table")
-        self.table = table
-        self.seen = set()
-
-    def fail(self, msg):
-        raise CaseError(f"{self.fname}: {msg}")
-
-    def key(self, k):
-        return f"[{self.where}] {k}" if self.where else k
-
-    def get(self, k, kind, default=REQUIRED, choices=None):
-        self.seen.add(k)
-        if k not in self.table:
-            if default is REQUIRED:
-                self.fail(f"missing required key {self.key(k)}")
-            return default
-        v = self.table[k]
-        v = _convert(v, kind, lambda m: self.fail(f"{self.key(k)} {m}"))
-        if choices is not None and v not in choices:
-            self.fail(f"{self.key(k)} must be one of {', '.join(map(repr, choices))} (got {v!r})")
-        return v
-
-    def done(self):
-        unknown = sorted(set(self.table) - self.seen)
-        if unknown:
-            allowed = ", ".join(sorted(self.seen))
-            self.fail(f"unknown key {self.key(unknown[0])} (allowed keys: {allowed})")
-
-
-def _convert(v, kind, fail):
-    if kind is float:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            fail(f"must be a number (got {v!r})")
-        if not math.isfinite(v):
-            fail(f"must be finite (got {v!r})")
-        return float(v)
-    if kind is int:
-        if isinstance(v, bool) or not isinstance(v, int):
-            fail(f"must be an integer (got {v!r})")
-        return v
-    if kind is bool:
-        if not isinstance(v, bool):
-            fail(f"must be true or false (got {v!r})")
-        return v
-    if kind is str:
-        if not isinstance(v, str):
-            fail(f"must be a string (got {v!r})")
-        return v
-    if isinstance(kind, tuple):  # ("list", item_kind, length or None)
-        _, item, length = kind
-        if not isinstance(v, list):
-            fail(f"must be a list (got {v!r})")
-        if length is not None and len(v) != length:
-            fail(f"must have {length} entries (got {len(v)})")
-        return tuple(_convert(x, item, fail) for x in v)
-    if kind is dict:
-        if not isinstance(v, dict):
-            fail(f"must be a table (got {v!r})")
-        return v
-    raise AssertionError(kind)
-
-
-def _pair(kind):
-    return ("list", kind, 2)
-
-
-def load_case(path):
-    """Read and validate the case file `path`; raises CaseError."""
-    fname = os.fspath(path)
+def _read_toml(fname):
+    """The TOML document of the case file fname (a dict)."""
     if not os.path.isfile(fname):
         raise CaseError(f"{fname}: case file not found")
     try:
         with open(fname, "rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except tomllib.TOMLDecodeError as e:
         raise CaseError(f"{fname}: not valid TOML ({e})") from None
     except OSError as e:
         raise CaseError(f"{fname}: cannot be read ({e.strerror})") from None
-    top = _Reader(fname, "", data)
+
+def load_case(path):
+    """Read and validate the case file `path`; raises CaseError."""
+    fname = os.fspath(path)
+    data = _read_toml(fname)
+    top = Reader(fname, "", data)
     base = os.path.dirname(os.path.abspath(fname))
 
     name = top.get("name", str, os.path.splitext(os.path.basename(fname))[0])
@@ -224,30 +40,46 @@ def load_case(path):
         top.fail(f"name must be a plain file name (got {name!r})")
     model = top.get("model", str, choices=("plane_stress", "plane_strain", "axisymmetric"))
 
-    geometry = _geometry(_Reader(fname, "geometry", top.get("geometry", dict)))
+    geometry = _geometry(Reader(fname, "geometry", top.get("geometry", dict)))
     if model == "axisymmetric" and geometry.x0 < 0:
         top.fail(f"[geometry] x is the radius r in an axisymmetric model and must be >= 0 (got x = [{geometry.x0}, {geometry.x1}])")
-    nodes = _nodes(_Reader(fname, "nodes", top.get("nodes", dict)), base)
-    material = _material(_Reader(fname, "material", top.get("material", dict)))
-    rpim = _rpim(_Reader(fname, "rpim", top.get("rpim", dict, {})))
-    quadrature = _quadrature(_Reader(fname, "quadrature", top.get("quadrature", dict)))
+    nodes = _nodes(Reader(fname, "nodes", top.get("nodes", dict)), base)
+    material = _material(Reader(fname, "material", top.get("material", dict)))
+    rpim = _rpim(Reader(fname, "rpim", top.get("rpim", dict, {})))
+    quadrature = _quadrature(Reader(fname, "quadrature", top.get("quadrature", dict)))
     sets = {}
     for set_name, table in top.get("sets", dict, {}).items():
-        sets[set_name] = _node_set(_Reader(fname, f"sets.{set_name}", table), geometry)
+        sets[set_name] = _node_set(Reader(fname, f"sets.{set_name}", table), geometry)
     exact_table = top.get("exact", dict, None)
-    exact = None if exact_table is None else _exact(_Reader(fname, "exact", exact_table), model)
+    exact = None if exact_table is None else _exact(Reader(fname, "exact", exact_table), model)
     displacements = tuple(
-        _displacement(_Reader(fname, f"displacement #{i + 1}", t), sets, exact)
+        _displacement(Reader(fname, f"displacement #{i + 1}", t), sets, exact)
         for i, t in enumerate(_array_of_tables(top, "displacement"))
     )
     tractions = tuple(
-        _traction(_Reader(fname, f"traction #{i + 1}", t), exact)
+        _traction(Reader(fname, f"traction #{i + 1}", t), exact)
         for i, t in enumerate(_array_of_tables(top, "traction"))
     )
-    solver = _solver(_Reader(fname, "solver", top.get("solver", dict, {})))
-    fr = _Reader(fname, "formulation", top.get("formulation", dict, {}))
+    solver = _solver(Reader(fname, "solver", top.get("solver", dict, {})))
+    formulation = _formulation(Reader(fname, "formulation", top.get("formulation", dict, {})), quadrature, model)
+    output = _output(Reader(fname, "output", top.get("output", dict, {})), name)
+    top.done()
+    if not displacements:
+        top.fail("no [[displacement]] condition: the stiffness matrix would be singular")
+    m = polynomial.n_terms(rpim.polynomial)
+    if rpim.n_support < max(m + 1, 3):
+        top.fail(
+            f"[rpim] n_support = {rpim.n_support} cannot hold the {m} '{rpim.polynomial}' "
+            f"polynomial terms (needs at least {max(m + 1, 3)})"
+        )
+    return Case(name, fname, model, geometry, nodes, material, rpim, quadrature, sets,
+                displacements, tractions, exact, solver, output, formulation)
+
+
+def _formulation(fr, quadrature, model):
+    """[formulation]: displacement-only, or projected (condensed or mixed solve)."""
     ftype = fr.get("type", str, "displacement", choices=("displacement", "projected"))
-    fcells = fr.get("cells", _pair(int), None) if ftype == "projected" else None
+    fcells = fr.get("cells", pair(int), None) if ftype == "projected" else None
     frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
     fsolve = fr.get("solve", str, "condensed", choices=("condensed", "mixed")) if ftype == "projected" else "condensed"
     fpoint = fr.get("point_bulk", float, volumetric.POINT_BULK) if ftype == "projected" else volumetric.POINT_BULK
@@ -266,18 +98,7 @@ def load_case(path):
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")
-    output = _output(_Reader(fname, "output", top.get("output", dict, {})), name)
-    top.done()
-    if not displacements:
-        top.fail("no [[displacement]] condition: the stiffness matrix would be singular")
-    m = polynomial.n_terms(rpim.polynomial)
-    if rpim.n_support < max(m + 1, 3):
-        top.fail(
-            f"[rpim] n_support = {rpim.n_support} cannot hold the {m} '{rpim.polynomial}' "
-            f"polynomial terms (needs at least {max(m + 1, 3)})"
-        )
-    return Case(name, fname, model, geometry, nodes, material, rpim, quadrature, sets,
-                displacements, tractions, exact, solver, output, formulation)
+    return formulation
 
 
 def _array_of_tables(top, key):
@@ -287,8 +108,8 @@ def _array_of_tables(top, key):
 
 def _geometry(r):
     kind = r.get("type", str, "rectangle", choices=("rectangle",))
-    x = r.get("x", _pair(float))
-    y = r.get("y", _pair(float))
+    x = r.get("x", pair(float))
+    y = r.get("y", pair(float))
     r.done()
     if not (x[1] > x[0] and y[1] > y[0]):
         r.fail(f"[geometry] x and y must be increasing intervals (got x = {list(x)}, y = {list(y)})")
@@ -311,16 +132,16 @@ def _nodes(r, base):
     if gen == "quadtree":
         h0 = r.get("h0", float)
         slope = r.get("slope", float)
-        focus = r.get("focus", ("list", _pair(float), None))
+        focus = r.get("focus", ("list", pair(float), None))
         h_max = r.get("h_max", float, None)
         r.done()
         if h0 <= 0 or slope < 0 or not focus or (h_max is not None and h_max < h0):
             r.fail("[nodes] quadtree needs h0 > 0, slope >= 0, h_max >= h0 and at least one focus point")
         return NodesSpec(gen, h0=(h0, h0), slope=slope, focus=focus, h_max=h_max)
     if gen == "expanding":
-        h0 = r.get("h0", _pair(float))
-        fine = r.get("fine", _pair(float), (0.0, 0.0))
-        growth = r.get("growth", _pair(float))
+        h0 = r.get("h0", pair(float))
+        fine = r.get("fine", pair(float), (0.0, 0.0))
+        growth = r.get("growth", pair(float))
         toward = r.get("toward", ("list", str, None))
         jitter = r.get("jitter", float, 0.0)
         seed = r.get("seed", int, 0)
@@ -333,7 +154,7 @@ def _nodes(r, base):
             if side not in SIDES:
                 r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
         return NodesSpec(gen, h0=h0, fine=fine, growth=growth, toward=toward, jitter=jitter, seed=seed)
-    n = r.get("n", _pair(int))
+    n = r.get("n", pair(int))
     if min(n) < 2:
         r.fail(f"[nodes] n must be at least 2 in each direction (got {list(n)})")
     jitter, seed, ratio, toward = 0.25, 0, (1.0, 1.0), ()
@@ -343,7 +164,7 @@ def _nodes(r, base):
         if not 0.0 <= jitter < 0.5:
             r.fail(f"[nodes] jitter must be in [0, 0.5) (got {jitter})")
     if gen == "graded":
-        ratio = r.get("ratio", _pair(float))
+        ratio = r.get("ratio", pair(float))
         toward = r.get("toward", ("list", str, None))
         jitter = r.get("jitter", float, 0.0)
         seed = r.get("seed", int, 0)
@@ -392,7 +213,7 @@ def _rpim(r):
 
 
 def _quadrature(r):
-    cells = r.get("cells", _pair(int))
+    cells = r.get("cells", pair(int))
     scheme = r.get("scheme", str, "gauss", choices=("gauss", "smoothed"))
     order, subcells, refine_to = 4, 2, None
     if scheme == "gauss":
@@ -464,7 +285,7 @@ def _displacement(r, sets, exact):
 
 def _traction(r, exact):
     side = r.get("side", str, choices=SIDES)
-    value = r.get("value", _pair(float), None)
+    value = r.get("value", pair(float), None)
     use_exact = r.get("exact", bool, False)
     r.done()
     if use_exact and exact is None:
@@ -499,7 +320,7 @@ def _output(r, name):
         directory=r.get("directory", str, os.path.join("output", name)),
         vtk=r.get("vtk", bool, True),
         hdf5=r.get("hdf5", bool, True),
-        probes=r.get("probes", ("list", _pair(float), None), ()),
+        probes=r.get("probes", ("list", pair(float), None), ()),
     )
     r.done()
     return spec

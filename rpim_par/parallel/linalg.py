@@ -54,6 +54,19 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
     return A
 
 
+def refill_matrix(A, owned, dof_ranges):
+    """Replace the values of A (made by create_matrix_from_rows) by this rank's new
+    core.rowsum.OwnedRows of the same sparsity: no new preallocation; a nonzero
+    outside the pattern is a PETSc error (NEW_NONZERO_ALLOCATION_ERR)."""
+    PETSc = init()
+    received = exchange_ghosts(owned.ghosts(), dof_ranges)
+    csr = owned.owned_csr(extra=received)
+    A.zeroEntries()
+    A.setValuesCSR(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType), csr.data,
+                   addv=PETSc.InsertMode.INSERT_VALUES)
+    A.assemble()
+
+
 def matrix_info(A):
     """Global nonzeros and mallocs of A (collective)."""
     info = A.getInfo(A.InfoType.GLOBAL_SUM)

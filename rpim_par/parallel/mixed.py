@@ -79,6 +79,13 @@ def create(layout, triplets):
     return A
 
 
+def refill(A, triplets):
+    """New values of the same COO pattern (as given to create): no new preallocation."""
+    PETSc = init()
+    A.setValuesCOO(triplets[2].astype(PETSc.ScalarType), addv=PETSc.InsertMode.INSERT_VALUES)
+    A.assemble()
+
+
 def field_splits(layout, near_nullspace_from):
     """Index sets ('u', 'p') of the rank's rows; `near_nullspace_from(vec)` fills a
     displacement-layout Vec factory into the near-nullspace that GAMG uses on 'u'."""

@@ -1,0 +1,153 @@
+"""Integration strategies: Gauss points on background cells (the paper's scheme) or
+strain smoothing cells, behind one interface (pure numpy/scipy).
+
+An integration is a set of *units* (Gauss points, or smoothing cells), each with a
+location (the point, or the cell centre) by which the partition assigns it to a rank.
+`subset(ids)` keeps a rank's units (in Hilbert order, so that chunks are compact);
+`prepare(disc)` does what must precede the chunks (the support search of Gauss
+points); `chunks(disc)` yields the strain operators of consecutive units, with
+their weights (including the ring weight 2 pi r in axisymmetry), which the assembly
+multiplies into stiffness rows or an internal force (core.assembly); the list of
+chunks can be kept and reused (a nonlinear loop: see assembly.cache_chunks).
+`boundary(side)` is the line quadrature of a side that this integration balances
+(the patch test of smoothing cells needs their own edge points).
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import smoothing
+from .quadrature import Quadrature, side_quadrature
+from .strain_operators import event, gauss_strain_operator, smoothed_strain_operator
+
+# Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
+# of the batched moment matrices (about 5 arrays of this many doubles).
+CHUNK_BUDGET = 1 << 22
+
+
+@dataclass
+class Chunk:
+    """The strain operator of consecutive units of a rank's integration.
+
+    units: positions (within the rank's subset) of the chunk's units, (nunits,)
+    b: CSR (k nunits, ndof + 1), column ndof the dummy column of padded supports
+    weights: (nunits,) integration weights times the ring weight (area, or volume of
+        revolution); volume_rows: CSR (nunits, ndof + 1) of int (ring weight) div u
+        dA per unit when the scheme computes it itself (smoothing cells), else None
+    seconds: time in support search and shape functions; evaluations: points at
+        which shape functions were evaluated."""
+
+    units: np.ndarray
+    b: object
+    weights: np.ndarray
+    volume_rows: object = None
+    seconds: float = 0.0
+    evaluations: int = 0
+
+
+def chunks_by_cost(counts, budget=CHUNK_BUDGET):
+    """Consecutive slices of points whose sum of counts^2 stays within `budget`."""
+    cost = np.cumsum(np.asarray(counts, dtype=np.int64) ** 2)
+    start = 0
+    while start < len(cost):
+        base = cost[start - 1] if start else 0
+        stop = max(int(np.searchsorted(cost, base + budget, side="right")), start + 1)
+        yield slice(start, stop)
+        start = stop
+
+
+class GaussIntegration:
+    """Tensor Gauss points on the background cells: quad (core.quadrature.Quadrature);
+    cells (nx, ny) and edge_order define the boundary line rule."""
+
+    label = "Gauss points"
+    scheme = "gauss"
+
+    def __init__(self, quad, geometry, cells, edge_order):
+        self.quad, self.geometry, self.cells, self.edge_order = quad, geometry, cells, edge_order
+        self.supports = None
+
+    def __len__(self):
+        return len(self.quad)
+
+    @property
+    def locations(self):
+        """(nunits, dim) where each unit is."""
+        return self.quad.points
+
+    def subset(self, ids):
+        return GaussIntegration(Quadrature(self.quad.points[ids], self.quad.weights[ids]),
+                                self.geometry, self.cells, self.edge_order)
+
+    def prepare(self, disc):
+        """Find the supports of all points (the chunks are cut by their sizes)."""
+        self.supports = disc.find(self.quad.points)
+
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None):
+        """Chunks of points, by support size within `budget` (volume rows are formed
+        from b by the assembly: volume_rows is ignored)."""
+        if self.supports is None:
+            self.prepare(disc)
+        kin = disc.kin
+        for sl in chunks_by_cost(self.supports.count, budget):
+            sup = self.supports.subset(sl)
+            x = self.quad.points[sl]
+            t0 = time.perf_counter()
+            with event(events, "RPIM shape functions"):
+                sf = disc.shape_functions(x, sup)
+            seconds = time.perf_counter() - t0
+            b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, x[:, 0])
+            yield Chunk(np.arange(sl.start, sl.stop), b, self.quad.weights[sl] * kin.ring_weight(x),
+                        None, seconds, len(x))
+
+    def boundary(self, side):
+        """Gauss line rule on a side: one segment per background cell along it."""
+        axis = 1 if side in ("left", "right") else 0
+        return side_quadrature(self.geometry, side, self.cells[axis], self.edge_order)
+
+
+class SmoothedIntegration:
+    """Strain smoothing cells (core.smoothing.SmoothingCells) `cells`, of which this
+    integration holds `chosen` (all of them until subset); edge_order Gauss points per
+    edge segment.  support_size: the expected support size, for the chunk size."""
+
+    label = "smoothing cells"
+    scheme = "smoothed"
+
+    def __init__(self, cells, geometry, edge_order, chosen=None, support_size=16):
+        self.cells, self.geometry, self.edge_order = cells, geometry, edge_order
+        self.chosen = np.arange(cells.ncells) if chosen is None else chosen
+        self.support_size = support_size
+
+    def __len__(self):
+        return len(self.chosen)
+
+    @property
+    def locations(self):
+        return self.cells.centres[self.chosen]
+
+    def subset(self, ids):
+        return SmoothedIntegration(self.cells, self.geometry, self.edge_order, self.chosen[ids],
+                                   self.support_size)
+
+    def prepare(self, disc):
+        """Nothing: each chunk searches the supports of its own edge points."""
+
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None):
+        """Chunks of cells (sorted within a chunk, so that shared edges are found
+        once); volume_rows: also the exact volume integral of div u per cell."""
+        per_cell = 2 * disc.dim * self.edge_order * self.support_size**2
+        step = max(1, budget // per_cell)
+        for start in range(0, len(self.chosen), step):
+            sort = np.argsort(self.chosen[start:start + step])
+            ids = self.chosen[start:start + step][sort]
+            out = smoothed_strain_operator(disc, self.cells, ids, self.edge_order,
+                                           volumetric_rows=volume_rows, events=events)
+            weights = self.cells.areas[ids] * disc.kin.ring_weight(self.cells.centres[ids])
+            yield Chunk(start + sort, out[0], weights, out[2] if volume_rows else None, out[1], out[-1])
+
+    def boundary(self, side):
+        """Gauss line rule on the cells' own edge segments along a side."""
+        return smoothing.side_quadrature(self.cells, self.geometry, side, self.edge_order)

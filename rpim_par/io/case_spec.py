@@ -1,0 +1,121 @@
+"""The validated contents of a case file (io.case.load_case), as frozen dataclasses."""
+
+from dataclasses import dataclass, field
+
+from ..core import rbf, volumetric
+from ..core.geometry import Rectangle
+
+
+@dataclass(frozen=True)
+class NodesSpec:
+    generator: str
+    n: tuple = None
+    jitter: float = 0.25
+    seed: int = 0
+    ratio: tuple = (1.0, 1.0)
+    toward: tuple = ()
+    h0: tuple = None
+    fine: tuple = (0.0, 0.0)
+    growth: tuple = (1.0, 1.0)
+    slope: float = None
+    focus: tuple = None
+    h_max: float = None
+    file: str = None
+    dataset: str = "nodes"
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    E: float
+    nu: float
+
+
+@dataclass(frozen=True)
+class RpimSpec:
+    basis: str = "multiquadric"
+    alpha_c: float = None
+    q: float = rbf.DEFAULTS["multiquadric"]["q"]
+    eta: float = rbf.DEFAULTS["thin_plate_spline"]["eta"]
+    polynomial: str = "linear"
+    support: str = "radius"
+    n_support: int = 9
+    alpha_s: float = 2.5
+
+
+@dataclass(frozen=True)
+class QuadratureSpec:
+    cells: tuple
+    scheme: str = "gauss"
+    order: int = 4
+    subcells: int = 2
+    edge_order: int = 4
+    refine_to: float = None
+
+
+@dataclass(frozen=True)
+class DisplacementBC:
+    set: str
+    ux: float = None
+    uy: float = None
+    exact: bool = False
+
+
+@dataclass(frozen=True)
+class TractionBC:
+    side: str
+    value: tuple = None
+    exact: bool = False
+
+
+@dataclass(frozen=True)
+class ExactSpec:
+    type: str
+    P: float = None
+    coefficients: tuple = None
+    pressure: float = None
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    ksp_type: str = "cg"
+    pc_type: str = "gamg"
+    rtol: float = 1e-10
+    atol: float = 1e-50
+    max_it: int = 2000
+    petsc_options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class FormulationSpec:
+    type: str = "displacement"
+    cells: tuple = None  # projected: grid of volumetric cells (default: the background cells)
+    refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
+    solve: str = "condensed"  # projected: "condensed" (SPD, u only) or "mixed" (u and cell pressures)
+    point_bulk: float = volumetric.POINT_BULK  # projected: bulk modulus kept at the points, in shear moduli
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    directory: str = None
+    vtk: bool = True
+    hdf5: bool = True
+    probes: tuple = ()
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    path: str
+    model: str
+    geometry: Rectangle
+    nodes: NodesSpec
+    material: MaterialSpec
+    rpim: RpimSpec
+    quadrature: QuadratureSpec
+    sets: dict
+    displacements: tuple
+    tractions: tuple
+    exact: ExactSpec
+    solver: SolverSpec
+    output: OutputSpec
+    formulation: FormulationSpec = FormulationSpec()

@@ -1,0 +1,154 @@
+"""The linear system of a run and its solve, behind one interface for the
+displacement-only system (K u = f, CG + GAMG) and the mixed u-p system of the
+projected formulation (FGMRES + fieldsplit, parallel/mixed.py):
+
+    system.assemble(rows, vol_rows, vol_weights)   matrix from each rank's rows; again
+                                                   with the same sparsity: values refilled
+    system.constrain(f_owned, dofs, values)        right-hand side, reaction rows, Dirichlet
+    system.make_solver(rigid_body_modes)           KSP with the near-nullspace
+    system.solve()                                 -> KSP info
+    system.displacement()                          (N, dim) in solver order, every rank
+    system.cell_pressure(vol, vol_rows, vol_weights, u)   projected formulation
+    system.reactions(f_full)                       (constrained DOFs, R = K u - f) of this rank
+
+A nonlinear loop calls assemble, constrain and solve again on the same object: the
+matrix keeps its sparsity and preallocation (no new MatCreate), its values are
+refilled.
+"""
+
+import numpy as np
+
+from . import bcs, linalg, mixed, solver
+from .comm import allgather
+
+
+class DisplacementSystem:
+    """K u = f on the solver DOFs dim * [lo, hi) of this rank (block size dim)."""
+
+    def __init__(self, dim, dof_ranges, rank):
+        self.dim, self.dof_ranges = dim, np.asarray(dof_ranges)
+        self.lo, self.hi = int(self.dof_ranges[rank]), int(self.dof_ranges[rank + 1])
+        self.n_dofs = int(self.dof_ranges[-1])
+        self.A = self.b = self.x = self.K_c = self.ksp = self.near = None
+        self.constrained = np.zeros(0, dtype=np.int64)
+
+    def condensed_bulk(self, vol):
+        """The cell bulk modulus whose volumetric energy goes into the matrix: all of it."""
+        return vol.kappa_cells
+
+    def row(self, dofs):
+        """Matrix row of solver DOFs."""
+        return dofs
+
+    def assemble(self, owned_rows, vol_rows=None, vol_weights=None):
+        """Create the matrix from core.rowsum.OwnedRows, or refill its values."""
+        if self.A is None:
+            self.A = linalg.create_matrix_from_rows(owned_rows, self.n_dofs, self.dof_ranges, self.dim)
+        else:
+            linalg.refill_matrix(self.A, owned_rows, self.dof_ranges)
+        return linalg.matrix_info(self.A)
+
+    def _rhs(self, f_owned):
+        return linalg.vector_from_owned(self.A, f_owned, bsize=self.dim)
+
+    def constrain(self, f_owned, dofs, values):
+        """Right-hand side from this rank's loads f_owned (hi - lo,); reaction rows and
+        u = values at this rank's constrained solver DOFs (sorted)."""
+        for obj in (self.b, self.K_c):
+            if obj is not None:
+                obj.destroy()
+        self.constrained = np.asarray(dofs)
+        self.b = self._rhs(f_owned)
+        self.K_c = bcs.reaction_rows(self.A, self.row(self.constrained))
+        bcs.apply_dirichlet(self.A, self.b, self.row(self.constrained), values)
+
+    def make_solver(self, rigid_body_modes):
+        """The KSP; rigid_body_modes(like) -> the near-nullspace of a displacement layout."""
+        if self.ksp is None:
+            self.near = rigid_body_modes(self.A)
+            self.ksp = solver.make_ksp(self.A, self.near)
+        solver.setup(self.ksp)
+        return self.ksp
+
+    def solve(self):
+        if self.x is None:
+            self.x = self.A.createVecRight()
+        return solver.solve(self.ksp, self.b, self.x)
+
+    def displacement(self):
+        """(N, dim) nodal displacements in solver order, on every rank."""
+        return linalg.gather_to_all(self.x).reshape(-1, self.dim)
+
+    def cell_pressure(self, vol, vol_rows, vol_weights, u):
+        """Pressure of this rank's volumetric cells, p = -kappa b_V u / W_V (condensed)."""
+        return -vol.kappa * (vol_rows @ u.ravel()) / vol_weights
+
+    def reactions(self, f_full):
+        """(this rank's constrained solver DOFs, R = K u - f there)."""
+        r = self.K_c.createVecLeft()
+        self.K_c.mult(self.x, r)
+        out = r.getArray() - f_full[self.constrained]
+        r.destroy()
+        return self.constrained, out
+
+    def _objects(self):
+        return (self.A, self.K_c, self.b, self.x, self.ksp, self.near)
+
+    def destroy(self):
+        for obj in self._objects():
+            if obj is not None:
+                obj.destroy()
+
+
+class MixedSystem(DisplacementSystem):
+    """The mixed u-p system (parallel/mixed.py) of the projected formulation: law's
+    shear modulus mu, the split vol (core.volumetric.VolumetricSplit), n_groups
+    volumetric cells on this rank."""
+
+    def __init__(self, dim, dof_ranges, rank, vol, mu, n_groups):
+        super().__init__(dim, dof_ranges, rank)
+        self.vol, self.mu = vol, mu
+        self.k1, self.k2 = mixed.bulk_split(vol.kappa_cells, mu)
+        self.layout = mixed.MixedLayout(self.lo, self.hi - self.lo, n_groups, dim)
+        self.schur = self.is_u = self.is_p = None
+        self.weights = None
+
+    def condensed_bulk(self, vol):
+        """Only kappa_1 is condensed; kappa_2 stays in the pressure block."""
+        return self.k1
+
+    def row(self, dofs):
+        return self.layout.u_index(dofs)
+
+    def assemble(self, owned_rows, vol_rows=None, vol_weights=None):
+        triplets = mixed.mixed_triplets(self.layout, owned_rows.triplets(), vol_rows, vol_weights, self.k2)
+        if self.A is None:
+            self.A = mixed.create(self.layout, triplets)
+        else:
+            mixed.refill(self.A, triplets)
+        self.weights = vol_weights
+        return linalg.matrix_info(self.A)
+
+    def _rhs(self, f_owned):
+        return linalg.vector_from_owned(self.A, np.concatenate([f_owned, np.zeros(self.layout.n_p)]), bsize=1)
+
+    def make_solver(self, rigid_body_modes):
+        if self.ksp is None:
+            self.is_u, self.is_p, self.near = mixed.field_splits(self.layout, rigid_body_modes)
+            k_points = self.vol.kappa - self.vol.kappa_cells  # also stiffens the displacement block
+            self.schur = mixed.schur_preconditioner(self.layout, self.weights, (self.k1 + k_points, self.k2), self.mu)
+            self.ksp = solver.make_ksp(self.A, None, splits=[("u", self.is_u), ("p", self.is_p)], schur=self.schur)
+        solver.setup(self.ksp)
+        return self.ksp
+
+    def displacement(self):
+        u_local, _ = mixed.split_solution(self.layout, self.x)
+        return np.concatenate(allgather(u_local)).reshape(-1, self.dim)
+
+    def cell_pressure(self, vol, vol_rows, vol_weights, u):
+        """p = -(kappa / kappa_2) q from the solved pressure unknowns q."""
+        _, q_local = mixed.split_solution(self.layout, self.x)
+        return -(vol.kappa / self.k2) * q_local
+
+    def _objects(self):
+        return super()._objects() + (self.schur, self.is_u, self.is_p)

@@ -1,0 +1,161 @@
+"""The problem a case poses, independent of how it is integrated and solved: the
+nodes, the node sets, the material law (and its volumetric split for the projected
+formulation), the exact solution if any, the prescribed displacements and the
+traction loads."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .core import assembly, materials, nodes as node_gen, volumetric
+from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
+from .core.geometry import select_nodes
+from .core.kinematics import Kinematics, kinematics
+from .errors import CaseError
+from .io import node_files
+
+
+@dataclass(frozen=True)
+class Problem:
+    """kin: the model's Kinematics; law: the material law (core.materials); vol: its
+    volumetric split (core.volumetric) for the projected formulation, else None;
+    mixed: whether the projected formulation is solved as a mixed u-p system; exact:
+    the exact solution or None; nodes (N, dim) in the case's order; sets {name: ids};
+    prescribed: (DOFs dim * node + c in case numbering, values (length))."""
+
+    kin: Kinematics
+    law: object
+    vol: object
+    mixed: bool
+    exact: object
+    nodes: np.ndarray
+    sets: dict
+    prescribed: tuple
+
+    @property
+    def dim(self):
+        return self.kin.dim
+
+
+def make_problem(case):
+    """The Problem of a case (io.case.Case); a CaseError names what is wrong."""
+    kin = kinematics(case.model)
+    law = materials.LinearElastic(kin, case.material.E, case.material.nu)
+    projected = case.formulation.type == "projected"
+    vol = volumetric.split(law, case.formulation.point_bulk) if projected else None
+    exact = exact_solution(case, law.D)
+    pts = build_nodes(case, kin.dim)
+    sets = node_sets(case, pts)
+    prescribed = prescribed_dofs(case, pts, sets, exact, kin.dim)
+    return Problem(kin, law, vol, projected and case.formulation.solve == "mixed", exact, pts, sets, prescribed)
+
+
+def build_nodes(case, dim=2):
+    """Node coordinates (N, dim) of the case, in the case's fixed order."""
+    spec, rect = case.nodes, case.geometry
+    if spec.generator == "grid":
+        pts = node_gen.grid(rect, spec.n)
+    elif spec.generator == "jittered":
+        pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
+    elif spec.generator == "quadtree":
+        pts = node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
+    elif spec.generator == "expanding":
+        pts = node_gen.expanding(rect, spec.h0, spec.fine, spec.growth, spec.toward, spec.jitter, spec.seed)
+    elif spec.generator == "graded":
+        pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward, spec.jitter, spec.seed)
+    else:
+        try:
+            pts = node_files.read_nodes(spec.file, spec.dataset, dim)
+        except (OSError, ValueError, KeyError, IndexError) as e:
+            raise CaseError(f"{case.path}: [nodes] file {spec.file!r} could not be read ({e})") from None
+    pts = np.ascontiguousarray(pts, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != dim or len(pts) < dim + 1:
+        raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
+    if not np.all(np.isfinite(pts)):
+        raise CaseError(f"{case.path}: [nodes] contains non-finite coordinates")
+    tol = 1e-6 * case.geometry.size
+    outside = ~case.geometry.contains(pts, tol)
+    if np.any(outside):
+        i = int(np.flatnonzero(outside)[0])
+        raise CaseError(f"{case.path}: [nodes] node {i} at ({pts[i, 0]:.6g}, {pts[i, 1]:.6g}) lies outside [geometry]")
+    pairs = node_gen.coincident_pairs(pts, 1e-10 * case.geometry.size)
+    if len(pairs):
+        i, j = pairs[0]
+        raise CaseError(
+            f"{case.path}: [nodes] nodes {i} and {j} coincide at ({pts[i, 0]:.6g}, {pts[i, 1]:.6g}); "
+            "RPIM needs distinct nodes"
+        )
+    return pts
+
+
+def node_sets(case, pts):
+    """{name: sorted node ids}; an empty set is a CaseError."""
+    sets = {}
+    for name, rule in case.sets.items():
+        ids = select_nodes(pts, rule, case.geometry)
+        if ids.size == 0:
+            raise CaseError(f"{case.path}: [sets.{name}] selects no node")
+        sets[name] = ids
+    return sets
+
+
+def exact_solution(case, D):
+    """The [exact] solution of the case (or None): an object with displacement(points)
+    and stress(points) (in-plane Voigt)."""
+    if case.exact is None:
+        return None
+    g = case.geometry
+    if case.exact.type == "linear":
+        return LinearField(np.array(case.exact.coefficients), D)
+    if case.exact.type == "lame":
+        if g.x0 <= 0:
+            raise CaseError(f"{case.path}: [exact] type 'lame' needs an inner radius x0 > 0")
+        return LameCylinder(a=g.x0, b=g.x1, p=case.exact.pressure, E=case.material.E, nu=case.material.nu)
+    return TimoshenkoCantilever(
+        L=g.x1 - g.x0, D=g.y1 - g.y0, E=case.material.E, nu=case.material.nu,
+        P=case.exact.P, plane_strain=case.model == "plane_strain",
+        origin=(g.x0, 0.5 * (g.y0 + g.y1)),
+    )
+
+
+def prescribed_dofs(case, pts, sets, exact, dim):
+    """Constrained node DOFs (case order, dim * node + c) and their values; conflicting
+    values for one DOF are a CaseError."""
+    values = {}
+    origin = {}
+    for bc in case.displacements:
+        ids = sets[bc.set]
+        if bc.exact:
+            u = exact.displacement(pts[ids])
+            comps = [(c, u[:, c]) for c in range(dim)]
+        else:
+            comps = [(c, np.full(ids.size, v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]
+        for c, vals in comps:
+            for node, v in zip(ids, vals):
+                dof = dim * int(node) + c
+                if dof in values and abs(values[dof] - v) > 1e-12 * max(1.0, abs(v)):
+                    raise CaseError(
+                        f"{case.path}: [[displacement]] sets {origin[dof]!r} and {bc.set!r} prescribe "
+                        f"different values for u_{'xy'[c]} of node {node}"
+                    )
+                values[dof] = float(v)
+                origin[dof] = bc.set
+    dofs = np.fromiter(values.keys(), dtype=np.int64, count=len(values))
+    vals = np.fromiter(values.values(), dtype=float, count=len(values))
+    keep = np.argsort(dofs)
+    return dofs[keep], vals[keep]
+
+
+def traction_loads(case, disc, integration, exact):
+    """Load vector f (ndof,) in solver numbering from the [[traction]] conditions, on
+    the integration's own boundary rule (core.integration: with smoothing cells their
+    edge points, so that a linear field balances exactly: the patch test)."""
+    f = np.zeros(disc.ndof)
+    for tr in case.tractions:
+        quad = integration.boundary(tr.side)
+        if tr.exact:  # t = sigma n from the exact in-plane stress tensor
+            t = np.einsum("pab,pb->pa", disc.kin.tensor(exact.stress(quad.points)), quad.normals)
+        else:
+            t = np.tile(np.asarray(tr.value, dtype=float), (len(quad), 1))
+        f += assembly.load_vector(disc, quad, disc.find(quad.points), t)
+    return f
