@@ -19,6 +19,7 @@ from .core.partition import make_partition
 from .core.rbf import make_basis
 from .core.shape import interpolate
 from .core.support import find_supports
+from . import finite_strain_run
 from .io import output
 from .parallel import comm, linalg, metrics
 from .parallel.systems import DisplacementSystem, MixedSystem
@@ -116,6 +117,10 @@ def run(case, output_dir=None, log=None, measure=False):
         owned = part.owned_nodes(rank)
         integration, groups, n_units = rank_integration(case, pts, disc.tree, part, rank, problem.vol is not None)
         system = linear_system(problem, part, rank, groups)
+    if problem.finite_strain:
+        return finite_strain_run.run(case, problem, disc, part, integration, groups, system, timings, say, output_dir,
+                                     owned_constraints(problem, part, rank),
+                                     lambda dofs, vals: gathered_reactions(case, problem, part, dofs, vals))
     dof_rows = (dim * part.ranges[rank], dim * part.ranges[rank + 1])
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         integration.prepare(disc)
@@ -142,9 +147,7 @@ def run(case, output_dir=None, log=None, measure=False):
         u = u_solver[part.order]  # case node order
         sigma_owned, cells = recover_stress(problem, disc, owned, u, system, groups, vol_rows, vol_weights, u_solver)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
-        gathered = comm.allgather(system.reactions(f_full))
-        reactions = _reactions(case, problem.sets, part.order, np.concatenate([g[0] for g in gathered]),
-                               np.concatenate([g[1] for g in gathered]), dim)
+        reactions = gathered_reactions(case, problem, part, *system.reactions(f_full))
     results = _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp,
                        reactions, u, sigma_solver, cells)
     results.update(timings=timings, **performance)
@@ -153,6 +156,14 @@ def run(case, output_dir=None, log=None, measure=False):
     results["peak_rss_mb"] = metrics.peak_rss_mb()
     system.destroy()
     return results
+
+
+def gathered_reactions(case, problem, part, dofs, values):
+    """{set: reaction (dim,)} from every rank's constrained solver DOFs and their
+    reactions (collective)."""
+    gathered = comm.allgather((dofs, values))
+    return _reactions(case, problem.sets, part.order, np.concatenate([g[0] for g in gathered]),
+                      np.concatenate([g[1] for g in gathered]), problem.dim)
 
 
 def _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp, reactions,

@@ -10,6 +10,7 @@ import numpy as np
 from .core import assembly, materials, nodes as node_gen, volumetric
 from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
+from .core.hyperelastic import NeoHookean
 from .core.kinematics import Kinematics, kinematics
 from .errors import CaseError
 from .io import node_files
@@ -17,8 +18,9 @@ from .io import node_files
 
 @dataclass(frozen=True)
 class Problem:
-    """kin: the model's Kinematics; law: the material law (core.materials); vol: its
-    volumetric split (core.volumetric) for the projected formulation, else None;
+    """kin: the model's Kinematics; law: the material law (core.materials, or
+    core.hyperelastic for finite strain); vol: the volumetric split of the (linear)
+    law (core.volumetric) for the projected formulation, else None;
     mixed: whether the projected formulation is solved as a mixed u-p system; exact:
     the exact solution or None; nodes (N, dim) in the case's order; sets {name: ids};
     prescribed: (DOFs dim * node + c in case numbering, values (length))."""
@@ -36,6 +38,10 @@ class Problem:
     def dim(self):
         return self.kin.dim
 
+    @property
+    def finite_strain(self):
+        return isinstance(self.law, NeoHookean)
+
 
 def make_problem(case):
     """The Problem of a case (io.case.Case); a CaseError names what is wrong."""
@@ -44,6 +50,9 @@ def make_problem(case):
     projected = case.formulation.type == "projected"
     vol = volumetric.split(law, case.formulation.point_bulk) if projected else None
     exact = exact_solution(case, law.D)
+    if case.material.law == "neo_hookean":  # the same (E, nu) and bulk split, at finite strain
+        law = NeoHookean(kin, case.material.E, case.material.nu,
+                         None if vol is None else vol.kappa - vol.kappa_cells)
     pts = build_nodes(case, kin.dim)
     sets = node_sets(case, pts)
     prescribed = prescribed_dofs(case, pts, sets, exact, kin.dim)

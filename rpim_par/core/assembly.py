@@ -91,11 +91,13 @@ def stiffness_rows(disc, chunks, tangent, rows, vol=None, groups=None, ngroups=0
     return owned, stats, (vol_rows, weights)
 
 
-def cache_chunks(disc, integration, events=None):
+def cache_chunks(disc, integration, events=None, gradient=False, volume_rows=False):
     """The list of an integration's chunks, to be reused by every assembly of a
-    nonlinear loop (strain operators kept instead of shape functions recomputed)."""
+    nonlinear loop (strain operators kept instead of shape functions recomputed);
+    gradient: displacement-gradient operators (finite strain, core.finite_strain);
+    volume_rows: also the smoothing cells' exact volume rows (core.integration.Chunk)."""
     integration.prepare(disc)
-    return list(integration.chunks(disc, events=events))
+    return list(integration.chunks(disc, events=events, gradient=gradient, volume_rows=volume_rows))
 
 
 def chunk_bytes(chunks):

@@ -85,9 +85,10 @@ class GaussIntegration:
         """Find the supports of all points (the chunks are cut by their sizes)."""
         self.supports = disc.find(self.quad.points)
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None):
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False):
         """Chunks of points, by support size within `budget` (volume rows are formed
-        from b by the assembly: volume_rows is ignored)."""
+        from b by the assembly: volume_rows is ignored); gradient: b is the
+        displacement-gradient operator (finite strain) instead of the strain operator."""
         if self.supports is None:
             self.prepare(disc)
         kin = disc.kin
@@ -98,7 +99,8 @@ class GaussIntegration:
             with event(events, "RPIM shape functions"):
                 sf = disc.shape_functions(x, sup)
             seconds = time.perf_counter() - t0
-            b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, x[:, 0])
+            b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, x[:, 0],
+                                      gradient)
             yield Chunk(np.arange(sl.start, sl.stop), b, self.quad.weights[sl] * kin.ring_weight(x),
                         None, seconds, len(x))
 
@@ -135,16 +137,17 @@ class SmoothedIntegration:
     def prepare(self, disc):
         """Nothing: each chunk searches the supports of its own edge points."""
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None):
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False):
         """Chunks of cells (sorted within a chunk, so that shared edges are found
-        once); volume_rows: also the exact volume integral of div u per cell."""
+        once); volume_rows: also the exact volume integral of div u per cell;
+        gradient: the smoothed displacement gradient instead of the smoothed strain."""
         per_cell = 2 * disc.dim * self.edge_order * self.support_size**2
         step = max(1, budget // per_cell)
         for start in range(0, len(self.chosen), step):
             sort = np.argsort(self.chosen[start:start + step])
             ids = self.chosen[start:start + step][sort]
             out = smoothed_strain_operator(disc, self.cells, ids, self.edge_order,
-                                           volumetric_rows=volume_rows, events=events)
+                                           volumetric_rows=volume_rows, events=events, gradient=gradient)
             weights = self.cells.areas[ids] * disc.kin.ring_weight(self.cells.centres[ids])
             yield Chunk(start + sort, out[0], weights, out[2] if volume_rows else None, out[1], out[-1])
 

@@ -32,6 +32,38 @@ class Kinematics:
     stored: tuple = None
 
     @property
+    def gradients(self):
+        """Components (i, j) of the 3 x 3 displacement gradient H = F - I that the
+        displacement field moves, in the row order of gradient_operator: the in-plane
+        du_i / dX_j, then in axisymmetry the hoop stretch u_r / R at (2, 2) (plane
+        strain: H[2, 2] = 0; x = r, y = z, 2 = theta)."""
+        comps = tuple((i, j) for i in range(self.dim) for j in range(self.dim))
+        if self.hoop is not None:
+            comps += ((2, 2),)
+        return comps
+
+    def gradient_operator(self, grad, phi=None, r=None):
+        """G (npoints, len(gradients), dim n): G u = the displacement-gradient
+        components at points, from shape-function gradients (npoints, n, dim); in
+        axisymmetry also phi (npoints, n) and r (npoints,) > 0 for u_r / R."""
+        npts, n, _ = grad.shape
+        comps = self.gradients
+        g = np.zeros((npts, len(comps), self.dim * n))
+        for row, (i, j) in enumerate(comps):
+            if i < self.dim:
+                g[:, row, i::self.dim] = grad[:, :, j]
+            else:
+                g[:, row, 0::self.dim] = phi / r[:, None]
+        return g
+
+    def deformation_gradient(self, h):
+        """F (npoints, 3, 3) = I + H from the gradient components h (npoints, len(gradients))."""
+        F = np.broadcast_to(np.eye(3), (len(h), 3, 3)).copy()
+        for row, (i, j) in enumerate(self.gradients):
+            F[:, i, j] += h[:, row]
+        return F
+
+    @property
     def n_strain(self):
         return len(self.strains)
 

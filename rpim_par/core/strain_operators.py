@@ -19,10 +19,11 @@ def event(events, name):
     return nullcontext() if events is None else events(name)
 
 
-def gauss_strain_operator(kin, grad, dofs, ndof, phi=None, r=None):
+def gauss_strain_operator(kin, grad, dofs, ndof, phi=None, r=None, gradient=False):
     """B at Gauss points from shape-function gradients (npoints, n, dim) and the
-    support DOFs (npoints, dim n); phi and r (the radius) for the hoop strain."""
-    b = kin.strain_operator(grad, phi, r)  # (npts, k, dim n)
+    support DOFs (npoints, dim n); phi and r (the radius) for the hoop strain.
+    gradient: the displacement-gradient operator G instead (kin.gradient_operator)."""
+    b = kin.gradient_operator(grad, phi, r) if gradient else kin.strain_operator(grad, phi, r)  # (npts, k, dim n)
     npts, k, width = b.shape
     cols = np.where(dofs >= 0, dofs, ndof)
     cols = np.broadcast_to(cols[:, None, :], b.shape).ravel()
@@ -30,11 +31,12 @@ def gauss_strain_operator(kin, grad, dofs, ndof, phi=None, r=None):
     return sp.csr_matrix((b.ravel(), cols, indptr), shape=(k * npts, ndof + 1))
 
 
-def _edge_entries(kin, local_cell, wp, normals, dofs):
+def _edge_entries(kin, local_cell, wp, normals, dofs, gradient=False):
     """COO pieces (rows, cols, vals) of the smoothed strain of each incidence: normal
     component of axis a: w phi n_a on u_a; shear (a, c): w phi n_c on u_a, w phi n_a on u_c.
+    gradient: the smoothed displacement gradient instead, du_i/dX_j: w phi n_j on u_i.
     wp (ninc, g, n) weights times shape functions, normals (ninc, dim), dofs (ninc, g, n, dim)."""
-    k = kin.n_strain
+    k = len(kin.gradients) if gradient else kin.n_strain
     base = (k * local_cell)[:, None, None]
     rows, cols, vals = [], [], []
 
@@ -46,6 +48,11 @@ def _edge_entries(kin, local_cell, wp, normals, dofs):
         cols.append(c[keep])
         vals.append(v[keep])
 
+    if gradient:
+        for row, (i, j) in enumerate(kin.gradients):
+            if i < kin.dim:
+                put(row, i, j)
+        return rows, cols, vals
     for axis, row in kin.normal:
         put(row, axis, axis)
     for (a, c), row in kin.shear:
@@ -54,14 +61,15 @@ def _edge_entries(kin, local_cell, wp, normals, dofs):
     return rows, cols, vals
 
 
-def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None):
+def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None, gradient=False):
     """Smoothed-strain operator B~ of the smoothing cells `chosen` (sorted ids in
     `cells`, a core.smoothing.SmoothingCells): the boundary integral of phi n over each
     cell divided by its area.  In axisymmetry the hoop strain u_r / r is taken at the
     cell centre.  Returns (B~, seconds in support search and shape functions[, bv],
     number of evaluation points); with volumetric_rows also bv (nchosen, ndof + 1):
     int_{boundary} (ring weight) u . n dGamma, by the divergence theorem exactly
-    int_cell (2 pi r) div u dA, also where the cell-centre hoop strain is approximate."""
+    int_cell (2 pi r) div u dA, also where the cell-centre hoop strain is approximate.
+    gradient: the smoothed displacement gradient (rows kin.gradients) instead of B~."""
     kin, ndof, dim = disc.kin, disc.ndof, disc.dim
     inc = cells.incidences(chosen)
     local_cell = np.searchsorted(chosen, cells.inc_cell[inc])
@@ -78,7 +86,9 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     dofs = disc.local_dofs(sup.index).reshape(len(segs), edge_order, width, dim)[seg_of_inc]
     w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
     normals = cells.inc_normal[inc]
-    rows, cols, vals = _edge_entries(kin, local_cell, w[..., None] * phi, normals, dofs)
+    rows, cols, vals = _edge_entries(kin, local_cell, w[..., None] * phi, normals, dofs, gradient)
+    k = len(kin.gradients) if gradient else kin.n_strain
+    hoop_row = len(kin.gradients) - 1 if gradient else kin.hoop
     n_eval = len(flat)
     if kin.hoop is not None:  # hoop strain at the cell centres
         centres = cells.centres[chosen]
@@ -89,14 +99,14 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
         t_shape += time.perf_counter() - t0
         cd = disc.local_dofs(csup.index)[:, 0::dim]  # u_r DOFs
         hoop = csf.phi / centres[:, 0:1]
-        crow = np.broadcast_to((kin.n_strain * np.arange(len(chosen)) + kin.hoop)[:, None], cd.shape)
+        crow = np.broadcast_to((k * np.arange(len(chosen)) + hoop_row)[:, None], cd.shape)
         ok = cd >= 0
         rows.append(crow[ok])
         cols.append(cd[ok])
         vals.append(hoop[ok])
         n_eval += len(chosen)
     b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(kin.n_strain * len(chosen), ndof + 1)).tocsr()
+                      shape=(k * len(chosen), ndof + 1)).tocsr()
     if not volumetric_rows:
         return b, t_shape, n_eval
     ring = kin.ring_weight(flat).reshape(wts.shape)

@@ -12,7 +12,7 @@ from ..core import polynomial, rbf, volumetric
 from ..core.geometry import SIDES, NodeSetRule, Rectangle
 from ..errors import CaseError
 from .case_spec import (Case, DisplacementBC, ExactSpec, FormulationSpec, MaterialSpec, NodesSpec,  # noqa: F401
-                        OutputSpec, QuadratureSpec, RpimSpec, SolverSpec, TractionBC)
+                        NonlinearSpec, OutputSpec, QuadratureSpec, RpimSpec, SolverSpec, TractionBC)
 from .toml_reader import Reader, pair
 
 
@@ -62,6 +62,12 @@ def load_case(path):
     )
     solver = _solver(Reader(fname, "solver", top.get("solver", dict, {})))
     formulation = _formulation(Reader(fname, "formulation", top.get("formulation", dict, {})), quadrature, model)
+    nl_table = top.get("nonlinear", dict, None)
+    if nl_table is not None and material.law == "linear_elastic":
+        top.fail("[nonlinear] is for a finite-strain law: set [material] law = \"neo_hookean\" or remove it")
+    nonlinear = _nonlinear(Reader(fname, "nonlinear", nl_table or {}))
+    if material.law == "neo_hookean" and model == "plane_stress":
+        top.fail("[material] law = \"neo_hookean\" needs model = \"plane_strain\" or \"axisymmetric\"")
     output = _output(Reader(fname, "output", top.get("output", dict, {})), name)
     top.done()
     if not displacements:
@@ -73,7 +79,7 @@ def load_case(path):
             f"polynomial terms (needs at least {max(m + 1, 3)})"
         )
     return Case(name, fname, model, geometry, nodes, material, rpim, quadrature, sets,
-                displacements, tractions, exact, solver, output, formulation)
+                displacements, tractions, exact, solver, output, formulation, nonlinear)
 
 
 def _formulation(fr, quadrature, model):
@@ -182,12 +188,27 @@ def _nodes(r, base):
 def _material(r):
     E = r.get("E", float)
     nu = r.get("nu", float)
+    law = r.get("law", str, "linear_elastic", choices=("linear_elastic", "neo_hookean"))
     r.done()
     if E <= 0:
         r.fail(f"[material] E must be > 0 (got {E})")
     if not -1.0 < nu < 0.5:
         r.fail(f"[material] nu must lie in (-1, 0.5) (got {nu})")
-    return MaterialSpec(E, nu)
+    return MaterialSpec(E, nu, law)
+
+
+def _nonlinear(r):
+    d = NonlinearSpec()
+    spec = NonlinearSpec(
+        steps=r.get("steps", int, d.steps), max_cutbacks=r.get("max_cutbacks", int, d.max_cutbacks),
+        rtol=r.get("rtol", float, d.rtol), atol=r.get("atol", float, d.atol), max_it=r.get("max_it", int, d.max_it),
+        line_search=r.get("line_search", str, d.line_search, choices=("bt", "basic", "l2", "cp")))
+    r.done()
+    if spec.steps < 1 or spec.max_cutbacks < 0 or spec.max_it < 1:
+        r.fail("[nonlinear] steps and max_it must be >= 1, max_cutbacks >= 0")
+    if spec.rtol <= 0 or spec.atol < 0:
+        r.fail("[nonlinear] rtol must be > 0 and atol >= 0")
+    return spec
 
 
 def _rpim(r):

@@ -28,6 +28,19 @@ class NodesSpec:
 class MaterialSpec:
     E: float
     nu: float
+    law: str = "linear_elastic"  # or "neo_hookean" (finite strain, core.hyperelastic)
+
+
+@dataclass(frozen=True)
+class NonlinearSpec:
+    """[nonlinear]: load stepping and Newton (SNES) settings of a finite-strain law."""
+
+    steps: int = 10  # equal load steps of the prescribed displacements and tractions
+    max_cutbacks: int = 6  # halvings of a failed step before giving up
+    rtol: float = 1e-9  # SNES: residual norm relative to the step's first
+    atol: float = 1e-10  # SNES: absolute residual norm (force units)
+    max_it: int = 25  # Newton iterations per step
+    line_search: str = "bt"  # SNES line search: "bt" (backtracking) or "basic" (full steps)
 
 
 @dataclass(frozen=True)
@@ -119,3 +132,4 @@ class Case:
     solver: SolverSpec
     output: OutputSpec
     formulation: FormulationSpec = FormulationSpec()
+    nonlinear: NonlinearSpec = NonlinearSpec()

@@ -5,6 +5,9 @@
 axisymmetric models also get, so that the full section is seen as in the paper:
 <dir>/<name>_mirror.vtu  the section mirrored about the axis (r -> -r, u_r -> -u_r)
 <dir>/<name>.pvd         a collection of both, for one load in ParaView
+finite-strain runs (results["steps"]) also write every load step:
+<dir>/<name>_step<k>.vtu (and _step<k>_mirror.vtu), and the .pvd is their time series
+(timestep = the load factor t); <name>.vtu holds the last step.
 """
 
 import os
@@ -39,24 +42,43 @@ def write(case, results, output_dir=None):
             _atomic(path, lambda p: write_hdf5(p, case, results))
             written.append(path)
         if case.output.vtk:
-            path = os.path.join(directory, f"{case.name}.vtu")
-            triangles = vtk.triangulate(results["fields"]["coordinates"])  # once, for both halves
-            _atomic(path, lambda p: write_vtk(p, results, triangles))
-            written.append(path)
-            if case.model == "axisymmetric":
-                mirror = os.path.join(directory, f"{case.name}_mirror.vtu")
-                _atomic(mirror, lambda p: write_vtk(p, results, triangles, mirror=True))
-                pvd = os.path.join(directory, f"{case.name}.pvd")
-                _atomic(pvd, lambda p: write_pvd(p, [os.path.basename(path), os.path.basename(mirror)]))
-                written += [mirror, pvd]
+            written += _write_vtk_files(case, results, directory)
     except OSError as e:
         raise CaseError(f"{case.path}: cannot write results to {directory!r} ({e.strerror})") from None
     return written
 
 
-def write_pvd(path, files):
-    """ParaView collection of `files` (names relative to the .pvd), as parts of one dataset."""
-    parts = "".join(f'    <DataSet timestep="0" part="{i}" file="{name}"/>\n' for i, name in enumerate(files))
+def _write_vtk_files(case, results, directory):
+    """The .vtu files (and for axisymmetry the mirrors and the .pvd); per load step too."""
+    triangles = vtk.triangulate(results["fields"]["coordinates"])  # once, for every file
+    axisymmetric = case.model == "axisymmetric"
+    series = [(0.0, "", results)]
+    if results.get("steps"):
+        series = [(s["t"], f"_step{s['step']:03d}", dict(results, fields=s["fields"])) for s in results["steps"]]
+        series.append((None, "", results))  # <name>.vtu: the last step
+    written, entries = [], []
+    for t, tag, res in series:
+        path = os.path.join(directory, f"{case.name}{tag}.vtu")
+        _atomic(path, lambda p: write_vtk(p, res, triangles))
+        written.append(path)
+        parts = [os.path.basename(path)]
+        if axisymmetric:
+            mirror = os.path.join(directory, f"{case.name}{tag}_mirror.vtu")
+            _atomic(mirror, lambda p: write_vtk(p, res, triangles, mirror=True))
+            written.append(mirror)
+            parts.append(os.path.basename(mirror))
+        if t is not None:
+            entries += [(t, i, name) for i, name in enumerate(parts)]
+    if axisymmetric or results.get("steps"):
+        pvd = os.path.join(directory, f"{case.name}.pvd")
+        _atomic(pvd, lambda p: write_pvd(p, entries))
+        written.append(pvd)
+    return written
+
+
+def write_pvd(path, entries):
+    """ParaView collection of (timestep, part, file) entries (names relative to the .pvd)."""
+    parts = "".join(f'    <DataSet timestep="{t:.6g}" part="{i}" file="{name}"/>\n' for t, i, name in entries)
     with open(path, "w") as f:
         f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                 f"{parts}  </Collection>\n</VTKFile>\n")
@@ -120,6 +142,26 @@ def write_hdf5(path, case, results):
         for key in ("error_displacement", "error_stress"):
             if key in results:
                 a[key] = float(results[key])
+        if results.get("steps"):
+            _write_steps(h5, case, results)
         if "probes" in results:
             res.create_dataset("probes", data=results["probes"])
             res.create_dataset("probe_displacement", data=results["probe_displacement"])
+
+
+def _write_steps(h5, case, results):
+    """/steps of a finite-strain run: load_factor (n,), displacement (n,) the applied
+    prescribed displacement (the largest prescribed value times t), reaction_<set> (n, dim),
+    newton_iterations (n,); /results attrs law, newton_iterations."""
+    steps = results["steps"]
+    g = h5.create_group("steps")
+    t = np.array([s["t"] for s in steps])
+    g.create_dataset("load_factor", data=t)
+    values = [v for bc in case.displacements for v in (bc.ux, bc.uy) if v is not None]
+    largest = max(values, key=abs) if values else 0.0
+    g.create_dataset("displacement", data=t * largest)
+    for name in steps[-1]["reactions"]:
+        g.create_dataset(f"reaction_{name}", data=np.array([s["reactions"][name] for s in steps]))
+    g.create_dataset("newton_iterations", data=np.array([s["newton_iterations"] for s in steps], dtype=np.int64))
+    h5["results"].attrs["law"] = results["law"]
+    h5["results"].attrs["newton_iterations"] = int(results["newton_iterations"])

@@ -103,15 +103,17 @@ def reason_name(reason):
     return str(reason)
 
 
-def make_ksp(A, near_nullspace, splits=None, schur=None):
+def make_ksp(A, near_nullspace, splits=None, schur=None, ksp=None):
     """KSP on A (prefix rpim_); `splits` = [(name, IS), ...] defines fieldsplit fields and
-    `schur` the matrix used to precondition their Schur complement ('user')."""
+    `schur` the matrix used to precondition their Schur complement ('user').  ksp: an
+    existing KSP to configure (e.g. the one inside a SNES), else a new one."""
     PETSc = init()
     if near_nullspace is not None:
         A.setNearNullSpace(near_nullspace)
-    ksp = PETSc.KSP().create(comm=COMM)
-    ksp.setOptionsPrefix(PREFIX)
-    ksp.setOperators(A)
+    if ksp is None:
+        ksp = PETSc.KSP().create(comm=COMM)
+        ksp.setOptionsPrefix(PREFIX)
+        ksp.setOperators(A)
     if splits:
         pc = ksp.getPC()
         pc.setType(PETSc.PC.Type.FIELDSPLIT)

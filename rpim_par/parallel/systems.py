@@ -17,7 +17,9 @@ refilled.
 """
 
 import numpy as np
+import scipy.sparse as sp
 
+from ..core.rowsum import FixedPattern
 from . import bcs, linalg, mixed, solver
 from .comm import allgather
 
@@ -48,6 +50,11 @@ class DisplacementSystem:
             linalg.refill_matrix(self.A, owned_rows, self.dof_ranges)
         return linalg.matrix_info(self.A)
 
+    def fix_pattern(self, owned_rows, vol_rows=None):
+        """Create the matrix from structural rows (every entry a later refill can have)."""
+        self.A = linalg.create_matrix_from_rows(owned_rows, self.n_dofs, self.dof_ranges, self.dim)
+        self.A.zeroEntries()
+
     def _rhs(self, f_owned):
         return linalg.vector_from_owned(self.A, f_owned, bsize=self.dim)
 
@@ -62,12 +69,14 @@ class DisplacementSystem:
         self.K_c = bcs.reaction_rows(self.A, self.row(self.constrained))
         bcs.apply_dirichlet(self.A, self.b, self.row(self.constrained), values)
 
-    def make_solver(self, rigid_body_modes):
-        """The KSP; rigid_body_modes(like) -> the near-nullspace of a displacement layout."""
+    def make_solver(self, rigid_body_modes, ksp=None, setup=True):
+        """The KSP; rigid_body_modes(like) -> the near-nullspace of a displacement layout;
+        ksp: configure this one (a SNES's) instead of a new one."""
         if self.ksp is None:
             self.near = rigid_body_modes(self.A)
-            self.ksp = solver.make_ksp(self.A, self.near)
-        solver.setup(self.ksp)
+            self.ksp = solver.make_ksp(self.A, self.near, ksp=ksp)
+        if setup:
+            solver.setup(self.ksp)
         return self.ksp
 
     def solve(self):
@@ -112,6 +121,7 @@ class MixedSystem(DisplacementSystem):
         self.layout = mixed.MixedLayout(self.lo, self.hi - self.lo, n_groups, dim)
         self.schur = self.is_u = self.is_p = None
         self.weights = None
+        self._patterns = None
 
     def condensed_bulk(self, vol):
         """Only kappa_1 is condensed; kappa_2 stays in the pressure block."""
@@ -121,7 +131,12 @@ class MixedSystem(DisplacementSystem):
         return self.layout.u_index(dofs)
 
     def assemble(self, owned_rows, vol_rows=None, vol_weights=None):
-        triplets = mixed.mixed_triplets(self.layout, owned_rows.triplets(), vol_rows, vol_weights, self.k2)
+        """Create the matrix; again: refill its values (rows and volumetric rows are
+        fitted into the pattern of the first call, so that the COO order holds)."""
+        dev = owned_rows.triplets()
+        if self._patterns is not None:
+            dev, vol_rows = self._fit(dev, vol_rows)
+        triplets = mixed.mixed_triplets(self.layout, dev, vol_rows, vol_weights, self.k2)
         if self.A is None:
             self.A = mixed.create(self.layout, triplets)
         else:
@@ -129,16 +144,34 @@ class MixedSystem(DisplacementSystem):
         self.weights = vol_weights
         return linalg.matrix_info(self.A)
 
+    def fix_pattern(self, owned_rows, vol_rows):
+        """Fix the sparsity of every later assemble to these (structural) rows; the
+        matrix is created from them (zero values)."""
+        n = self.n_dofs
+        r, c, v = owned_rows.triplets()
+        dev = sp.csr_matrix((np.ones_like(v), (r, c)), shape=(n, n))
+        self._patterns = (FixedPattern(dev), FixedPattern(vol_rows))
+        zero = self._fit((r, c, 0.0 * v), 0.0 * vol_rows)
+        self.A = mixed.create(self.layout, mixed.mixed_triplets(self.layout, *zero, np.ones(vol_rows.shape[0]), self.k2))
+
+    def _fit(self, dev, vol_rows):
+        r, c, v = dev
+        fitted = self._patterns[0].fit(sp.csr_matrix((v, (r, c)), shape=(self.n_dofs, self.n_dofs))).tocoo()
+        return (fitted.row.astype(np.int64), fitted.col.astype(np.int64), fitted.data), \
+            self._patterns[1].fit(vol_rows)
+
     def _rhs(self, f_owned):
         return linalg.vector_from_owned(self.A, np.concatenate([f_owned, np.zeros(self.layout.n_p)]), bsize=1)
 
-    def make_solver(self, rigid_body_modes):
+    def make_solver(self, rigid_body_modes, ksp=None, setup=True):
         if self.ksp is None:
             self.is_u, self.is_p, self.near = mixed.field_splits(self.layout, rigid_body_modes)
             k_points = self.vol.kappa - self.vol.kappa_cells  # also stiffens the displacement block
             self.schur = mixed.schur_preconditioner(self.layout, self.weights, (self.k1 + k_points, self.k2), self.mu)
-            self.ksp = solver.make_ksp(self.A, None, splits=[("u", self.is_u), ("p", self.is_p)], schur=self.schur)
-        solver.setup(self.ksp)
+            self.ksp = solver.make_ksp(self.A, None, splits=[("u", self.is_u), ("p", self.is_p)], schur=self.schur,
+                                       ksp=ksp)
+        if setup:
+            solver.setup(self.ksp)
         return self.ksp
 
     def displacement(self):

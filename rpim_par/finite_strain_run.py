@@ -1,0 +1,111 @@
+"""A finite-strain run (a [material] law = "neo_hookean" case): the same problem,
+discretisation, integration and linear system as a linear run (driver.py), then
+cached displacement-gradient operators, load steps with Newton (parallel.newton),
+reactions and nodal Cauchy stresses per step, and the output of every step.
+"""
+
+import numpy as np
+
+from .core import assembly, finite_strain, materials
+from .core.hyperelastic import NeoHookean, voigt_stress
+from .core.volumetric import nodal_pressure
+from .io import output
+from .parallel import comm, linalg, metrics, newton
+from .problem import traction_loads
+
+
+class StepRecorder:
+    """Per converged step: the load factor, the reactions of every constrained set and
+    (rank 0) the nodal fields; on_step is the callback of newton.solve_steps."""
+
+    def __init__(self, case, problem, disc, part, nl, groups, reactions_of):
+        self.case, self.problem, self.disc, self.part, self.nl = case, problem, disc, part, nl
+        self.groups, self.reactions_of = groups, reactions_of
+        rank = comm.rank()
+        self.owned = part.owned_nodes(rank)
+        pts = problem.nodes[self.owned]
+        self.sup = disc.find(pts)
+        self.sf = disc.shape_functions(pts, self.sup)
+        self.iso = NeoHookean(problem.kin, problem.law.E, problem.law.nu, kappa_points=0.0)
+        self.steps = []
+
+    def on_step(self, t, X, info):
+        u_solver, q = self.nl.split(X)
+        u = u_solver.reshape(-1, self.problem.dim)[self.part.order]  # case order
+        stress = linalg.gather_rows_to_zero(self._stress(u, u_solver, q))
+        step = dict(info, reactions=self.reactions_of(X))
+        if comm.rank() == 0:
+            full = np.empty_like(stress)
+            full[self.part.node_of] = stress
+            step["fields"] = {"coordinates": self.problem.nodes, "displacement": u, "stress": full,
+                              "von_mises": materials.von_mises(self.problem.kin.stored_stress, full)}
+        self.steps.append(step)
+
+    def _stress(self, u, u_solver, q):
+        """Stored Cauchy stress components at the owned nodes: from the nodal F; in the
+        projected formulation the pressure from the volumetric cells (kappa (theta - 1)
+        at convergence), interpolated to the nodes."""
+        kin, law = self.problem.kin, self.problem.law
+        F = finite_strain.nodal_deformation(kin, self.sf.grad, self.sf.phi, self.sup.index, u,
+                                            self.problem.nodes[self.owned, 0])
+        if self.groups is None:
+            return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0]))
+        theta, _, _ = finite_strain.cell_dilatation(kin, self.nl.chunks, u_solver, self.groups.of_unit, len(self.groups))
+        p_cells = law.kappa_points * (theta - 1.0) + self.nl.condense * (theta - 1.0) + (0.0 if q is None else q)
+        gathered = comm.allgather((self.groups.centres, p_cells))
+        centres = np.concatenate([g[0] for g in gathered])
+        p_nodes = nodal_pressure(self.problem.nodes[self.owned], centres, np.concatenate([g[1] for g in gathered]))
+        sigma = self.iso.cauchy(F, self.iso.evaluate(F)[0]) + p_nodes[:, None, None] * np.eye(3)
+        return voigt_stress(kin, sigma)
+
+
+def run(case, problem, disc, part, integration, groups, system, timings, say, output_dir, owned_constraints,
+        reactions_from):
+    """The finite-strain part of driver.run from the system on; returns the results dict."""
+    rank = comm.rank()
+    with comm.Stage("shape_functions", timings):
+        chunks = assembly.cache_chunks(disc, integration, events=comm.event, gradient=True,
+                                       volume_rows=groups is not None)
+    say(f"cached gradient operators: {comm.sum_over_ranks(assembly.chunk_bytes(chunks)) / 2**20:.1f} MiB")
+    with comm.Stage("boundary_conditions", timings):
+        f_ext = traction_loads(case, disc, integration, problem.exact)
+        c_dofs, c_vals = owned_constraints
+        nl = newton.FiniteStrainProblem(system, disc, chunks, problem.law, groups, problem.vol, f_ext, c_dofs, c_vals)
+    owned = part.owned_nodes(rank)
+    with comm.Stage("solver_setup", timings):
+        X = nl.set_up()
+        snes, F = newton.make_snes(nl, case.nonlinear, lambda like: linalg.rigid_body_modes(like, problem.nodes[owned]))
+    minfo = linalg.matrix_info(system.A)
+    say(f"{integration.label}: {comm.sum_over_ranks(len(integration))}  matrix nonzeros: {minfo['nonzeros']}")
+
+    def reactions_of(X):
+        R = system.A.createVecLeft()
+        nl.internal_residual(X, R)
+        local = system.row(nl.constrained) - system.A.getOwnershipRange()[0]
+        vals = R.getArray()[local].copy()
+        R.destroy()
+        return reactions_from(nl.constrained, vals)
+
+    recorder = StepRecorder(case, problem, disc, part, nl, groups, reactions_of)
+    with comm.Stage("solve", timings):
+        history = newton.solve_steps(nl, snes, X, case.nonlinear, recorder.on_step, say)
+    last = recorder.steps[-1]
+    results = {
+        "case": case.name, "n_nodes": len(problem.nodes), "n_dofs": problem.dim * len(problem.nodes),
+        "n_ranks": comm.size(), "n_quadrature_points": int(comm.sum_over_ranks(len(integration))),
+        "integration": integration.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
+        "iterations": int(nl.linear_iterations), "newton_iterations": int(sum(h["newton_iterations"] for h in history)),
+        "residual_norm": float(last["residual_norm"]), "converged_reason": last["reason"],
+        "ksp_type": snes.getKSP().getType(), "pc_type": snes.getKSP().getPC().getType(),
+        "reactions": last["reactions"], "timings": timings, "rtol": float(case.nonlinear.rtol),
+        "formulation": case.formulation.type, "law": case.material.law, "sets": problem.sets,
+        "stress_components": problem.kin.stored_stress, "fields": last.get("fields"),
+        "steps": recorder.steps,
+    }
+    with comm.Stage("output", timings):
+        results["files"] = output.write(case, results, output_dir) if rank == 0 else []
+    results["peak_rss_mb"] = metrics.peak_rss_mb()
+    for obj in (snes, F, X):
+        obj.destroy()
+    system.destroy()
+    return results

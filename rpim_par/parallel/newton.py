@@ -1,0 +1,236 @@
+"""Newton's method for finite strain through PETSc SNES, with load stepping.
+
+The unknowns are those of the run's linear system (parallel.systems): the owned
+displacement DOFs, and with the mixed formulation also the owned cell pressures
+q_V, with the residual
+
+    R_u = f_int(u, q) - t f_ext,      R_q = W_V (theta_V - 1) - W_V q_V / kappa_2,
+
+(core.finite_strain; q_V = kappa_2 (theta_V - 1) at convergence, the condensed
+solution) and the Jacobian refilled into the system's matrix, so that each Newton
+step is solved by the same KSP and preconditioner as the linear problem (CG + GAMG,
+or FGMRES + fieldsplit).  Prescribed DOFs: the residual row s (u_c - t u_c_bar), the
+Jacobian row and column zeroed with s on the diagonal (s: the mean diagonal).
+
+Each load step t_k starts from a predictor: one linear solve with the tangent at
+the last converged state and the increment of the prescribed values imposed
+(so that no point starts inverted), then SNES newtonls (line search bt) to
+rtol/atol.  A step that fails is cut back (halved) up to max_cutbacks times.
+"""
+
+import time
+
+import numpy as np
+
+from mpi4py import MPI
+
+from .. import errors
+from ..core import finite_strain
+from . import solver
+from .comm import COMM, allgather
+from .options import PREFIX
+from .petsc import init
+
+
+class FiniteStrainProblem:
+    """One finite-strain problem on `system` (a DisplacementSystem or MixedSystem):
+    disc, chunks (displacement-gradient operators of this rank's units), the law,
+    groups (core rank_integration.VolumetricGroups or None) with the cell bulk
+    modulus of vol (core.volumetric.VolumetricSplit, or None) condensed into the
+    matrix, f_ext (ndof,) the full load at t = 1 (the same on every rank), this rank's
+    constrained solver DOFs and their values at t = 1."""
+
+    def __init__(self, system, disc, chunks, law, groups, vol, f_ext, constrained, values):
+        self.system, self.disc, self.chunks, self.law = system, disc, chunks, law
+        self.groups = groups
+        self.mixed = hasattr(system, "layout")
+        self.condense = system.condensed_bulk(vol) if groups is not None else 0.0
+        self.f_ext = f_ext
+        self.constrained = np.asarray(constrained, dtype=np.int64)
+        self.values = np.asarray(values, dtype=float)
+        self.t = 0.0
+        self.scale = 1.0
+        self.rows = (system.lo, system.hi)
+        self.residual_evaluations = 0
+        self.linear_iterations = 0
+
+    # -- state ---------------------------------------------------------------
+    def split(self, X):
+        """(full displacement (ndof,) in solver numbering on every rank, this rank's q or None)."""
+        arr = X.getArray(readonly=True)
+        n_u = self.system.hi - self.system.lo
+        u = np.concatenate(allgather(np.array(arr[:n_u])))
+        return u, (np.array(arr[n_u:]) if self.mixed else None)
+
+    def _vol_args(self, q):
+        if self.groups is None:
+            return {}
+        return dict(groups=self.groups.of_unit, ngroups=len(self.groups), condense=self.condense, cell_pressure=q)
+
+    def _evaluate(self, X, tangent):
+        u, q = self.split(X)
+        return finite_strain.tangent_and_residual(self.disc, self.chunks, self.law, u, self.rows,
+                                                  tangent=tangent, **self._vol_args(q)), u, q
+
+    def internal_residual(self, X, out):
+        """out = [f_int - t f_ext (assembled over ranks); R_q] without the prescribed rows;
+        returns the volumetric data of the evaluation."""
+        PETSc = init()
+        (_, f, vol), u, q = self._evaluate(X, tangent=False)
+        self.residual_evaluations += 1
+        f = f.copy()
+        f[self.system.lo:self.system.hi] -= self.t * self.f_ext[self.system.lo:self.system.hi]
+        touched = np.flatnonzero(f)
+        out.zeroEntries()
+        out.setValues(self.system.row(touched).astype(PETSc.IntType), f[touched], addv=PETSc.InsertMode.ADD_VALUES)
+        out.assemblyBegin()
+        out.assemblyEnd()
+        if self.mixed:
+            arr = out.getArray()
+            W = vol["weights"]
+            arr[self.system.hi - self.system.lo:] = W * (vol["theta"] - 1.0) - W * q / self.system.k2
+        return vol
+
+    def residual(self, snes, X, out):
+        """SNES function: the internal residual with the prescribed rows s (u_c - t u_c_bar)."""
+        self.internal_residual(X, out)
+        arr = out.getArray()
+        local = self.system.row(self.constrained) - self.system.A.getOwnershipRange()[0]
+        arr[local] = self.scale * (X.getArray(readonly=True)[local] - self.t * self.values)
+
+    def assemble_jacobian(self, X):
+        """Refill the system's matrix with the tangent at X (no prescribed rows yet)."""
+        (rows, _, vol), _, _ = self._evaluate(X, tangent=True)
+        if vol is None:
+            self.system.assemble(rows)
+        else:
+            self.system.assemble(rows, vol["rows"], vol["weights"])
+
+    def jacobian(self, snes, X, J, P):
+        """SNES Jacobian: the tangent, prescribed rows and columns zeroed, s on the diagonal."""
+        self.assemble_jacobian(X)
+        self.system.A.zeroRowsColumns(self.system.row(self.constrained).astype(init().IntType), diag=self.scale)
+
+    # -- steps ---------------------------------------------------------------
+    def predictor(self, X, t_new, ksp):
+        """X <- X + the linear increment to t_new with the tangent at X (prescribed
+        increments imposed exactly); returns False if the solve fails or leaves non-finite values."""
+        PETSc = init()
+        A = self.system.A
+        self.assemble_jacobian(X)
+        b = A.createVecLeft()
+        self.t = t_new
+        self.internal_residual(X, b)
+        b.scale(-1.0)
+        dx = A.createVecRight()
+        dx.set(0.0)
+        local = self.system.row(self.constrained) - A.getOwnershipRange()[0]
+        dx.getArray()[local] = t_new * self.values - X.getArray(readonly=True)[local]
+        A.zeroRowsColumns(self.system.row(self.constrained).astype(PETSc.IntType), diag=self.scale, x=dx, b=b)
+        try:
+            ksp.solve(b, dx)
+        except PETSc.Error:
+            return False
+        self.linear_iterations += ksp.getIterationNumber()
+        ok = ksp.getConvergedReason() > 0 and np.isfinite(dx.norm())
+        if ok:
+            X.axpy(1.0, dx)
+        b.destroy()
+        dx.destroy()
+        return bool(COMM.allreduce(ok, op=MPI.LAND))
+
+    def set_up(self):
+        """Create the matrix with the structural pattern and fix the Dirichlet scale
+        from the tangent at u = 0; returns the unknowns X = 0."""
+        rows, g_rows = finite_strain.structural_rows(self.disc, self.chunks, self.rows,
+                                                     *(() if self.groups is None else
+                                                       (self.groups.of_unit, len(self.groups))))
+        self.system.fix_pattern(rows, g_rows)
+        X = self.system.A.createVecRight()
+        X.set(0.0)
+        self.assemble_jacobian(X)
+        diag = self.system.A.getDiagonal()
+        self.scale = diag.sum() / max(diag.getSize(), 1)
+        diag.destroy()
+        return X
+
+
+def make_snes(problem, spec, rigid_body_modes):
+    """SNES newtonls (line search bt) on the problem's system (after problem.set_up),
+    its KSP configured as the system's linear solver (near-nullspace, fieldsplit);
+    spec: io.case_spec.NonlinearSpec."""
+    PETSc = init()
+    system = problem.system
+    snes = PETSc.SNES().create(comm=COMM)
+    snes.setOptionsPrefix(PREFIX)
+    F = system.A.createVecLeft()
+    snes.setFunction(problem.residual, F)
+    snes.setJacobian(problem.jacobian, system.A, system.A)
+    snes.setType(PETSc.SNES.Type.NEWTONLS)
+    snes.getLineSearch().setType(spec.line_search)
+    snes.setTolerances(rtol=spec.rtol, atol=spec.atol, stol=0.0, max_it=spec.max_it)
+    snes.setConvergenceHistory(length=spec.max_it + 1, reset=True)
+    system.make_solver(rigid_body_modes, ksp=snes.getKSP(), setup=False)
+    try:
+        snes.setFromOptions()
+    except PETSc.Error as e:
+        raise errors.SolverError(f"PETSc could not read the SNES options ({solver._petsc_line(e)})") from None
+    return snes, F
+
+
+def reason_name(reason):
+    PETSc = init()
+    for name in dir(PETSc.SNES.ConvergedReason):
+        if not name.startswith("_") and getattr(PETSc.SNES.ConvergedReason, name) == reason:
+            return name
+    return str(reason)
+
+
+def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
+    """Load steps t = 1/steps, 2/steps, ... 1 with cut-backs; on_step(t, X, info) after
+    each converged step.  Raises SolverError (exit 4) naming the step and the residual
+    when a step cannot be rescued."""
+    ksp = snes.getKSP()
+    dt = 1.0 / spec.steps
+    t, step, history = 0.0, 0, []
+    X_prev = X.duplicate()
+    newton_total = 0
+    while t < 1.0 - 1e-12:
+        t_new = min(1.0, t + dt)
+        X.copy(X_prev)
+        t0 = time.perf_counter()
+        ok = problem.predictor(X, t_new, ksp)
+        reason, its, norm = None, 0, float("nan")
+        if ok:
+            problem.t = t_new
+            try:
+                snes.solve(None, X)
+                reason, its, norm = snes.getConvergedReason(), snes.getIterationNumber(), snes.getFunctionNorm()
+                norms = [float(r) for r in snes.getConvergenceHistory()[0]]
+                problem.linear_iterations += snes.getLinearSolveIterations()
+                ok = reason > 0
+            except init().Error:
+                ok = False
+        if not ok:
+            X_prev.copy(X)
+            dt *= 0.5
+            if dt < 1.0 / spec.steps / 2 ** spec.max_cutbacks:
+                X_prev.destroy()
+                what = "its predictor failed" if reason is None else f"SNES {reason_name(reason)} after {its} " \
+                    f"Newton iterations, residual norm {norm:.3e}"
+                raise errors.SolverError(
+                    f"load step {step + 1} (t = {t_new:.4g} of the prescribed load) did not converge after "
+                    f"{spec.max_cutbacks} cut-backs: {what}; try more [nonlinear] steps")
+            say(f"  step {step + 1} to t = {t_new:.4g} failed ({'predictor' if reason is None else reason_name(reason)})"
+                f": cut back to dt = {dt:.4g}")
+            continue
+        step += 1
+        newton_total += its
+        t = t_new
+        info = {"step": step, "t": t, "newton_iterations": its, "residual_norm": norm,
+                "residual_history": norms, "reason": reason_name(reason), "seconds": time.perf_counter() - t0}
+        history.append(info)
+        on_step(t, X, info)
+        say(f"  step {step}: t = {t:.4g}, Newton {its}, |R| = {norm:.3e}, {info['seconds']:.1f} s")
+    X_prev.destroy()
+    return history

@@ -1,0 +1,146 @@
+"""Finite-strain runs end to end ([material] law = "neo_hookean"): the homogeneous
+50% stretch reproduced exactly (finite-strain patch test, against the closed-form
+plane-strain uniaxial state), quadratic Newton convergence, the small-strain limit of
+the punch force equal to the linear model's, 1 vs 2 ranks, cut-back of a step that
+does not converge and exit 4 for one that cannot be rescued."""
+
+import h5py
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from helpers import run_cli, run_in_process, variant, write_case
+from rpim_par.core.hyperelastic import NeoHookean
+from rpim_par.core.kinematics import kinematics
+
+E, NU, STRETCH = 1000.0, 0.3, 1.5
+
+
+def _uniaxial():
+    """(lambda_2, P_11) of plane-strain uniaxial tension F = diag(1.5, lambda_2, 1), P_22 = 0."""
+    law = NeoHookean(kinematics("plane_strain"), E, NU)
+
+    def P(l2):
+        return law.evaluate(np.diag([STRETCH, l2, 1.0])[None])[0][0]
+
+    l2 = brentq(lambda l: P(l)[1, 1], 0.3, 1.5)
+    return float(l2), float(P(l2)[0, 0])
+
+
+LAMBDA2, P11 = _uniaxial()
+
+PATCH = {
+    "name": "fs_patch",
+    "model": "plane_strain",
+    "geometry": {"type": "rectangle", "x": [0.0, 1.0], "y": [0.0, 1.0]},
+    "nodes": {"generator": "jittered", "n": [11, 11], "jitter": 0.3, "seed": 1},
+    "material": {"E": E, "nu": NU, "law": "neo_hookean"},
+    "quadrature": {"cells": [10, 10], "scheme": "smoothed", "subcells": 1, "edge_order": 2},
+    "sets": {"a": {"x": 0.0, "y": 0.0}, "b": {"x": 1.0, "y": 0.0}},
+    "displacement": [{"set": "a", "ux": 0.0, "uy": 0.0}, {"set": "b", "uy": 0.0}],
+    "traction": [{"side": "right", "value": [P11, 0.0]}, {"side": "left", "value": [-P11, 0.0]}],
+    "nonlinear": {"steps": 5},
+    "output": {"vtk": False},
+}
+
+# a coarse version of cases/indentation_neohookean.toml (434 nodes)
+PUNCH = {
+    "name": "fs_punch",
+    "model": "axisymmetric",
+    "geometry": {"type": "rectangle", "x": [0.0, 40.0], "y": [0.0, 80.0]},
+    "nodes": {"generator": "quadtree", "h0": 1.0, "slope": 0.15, "focus": [[5.0, 80.0]]},
+    "material": {"E": 6.96e-3, "nu": 0.4999, "law": "neo_hookean"},
+    "rpim": {"basis": "multiquadric", "alpha_c": 2.0, "q": 1.03, "polynomial": "linear", "support": "nearest",
+             "n_support": 12},
+    "quadrature": {"cells": [11, 21], "scheme": "smoothed", "refine_to": 1.0, "edge_order": 1},
+    "formulation": {"type": "projected", "refine_to": 2.0, "solve": "mixed"},
+    "sets": {"bottom": {"side": "bottom"}, "axis": {"side": "left"}, "contact": {"y": 80.0, "x_max": 5.0}},
+    "displacement": [{"set": "bottom", "ux": 0.0, "uy": 0.0}, {"set": "axis", "ux": 0.0},
+                     {"set": "contact", "ux": 0.0, "uy": -0.01}],
+    "nonlinear": {"steps": 1},
+    "solver": {"rtol": 1e-10},
+    "output": {"vtk": False},
+}
+
+
+def _newton_order(history):
+    """Convergence orders log(r_{k+1} / r_k) / log(r_k / r_{k-1}) of a residual history,
+    over the iterations above round-off (r > 1e-9 r_0)."""
+    r = np.array(history)
+    r = r[r > 1e-9 * r[0]]
+    return [np.log(r[k + 1] / r[k]) / np.log(r[k] / r[k - 1]) for k in range(1, len(r) - 1)]
+
+
+def test_homogeneous_stretch_is_reproduced_exactly(tmp_path):
+    """50% stretch under the closed-form nominal traction: u = (F - I) X at every node
+    to round-off (measured 6.7e-13), Cauchy sigma_xx = P_11 F_11 / J, and Newton
+    converging quadratically: per step, the residual norms 2.5 -> 1.3e-2 -> 3.2e-7 ->
+    3.1e-13 (step 1); the order log(r2/r1) / log(r1/r0) measured 2.01, 1.95, 1.85, 1.73,
+    1.63 over the five steps (a linearly converging iteration has order 1)."""
+    res = run_in_process(write_case(tmp_path, PATCH), tmp_path / "out")
+    x = res["fields"]["coordinates"]
+    u = res["fields"]["displacement"]
+    want = np.column_stack([(STRETCH - 1.0) * x[:, 0], (LAMBDA2 - 1.0) * x[:, 1]])
+    assert np.abs(u - want).max() < 1e-10
+    sxx = res["fields"]["stress"][:, 0]
+    assert np.allclose(sxx, P11 / LAMBDA2, rtol=1e-10)
+    for step in res["steps"]:
+        print("Newton residuals", ["%.2e" % r for r in step["residual_history"]])
+    orders = [o for s in res["steps"] for o in _newton_order(s["residual_history"])]
+    assert len(orders) == 5 and min(orders) > 1.5, orders
+
+
+@pytest.fixture(scope="module")
+def small_punch(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fs_small")
+    nonlinear = run_in_process(write_case(d, PUNCH, "nl.toml"), d / "nl")
+    linear = run_in_process(write_case(d, variant(PUNCH, **{"material.law": "linear_elastic", "nonlinear": None}),
+                                       "lin.toml"), d / "lin")
+    return nonlinear, linear
+
+
+def test_small_strain_limit_is_the_linear_punch_force(small_punch):
+    """A 0.01 mm indentation: the finite-strain force equals the linear locking-free
+    model's to 0.1% (measured 1.18e-4 relative, and 1.18e-5 at 0.001 mm: the
+    difference is the geometric nonlinearity, linear in the displacement)."""
+    nonlinear, linear = small_punch
+    f_nl = nonlinear["reactions"]["contact"][1]
+    f_lin = linear["reactions"]["contact"][1]
+    assert abs(f_nl / f_lin - 1.0) < 2e-4, (f_nl, f_lin)
+
+
+def test_one_and_two_ranks_give_the_same_finite_strain_force(tmp_path):
+    """4 load steps to a 2 mm indentation on 1 and 2 ranks: the same force per step (1e-8)."""
+    data = variant(PUNCH, **{"displacement": [{"set": "bottom", "ux": 0.0, "uy": 0.0}, {"set": "axis", "ux": 0.0},
+                                              {"set": "contact", "ux": 0.0, "uy": -2.0}],
+                             "nonlinear.steps": 4})
+    path = write_case(tmp_path, data)
+    forces = {}
+    for n in (1, 2):
+        proc = run_cli(path, n, ["--output", str(tmp_path / f"o{n}"), "--quiet"])
+        assert proc.returncode == 0, proc.stderr
+        with h5py.File(tmp_path / f"o{n}" / "fs_punch.h5") as f:
+            forces[n] = np.array(f["steps/reaction_contact"])[:, 1]
+            assert np.allclose(np.array(f["steps/displacement"]), [-0.5, -1.0, -1.5, -2.0])
+    assert np.abs(forces[1] - forces[2]).max() < 1e-8 * np.abs(forces[1]).max(), forces
+
+
+def test_a_step_that_does_not_converge_is_cut_back(tmp_path):
+    """The 50% stretch in one step with at most 3 Newton iterations per step fails
+    and is halved until it converges; the final state is the same."""
+    data = variant(PATCH, **{"nonlinear": {"steps": 1, "max_it": 3}})
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "out")
+    assert len(res["steps"]) > 1
+    assert np.isclose(res["steps"][-1]["t"], 1.0)
+    x = res["fields"]["coordinates"]
+    assert np.allclose(res["fields"]["displacement"][:, 0], (STRETCH - 1.0) * x[:, 0], atol=1e-9)
+
+
+def test_a_load_that_cannot_be_rescued_ends_in_exit_4(tmp_path):
+    data = variant(PATCH, **{"nonlinear": {"steps": 1, "max_it": 1, "max_cutbacks": 1}})
+    proc = run_cli(write_case(tmp_path, data), 2, ["--output", str(tmp_path / "o")])
+    assert proc.returncode == 4, proc.stderr
+    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+    assert len(lines) == 1 and "load step 1" in lines[0] and "did not converge" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
