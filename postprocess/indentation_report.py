@@ -12,6 +12,12 @@ Writes to DIR (default: <run dir>/report):
   convergence.png  punch force against the node count, one line per CSV series, with
                    Sneddon, the paper's 2.45 N and the measured 2.71 N
   report.md        punch force next to those references, and the convergence tables
+finite-strain runs (HDF5 with /steps) also get:
+  force_displacement.csv  punch displacement (mm) and force (N) per load step, per run
+  force_displacement.png  the curves, with the linear model's line (a run without steps
+                   among the runs), the paper's 2.45 N and the measured 2.71 N at 10 mm
+  and in report.md the force every 1 mm and the largest outline deviation between a
+  finite-strain and a linear run on the same nodes (the paper: 1.71 mm)
 """
 
 import argparse
@@ -58,9 +64,68 @@ def read_run(path):
             "mean_stress": stress[:, :3].mean(axis=1),  # (rr + zz + tt) / 3
             "attrs": dict(f["results"].attrs),
         }
+        if "steps" in f:
+            run["steps_d"] = -np.array(f["steps/displacement"])  # punch travel (mm), positive down
+            run["steps_f"] = -np.array(f["steps/reaction_contact"])[:, 1]
     a = run["attrs"]
-    run["label"] = f"{a['case']} ({a.get('formulation', 'displacement')}, {int(a['n_nodes'])} nodes)"
+    law = "neo-Hookean, " if a.get("law") == "neo_hookean" else ""
+    run["label"] = f"{a['case']} ({law}{a.get('formulation', 'displacement')}, {int(a['n_nodes'])} nodes)"
     return run
+
+
+def plot_force_displacement(runs, path, csv_path, delta=10.0):
+    """Force against punch travel of the finite-strain runs; linear runs as lines."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    rows = []
+    for k, run in enumerate(runs):
+        if "steps_d" in run:
+            d, f = np.concatenate([[0.0], run["steps_d"]]), np.concatenate([[0.0], run["steps_f"]])
+            ax.plot(d, f, "o-", ms=3, color=f"C{k}", label=run["label"])
+            rows += [(run["label"], di, fi) for di, fi in zip(d, f)]
+        else:
+            f10 = -float(run["attrs"]["reaction_contact"][1])
+            ax.plot([0.0, delta], [0.0, f10], "--", color=f"C{k}", label=f"{run['label']}, linear")
+    ax.plot([delta], [PAPER_SIMULATED_N], "ks", label=f"paper, RPIM {PAPER_SIMULATED_N} N")
+    ax.plot([delta], [MEASURED_N], "k^", label=f"paper, measured {MEASURED_N} N")
+    ax.set_xlabel("punch displacement (mm)")
+    ax.set_ylabel("punch force (N)")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "displacement_mm", "force_N"])
+        w.writerows((r, f"{d:.6g}", f"{f:.8g}") for r, d, f in rows)
+
+
+def outline_deviation(a, b):
+    """Largest distance (mm) between the deformed outlines of two runs on the same nodes."""
+    if a["coords"].shape != b["coords"].shape or not np.allclose(a["coords"], b["coords"]):
+        return None
+    ids = outline(a["coords"])
+    return float(np.max(np.linalg.norm(a["u"][ids] - b["u"][ids], axis=1)))
+
+
+def finite_strain_table(runs):
+    """Markdown: the force every 1 mm of each finite-strain run and the outline deviations."""
+    lines = []
+    for run in runs:
+        if "steps_d" not in run:
+            continue
+        lines += [f"## Force against punch displacement: {run['label']}", "",
+                  "| displacement (mm) | force (N) | Newton iterations |", "| ---: | ---: | ---: |"]
+        its = run["attrs"].get("newton_iterations", "")
+        for d, f in zip(run["steps_d"], run["steps_f"]):
+            if abs(d - round(d)) < 1e-9:
+                lines.append(f"| {d:.0f} | {f:.4f} | |")
+        lines += [f"| total Newton iterations | | {its} |", ""]
+        for other in runs:
+            if "steps_d" not in other:
+                dev = outline_deviation(run, other)
+                if dev is not None:
+                    lines += [f"Largest outline deviation from {other['label']}: {dev:.2f} mm "
+                              "(the paper, RPIM against the measured outline: 1.71 mm).", ""]
+    return "\n".join(lines)
 
 
 def plot_outline(runs, path):
@@ -177,6 +242,11 @@ def main(argv=None):
     if series:
         plot_convergence(series, os.path.join(out, "convergence.png"), snd)
         names.append("convergence.png")
+    if any("steps_d" in r for r in runs):
+        plot_force_displacement(runs, os.path.join(out, "force_displacement.png"),
+                                os.path.join(out, "force_displacement.csv"))
+        names += ["force_displacement.png", "force_displacement.csv"]
+        text += "\n" + finite_strain_table(runs)
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write(text)
     for name in names:

@@ -7,8 +7,10 @@ reactions and nodal Cauchy stresses per step, and the output of every step.
 import numpy as np
 
 from .core import assembly, finite_strain, materials
+from .core.contact import SideWallContact
 from .core.hyperelastic import NeoHookean, voigt_stress
 from .core.volumetric import nodal_pressure
+from . import errors
 from .io import output
 from .parallel import comm, linalg, metrics, newton
 from .problem import traction_loads
@@ -34,6 +36,11 @@ class StepRecorder:
         u = u_solver.reshape(-1, self.problem.dim)[self.part.order]  # case order
         stress = linalg.gather_rows_to_zero(self._stress(u, u_solver, q))
         step = dict(info, reactions=self.reactions_of(X))
+        if self.nl.contact is not None:  # active candidates, total radial force, largest penetration
+            active, pen, force = self.nl.contact_state(u_solver)
+            step["contact"] = {"active": int(comm.sum_over_ranks(int(active.sum()))),
+                               "radial_force": float(comm.sum_over_ranks(float(force.sum()))),
+                               "penetration": float(comm.max_over_ranks(float(pen.max(initial=0.0))))}
         if comm.rank() == 0:
             full = np.empty_like(stress)
             full[self.part.node_of] = stress
@@ -59,6 +66,19 @@ class StepRecorder:
         return voigt_stress(kin, sigma)
 
 
+def _add_contact(case, problem, part, nl):
+    """The side-wall contact of this rank's owned candidate nodes; the penalty in
+    units of the mean diagonal of the tangent at u = 0 (nl.scale)."""
+    spec = case.contact
+    rank = comm.rank()
+    lo, hi = part.ranges[rank], part.ranges[rank + 1]
+    ids = problem.sets[spec.set]
+    ids = ids[(part.order[ids] >= lo) & (part.order[ids] < hi)]
+    contact = SideWallContact(ids, problem.nodes[ids], spec.radius, spec.face_y, spec.travel,
+                              spec.penalty * nl.scale)
+    nl.add_contact(contact, problem.kin.dofs(part.order[ids]))
+
+
 def run(case, problem, disc, part, integration, groups, system, timings, say, output_dir, owned_constraints,
         reactions_from):
     """The finite-strain part of driver.run from the system on; returns the results dict."""
@@ -74,6 +94,8 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
     owned = part.owned_nodes(rank)
     with comm.Stage("solver_setup", timings):
         X = nl.set_up()
+        if case.contact is not None:
+            _add_contact(case, problem, part, nl)
         snes, F = newton.make_snes(nl, case.nonlinear, lambda like: linalg.rigid_body_modes(like, problem.nodes[owned]))
     minfo = linalg.matrix_info(system.A)
     say(f"{integration.label}: {comm.sum_over_ranks(len(integration))}  matrix nonzeros: {minfo['nonzeros']}")
@@ -87,10 +109,32 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
         return reactions_from(nl.constrained, vals)
 
     recorder = StepRecorder(case, problem, disc, part, nl, groups, reactions_of)
-    with comm.Stage("solve", timings):
-        history = newton.solve_steps(nl, snes, X, case.nonlinear, recorder.on_step, say)
-    last = recorder.steps[-1]
-    results = {
+    failure = None
+    try:
+        with comm.Stage("solve", timings):
+            history = newton.solve_steps(nl, snes, X, case.nonlinear, recorder.on_step, say)
+    except errors.SolverError as e:  # keep the converged steps (marked incomplete), then fail
+        if not recorder.steps:
+            raise
+        failure, history = e, [{k: v for k, v in s.items() if k != "fields"} for s in recorder.steps]
+        say(f"writing the {len(recorder.steps)} converged steps (incomplete: {e})")
+    results = _results(case, problem, integration, minfo, nl, snes, history, recorder.steps, timings)
+    results["incomplete"] = None if failure is None else str(failure)
+    with comm.Stage("output", timings):
+        results["files"] = output.write(case, results, output_dir) if rank == 0 else []
+    results["peak_rss_mb"] = metrics.peak_rss_mb()
+    if failure is not None:
+        raise failure
+    for obj in (snes, F, X):
+        obj.destroy()
+    system.destroy()
+    return results
+
+
+def _results(case, problem, integration, minfo, nl, snes, history, steps, timings):
+    """The results dict of a finite-strain run (the last converged step's fields)."""
+    last = steps[-1]
+    return {
         "case": case.name, "n_nodes": len(problem.nodes), "n_dofs": problem.dim * len(problem.nodes),
         "n_ranks": comm.size(), "n_quadrature_points": int(comm.sum_over_ranks(len(integration))),
         "integration": integration.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
@@ -99,13 +143,5 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
         "ksp_type": snes.getKSP().getType(), "pc_type": snes.getKSP().getPC().getType(),
         "reactions": last["reactions"], "timings": timings, "rtol": float(case.nonlinear.rtol),
         "formulation": case.formulation.type, "law": case.material.law, "sets": problem.sets,
-        "stress_components": problem.kin.stored_stress, "fields": last.get("fields"),
-        "steps": recorder.steps,
+        "stress_components": problem.kin.stored_stress, "fields": last.get("fields"), "steps": steps,
     }
-    with comm.Stage("output", timings):
-        results["files"] = output.write(case, results, output_dir) if rank == 0 else []
-    results["peak_rss_mb"] = metrics.peak_rss_mb()
-    for obj in (snes, F, X):
-        obj.destroy()
-    system.destroy()
-    return results

@@ -144,3 +144,53 @@ def test_a_load_that_cannot_be_rescued_ends_in_exit_4(tmp_path):
     assert len(lines) == 1 and "load step 1" in lines[0] and "did not converge" in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+TUBE = {
+    "name": "fs_tube",
+    "model": "axisymmetric",
+    "geometry": {"type": "rectangle", "x": [5.2, 8.0], "y": [0.0, 2.0]},
+    "nodes": {"generator": "grid", "n": [15, 11]},
+    "material": {"E": 1.0, "nu": 0.45, "law": "neo_hookean"},
+    "rpim": {"support": "nearest", "n_support": 12},
+    "quadrature": {"cells": [14, 10], "scheme": "smoothed", "subcells": 2, "edge_order": 2},
+    "sets": {"outer": {"side": "right"}, "bottom": {"side": "bottom"}, "inner": {"side": "left"}},
+    "displacement": [{"set": "outer", "ux": -0.5}, {"set": "bottom", "uy": 0.0}],
+    "nonlinear": {"steps": 4},
+    "output": {"vtk": False},
+}
+WALL = {"set": "inner", "radius": 5.0, "face_y": 1.1, "travel": 0.0, "penalty": 1e3}  # no node at z = 1.1
+
+
+def test_side_wall_contact_keeps_nodes_out_of_the_punch(tmp_path):
+    """A tube squeezed 0.5 mm inward at its outer face: without contact its inner face
+    (r = 5.2) moves inside r = 5; with a rigid punch r < 5 above z = 1.1, the inner-face
+    nodes above it stay out (penetration = contact force / penalty, measured below
+    1e-3 mm), are pushed back radially, and those below move inside r = 5.2."""
+    free = run_in_process(write_case(tmp_path, TUBE, "free.toml"), tmp_path / "free")
+    walled = run_in_process(write_case(tmp_path, variant(TUBE, contact=WALL), "wall.toml"), tmp_path / "wall")
+    x = free["fields"]["coordinates"]
+    inner = free["sets"]["inner"]
+    upper = inner[x[inner, 1] > 1.1]
+    r_free = x[upper, 0] + free["fields"]["displacement"][upper, 0]
+    r_wall = x[upper, 0] + walled["fields"]["displacement"][upper, 0]
+    assert r_free.min() < 4.9  # without the wall they go well inside
+    assert r_wall.min() > 5.0 - 1e-3, r_wall.min()
+    last = walled["steps"][-1]["contact"]
+    assert last["active"] >= 1 and last["radial_force"] > 0.0 and last["penetration"] < 1e-3
+    lower = inner[x[inner, 1] < 1.0]
+    assert np.all(x[lower, 0] + walled["fields"]["displacement"][lower, 0] < 5.2)
+
+
+def test_the_force_is_proportional_to_the_modulus(tmp_path):
+    """At a fixed nu the neo-Hookean energy is proportional to E, so with prescribed
+    displacements every force is too, also far from the small-strain limit: the modulus
+    that reproduces a measured force is E * F_measured / F_computed (a 1 mm
+    indentation, E and 2.5 E: the ratio to 1e-9)."""
+    base = variant(PUNCH, displacement=[{"set": "bottom", "ux": 0.0, "uy": 0.0}, {"set": "axis", "ux": 0.0},
+                                        {"set": "contact", "ux": 0.0, "uy": -1.0}], **{"nonlinear.steps": 2})
+    forces = []
+    for k, E in enumerate((6.96e-3, 2.5 * 6.96e-3)):
+        res = run_in_process(write_case(tmp_path, variant(base, **{"material.E": E}), f"e{k}.toml"), tmp_path / f"e{k}")
+        forces.append(res["reactions"]["contact"][1])
+    assert abs(forces[1] / forces[0] - 2.5) < 2.5e-9, forces

@@ -11,7 +11,8 @@ import tomllib
 from ..core import polynomial, rbf, volumetric
 from ..core.geometry import SIDES, NodeSetRule, Rectangle
 from ..errors import CaseError
-from .case_spec import (Case, DisplacementBC, ExactSpec, FormulationSpec, MaterialSpec, NodesSpec,  # noqa: F401
+from .case_spec import (Case, ContactSpec, DisplacementBC, ExactSpec, FormulationSpec, MaterialSpec,  # noqa: F401
+                        NodesSpec,
                         NonlinearSpec, OutputSpec, QuadratureSpec, RpimSpec, SolverSpec, TractionBC)
 from .toml_reader import Reader, pair
 
@@ -68,6 +69,12 @@ def load_case(path):
     nonlinear = _nonlinear(Reader(fname, "nonlinear", nl_table or {}))
     if material.law == "neo_hookean" and model == "plane_stress":
         top.fail("[material] law = \"neo_hookean\" needs model = \"plane_strain\" or \"axisymmetric\"")
+    contact_table = top.get("contact", dict, None)
+    contact = None
+    if contact_table is not None:
+        if material.law != "neo_hookean" or model != "axisymmetric":
+            top.fail("[contact] needs [material] law = \"neo_hookean\" and model = \"axisymmetric\"")
+        contact = _contact(Reader(fname, "contact", contact_table), sets)
     output = _output(Reader(fname, "output", top.get("output", dict, {})), name)
     top.done()
     if not displacements:
@@ -79,7 +86,7 @@ def load_case(path):
             f"polynomial terms (needs at least {max(m + 1, 3)})"
         )
     return Case(name, fname, model, geometry, nodes, material, rpim, quadrature, sets,
-                displacements, tractions, exact, solver, output, formulation, nonlinear)
+                displacements, tractions, exact, solver, output, formulation, nonlinear, contact)
 
 
 def _formulation(fr, quadrature, model):
@@ -197,17 +204,29 @@ def _material(r):
     return MaterialSpec(E, nu, law)
 
 
+def _contact(r, sets):
+    spec = ContactSpec(set=r.get("set", str), radius=r.get("radius", float), face_y=r.get("face_y", float),
+                       travel=r.get("travel", float), penalty=r.get("penalty", float, 1e3))
+    r.done()
+    if spec.set not in sets:
+        r.fail(f"[contact] set {spec.set!r} is not defined in [sets]")
+    if spec.radius <= 0 or spec.penalty <= 0:
+        r.fail("[contact] radius and penalty must be > 0")
+    return spec
+
+
 def _nonlinear(r):
     d = NonlinearSpec()
     spec = NonlinearSpec(
         steps=r.get("steps", int, d.steps), max_cutbacks=r.get("max_cutbacks", int, d.max_cutbacks),
         rtol=r.get("rtol", float, d.rtol), atol=r.get("atol", float, d.atol), max_it=r.get("max_it", int, d.max_it),
-        line_search=r.get("line_search", str, d.line_search, choices=("bt", "basic", "l2", "cp")))
+        line_search=r.get("line_search", str, d.line_search, choices=("bt", "basic", "l2", "cp")),
+        linear_rtol=r.get("linear_rtol", float, d.linear_rtol))
     r.done()
     if spec.steps < 1 or spec.max_cutbacks < 0 or spec.max_it < 1:
         r.fail("[nonlinear] steps and max_it must be >= 1, max_cutbacks >= 0")
-    if spec.rtol <= 0 or spec.atol < 0:
-        r.fail("[nonlinear] rtol must be > 0 and atol >= 0")
+    if spec.rtol <= 0 or spec.atol < 0 or not 0 < spec.linear_rtol < 1:
+        r.fail("[nonlinear] rtol must be > 0, atol >= 0 and linear_rtol in (0, 1)")
     return spec
 
 

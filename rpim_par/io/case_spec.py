@@ -38,9 +38,10 @@ class NonlinearSpec:
     steps: int = 10  # equal load steps of the prescribed displacements and tractions
     max_cutbacks: int = 6  # halvings of a failed step before giving up
     rtol: float = 1e-9  # SNES: residual norm relative to the step's first
-    atol: float = 1e-10  # SNES: absolute residual norm (force units)
-    max_it: int = 25  # Newton iterations per step
-    line_search: str = "bt"  # SNES line search: "bt" (backtracking) or "basic" (full steps)
+    atol: float = 1e-10  # SNES: residual norm relative to the norm of the internal force (with reactions)
+    max_it: int = 12  # Newton iterations per step (then the step is cut back)
+    line_search: str = "l2"  # SNES line search ("bt", "basic", "l2", "cp"); measured in benchmarks/newton_options.sh
+    linear_rtol: float = 1e-5  # KSP rtol of each Newton step (inexact Newton; measured there too)
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,17 @@ class FormulationSpec:
 
 
 @dataclass(frozen=True)
+class ContactSpec:
+    """[contact]: frictionless side wall of a rigid cylindrical punch (core.contact)."""
+
+    set: str  # candidate nodes (the free surface around the punch)
+    radius: float  # the side wall r = radius
+    face_y: float  # the punch face at t = 0 ...
+    travel: float  # ... moves by travel * t
+    penalty: float = 1e3  # penalty stiffness in mean diagonals of the tangent
+
+
+@dataclass(frozen=True)
 class OutputSpec:
     directory: str = None
     vtk: bool = True
@@ -133,3 +145,4 @@ class Case:
     output: OutputSpec
     formulation: FormulationSpec = FormulationSpec()
     nonlinear: NonlinearSpec = NonlinearSpec()
+    contact: ContactSpec = None

@@ -14,8 +14,12 @@ Jacobian row and column zeroed with s on the diagonal (s: the mean diagonal).
 
 Each load step t_k starts from a predictor: one linear solve with the tangent at
 the last converged state and the increment of the prescribed values imposed
-(so that no point starts inverted), then SNES newtonls (line search bt) to
-rtol/atol.  A step that fails is cut back (halved) up to max_cutbacks times.
+(so that no point starts inverted), then SNES newtonls (line search l2) to
+rtol (relative to the step's first residual) or atol (relative to the norm of the
+internal force with the reactions: the force scale of the step), each linear solve to [nonlinear] linear_rtol (inexact Newton: 1e-5 halves
+the time of a step against 1e-10 with the same Newton iterations, see
+benchmarks/newton_options.sh).  A step that fails is cut back (halved) up to
+max_cutbacks times.
 """
 
 import time
@@ -53,7 +57,18 @@ class FiniteStrainProblem:
         self.rows = (system.lo, system.hi)
         self.residual_evaluations = 0
         self.linear_iterations = 0
+        self.atol = 1e-10  # SNES atol relative to the force scale of each step (make_snes sets it)
+        self.contact = None  # core.contact.SideWallContact of this rank's owned candidates, with their DOFs
 
+    def add_contact(self, contact, dofs):
+        """Side-wall contact (core.contact.SideWallContact) of owned candidate nodes whose
+        solver DOFs (u_r, u_z) are dofs (n, 2)."""
+        self.contact = (contact, np.asarray(dofs, dtype=np.int64))
+
+    def contact_state(self, u):
+        """(active, penetration, radial force) of this rank's candidates at u (ndof,)."""
+        contact, dofs = self.contact
+        return contact.evaluate(u[dofs], self.t)
     # -- state ---------------------------------------------------------------
     def split(self, X):
         """(full displacement (ndof,) in solver numbering on every rank, this rank's q or None)."""
@@ -79,6 +94,9 @@ class FiniteStrainProblem:
         (_, f, vol), u, q = self._evaluate(X, tangent=False)
         self.residual_evaluations += 1
         f = f.copy()
+        if self.contact is not None:  # the wall's force is external: R -= f_contact
+            _, _, force = self.contact_state(u)
+            np.subtract.at(f, self.contact[1][:, 0], force)
         f[self.system.lo:self.system.hi] -= self.t * self.f_ext[self.system.lo:self.system.hi]
         touched = np.flatnonzero(f)
         out.zeroEntries()
@@ -100,7 +118,11 @@ class FiniteStrainProblem:
 
     def assemble_jacobian(self, X):
         """Refill the system's matrix with the tangent at X (no prescribed rows yet)."""
-        (rows, _, vol), _, _ = self._evaluate(X, tangent=True)
+        (rows, _, vol), u, _ = self._evaluate(X, tangent=True)
+        if self.contact is not None:  # k on the u_r diagonal of the active candidates
+            active, _, _ = self.contact_state(u)
+            d = self.contact[1][active, 0]
+            rows.add(d, d, np.full(len(d), self.contact[0].k))
         if vol is None:
             self.system.assemble(rows)
         else:
@@ -156,7 +178,7 @@ class FiniteStrainProblem:
 
 
 def make_snes(problem, spec, rigid_body_modes):
-    """SNES newtonls (line search bt) on the problem's system (after problem.set_up),
+    """SNES newtonls on the problem's system (after problem.set_up),
     its KSP configured as the system's linear solver (near-nullspace, fieldsplit);
     spec: io.case_spec.NonlinearSpec."""
     PETSc = init()
@@ -169,12 +191,16 @@ def make_snes(problem, spec, rigid_body_modes):
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.getLineSearch().setType(spec.line_search)
     snes.setTolerances(rtol=spec.rtol, atol=spec.atol, stol=0.0, max_it=spec.max_it)
+    problem.atol = spec.atol  # relative: each step's atol is this times its force scale (_predict)
     snes.setConvergenceHistory(length=spec.max_it + 1, reset=True)
     system.make_solver(rigid_body_modes, ksp=snes.getKSP(), setup=False)
     try:
         snes.setFromOptions()
     except PETSc.Error as e:
         raise errors.SolverError(f"PETSc could not read the SNES options ({solver._petsc_line(e)})") from None
+    key = PREFIX + "ksp_rtol"
+    if not PETSc.Options().hasName(key) or key in solver._from_case:  # unless given on the command line
+        snes.getKSP().setTolerances(rtol=spec.linear_rtol)  # inexact Newton
     return snes, F
 
 
@@ -186,23 +212,55 @@ def reason_name(reason):
     return str(reason)
 
 
+def _predict(problem, snes, X, X_old, t, t_old, t_new):
+    """X <- the better (smaller residual at t_new) of the tangent predictor and, after
+    two converged states, the secant extrapolation X + (t_new - t) / (t - t_old) (X - X_old).
+    Returns False if neither is usable."""
+    F = X.duplicate()
+    candidates = []
+    if X_old is not None:
+        secant = X.duplicate()
+        X.copy(secant)
+        ratio = (t_new - t) / (t - t_old)
+        secant.axpy(ratio, X)
+        secant.axpy(-ratio, X_old)
+        candidates.append(secant)
+    tangent = X.duplicate()
+    X.copy(tangent)
+    if problem.predictor(tangent, t_new, snes.getKSP()):
+        candidates.append(tangent)
+    problem.t = t_new
+    best, best_norm = None, np.inf
+    for c in candidates:
+        problem.residual(snes, c, F)
+        norm = F.norm()
+        if np.isfinite(norm) and norm < best_norm:
+            best, best_norm = c, norm
+    if best is not None:
+        best.copy(X)
+        problem.internal_residual(X, F)  # with the reactions: the force scale of the step
+        rtol, _, stol, max_it = snes.getTolerances()
+        snes.setTolerances(rtol=rtol, atol=problem.atol * F.norm(), stol=stol, max_it=max_it)
+    for v in candidates + [F, tangent]:
+        v.destroy()
+    return best is not None
+
+
 def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
     """Load steps t = 1/steps, 2/steps, ... 1 with cut-backs; on_step(t, X, info) after
     each converged step.  Raises SolverError (exit 4) naming the step and the residual
     when a step cannot be rescued."""
-    ksp = snes.getKSP()
     dt = 1.0 / spec.steps
-    t, step, history = 0.0, 0, []
+    t, t_old, step, history = 0.0, None, 0, []
     X_prev = X.duplicate()
-    newton_total = 0
+    X_old = None
     while t < 1.0 - 1e-12:
         t_new = min(1.0, t + dt)
         X.copy(X_prev)
         t0 = time.perf_counter()
-        ok = problem.predictor(X, t_new, ksp)
+        ok = _predict(problem, snes, X, X_old, t, t_old, t_new)
         reason, its, norm = None, 0, float("nan")
         if ok:
-            problem.t = t_new
             try:
                 snes.solve(None, X)
                 reason, its, norm = snes.getConvergedReason(), snes.getIterationNumber(), snes.getFunctionNorm()
@@ -215,7 +273,9 @@ def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
             X_prev.copy(X)
             dt *= 0.5
             if dt < 1.0 / spec.steps / 2 ** spec.max_cutbacks:
-                X_prev.destroy()
+                for v in (X_prev, X_old):
+                    if v is not None:
+                        v.destroy()
                 what = "its predictor failed" if reason is None else f"SNES {reason_name(reason)} after {its} " \
                     f"Newton iterations, residual norm {norm:.3e}"
                 raise errors.SolverError(
@@ -225,12 +285,16 @@ def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
                 f": cut back to dt = {dt:.4g}")
             continue
         step += 1
-        newton_total += its
-        t = t_new
+        if X_old is None:
+            X_old = X.duplicate()
+        X_prev.copy(X_old)
+        t_old, t = t, t_new
         info = {"step": step, "t": t, "newton_iterations": its, "residual_norm": norm,
                 "residual_history": norms, "reason": reason_name(reason), "seconds": time.perf_counter() - t0}
         history.append(info)
         on_step(t, X, info)
         say(f"  step {step}: t = {t:.4g}, Newton {its}, |R| = {norm:.3e}, {info['seconds']:.1f} s")
-    X_prev.destroy()
+    for v in (X_prev, X_old):
+        if v is not None:
+            v.destroy()
     return history
