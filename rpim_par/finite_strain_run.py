@@ -36,11 +36,8 @@ class StepRecorder:
         u = u_solver.reshape(-1, self.problem.dim)[self.part.order]  # case order
         stress = linalg.gather_rows_to_zero(self._stress(u, u_solver, q))
         step = dict(info, reactions=self.reactions_of(X))
-        if self.nl.contact is not None:  # active candidates, total radial force, largest penetration
-            active, pen, force = self.nl.contact_state(u_solver)
-            step["contact"] = {"active": int(comm.sum_over_ranks(int(active.sum()))),
-                               "radial_force": float(comm.sum_over_ranks(float(force.sum()))),
-                               "penetration": float(comm.max_over_ranks(float(pen.max(initial=0.0))))}
+        if self.nl.contact is not None:  # active candidates, total forces on them, largest penetration
+            step["contact"] = self.nl.contact_report(X)
         if comm.rank() == 0:
             full = np.empty_like(stress)
             full[self.part.node_of] = stress

@@ -39,7 +39,7 @@ PATCH = {
     "sets": {"a": {"x": 0.0, "y": 0.0}, "b": {"x": 1.0, "y": 0.0}},
     "displacement": [{"set": "a", "ux": 0.0, "uy": 0.0}, {"set": "b", "uy": 0.0}],
     "traction": [{"side": "right", "value": [P11, 0.0]}, {"side": "left", "value": [-P11, 0.0]}],
-    "nonlinear": {"steps": 5},
+    "nonlinear": {"steps": 5, "line_search": "basic", "linear_rtol": 1e-12},  # exact Newton: the order shows
     "output": {"vtk": False},
 }
 

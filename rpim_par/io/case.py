@@ -219,14 +219,15 @@ def _nonlinear(r):
     d = NonlinearSpec()
     spec = NonlinearSpec(
         steps=r.get("steps", int, d.steps), max_cutbacks=r.get("max_cutbacks", int, d.max_cutbacks),
-        rtol=r.get("rtol", float, d.rtol), atol=r.get("atol", float, d.atol), max_it=r.get("max_it", int, d.max_it),
+        rtol=r.get("rtol", float, d.rtol), atol=r.get("atol", float, d.atol), stol=r.get("stol", float, d.stol),
+        max_it=r.get("max_it", int, d.max_it),
         line_search=r.get("line_search", str, d.line_search, choices=("bt", "basic", "l2", "cp")),
         linear_rtol=r.get("linear_rtol", float, d.linear_rtol))
     r.done()
     if spec.steps < 1 or spec.max_cutbacks < 0 or spec.max_it < 1:
         r.fail("[nonlinear] steps and max_it must be >= 1, max_cutbacks >= 0")
-    if spec.rtol <= 0 or spec.atol < 0 or not 0 < spec.linear_rtol < 1:
-        r.fail("[nonlinear] rtol must be > 0, atol >= 0 and linear_rtol in (0, 1)")
+    if spec.rtol <= 0 or spec.atol < 0 or spec.stol < 0 or not 0 < spec.linear_rtol < 1:
+        r.fail("[nonlinear] rtol must be > 0, atol and stol >= 0, linear_rtol in (0, 1)")
     return spec
 
 

@@ -39,6 +39,7 @@ class NonlinearSpec:
     max_cutbacks: int = 6  # halvings of a failed step before giving up
     rtol: float = 1e-9  # SNES: residual norm relative to the step's first
     atol: float = 1e-10  # SNES: residual norm relative to the norm of the internal force (with reactions)
+    stol: float = 1e-10  # SNES: converged when the Newton update is below stol * |u| (the round-off floor)
     max_it: int = 12  # Newton iterations per step (then the step is cut back)
     line_search: str = "l2"  # SNES line search ("bt", "basic", "l2", "cp"); measured in benchmarks/newton_options.sh
     linear_rtol: float = 1e-5  # KSP rtol of each Newton step (inexact Newton; measured there too)

@@ -163,8 +163,9 @@ def _write_steps(h5, case, results):
     for name in steps[-1]["reactions"]:
         g.create_dataset(f"reaction_{name}", data=np.array([s["reactions"][name] for s in steps]))
     g.create_dataset("newton_iterations", data=np.array([s["newton_iterations"] for s in steps], dtype=np.int64))
-    if "contact" in steps[-1]:  # side-wall contact: active nodes, total radial ring force (N), penetration (mm)
-        for key, kind in (("active", np.int64), ("radial_force", float), ("penetration", float)):
+    if "contact" in steps[-1]:  # contact: active nodes, total radial / axial force on them (N), penetration (mm)
+        for key, kind in (("active", np.int64), ("radial_force", float), ("axial_force", float),
+                          ("penetration", float)):
             g.create_dataset(f"contact_{key}", data=np.array([s["contact"][key] for s in steps], dtype=kind))
     h5["results"].attrs["law"] = results["law"]
     h5["results"].attrs["complete"] = not results.get("incomplete")  # false: a step failed, the converged ones kept

@@ -61,9 +61,22 @@ class FiniteStrainProblem:
         self.contact = None  # core.contact.SideWallContact of this rank's owned candidates, with their DOFs
 
     def add_contact(self, contact, dofs):
-        """Side-wall contact (core.contact.SideWallContact) of owned candidate nodes whose
-        solver DOFs (u_r, u_z) are dofs (n, 2)."""
+        """Side-wall contact (core.contact.SideWallContact, a penalty) of owned candidate
+        nodes whose solver DOFs (u_r, u_z) are dofs (n, 2)."""
         self.contact = (contact, np.asarray(dofs, dtype=np.int64))
+
+    @property
+    def penalty(self):
+        return self.contact is not None
+
+    def contact_report(self, X):
+        """{active, radial_force, axial_force, penetration} of the contact at X, summed over ranks."""
+        u, _ = self.split(X)
+        active, pen, force = self.contact_state(u)
+        return {"active": int(COMM.allreduce(int(active.sum()))),
+                "radial_force": float(COMM.allreduce(float(force[:, 0].sum()))),
+                "axial_force": float(COMM.allreduce(float(force[:, 1].sum()))),
+                "penetration": float(COMM.allreduce(float(pen.max(initial=0.0)), op=MPI.MAX))}
 
     def contact_state(self, u):
         """(active, penetration, radial force) of this rank's candidates at u (ndof,)."""
@@ -94,9 +107,9 @@ class FiniteStrainProblem:
         (_, f, vol), u, q = self._evaluate(X, tangent=False)
         self.residual_evaluations += 1
         f = f.copy()
-        if self.contact is not None:  # the wall's force is external: R -= f_contact
+        if self.penalty:  # the punch's force is external: R -= f_contact
             _, _, force = self.contact_state(u)
-            np.subtract.at(f, self.contact[1][:, 0], force)
+            np.subtract.at(f, self.contact[1].ravel(), force.ravel())
         f[self.system.lo:self.system.hi] -= self.t * self.f_ext[self.system.lo:self.system.hi]
         touched = np.flatnonzero(f)
         out.zeroEntries()
@@ -119,9 +132,9 @@ class FiniteStrainProblem:
     def assemble_jacobian(self, X):
         """Refill the system's matrix with the tangent at X (no prescribed rows yet)."""
         (rows, _, vol), u, _ = self._evaluate(X, tangent=True)
-        if self.contact is not None:  # k on the u_r diagonal of the active candidates
-            active, _, _ = self.contact_state(u)
-            d = self.contact[1][active, 0]
+        if self.penalty:  # k on the diagonal of the pushed component of active candidates
+            active, _, force = self.contact_state(u)
+            d = np.where(force[:, 0] != 0.0, self.contact[1][:, 0], self.contact[1][:, 1])[active]
             rows.add(d, d, np.full(len(d), self.contact[0].k))
         if vol is None:
             self.system.assemble(rows)
@@ -190,7 +203,7 @@ def make_snes(problem, spec, rigid_body_modes):
     snes.setJacobian(problem.jacobian, system.A, system.A)
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     snes.getLineSearch().setType(spec.line_search)
-    snes.setTolerances(rtol=spec.rtol, atol=spec.atol, stol=0.0, max_it=spec.max_it)
+    snes.setTolerances(rtol=spec.rtol, atol=spec.atol, stol=spec.stol, max_it=spec.max_it)
     problem.atol = spec.atol  # relative: each step's atol is this times its force scale (_predict)
     snes.setConvergenceHistory(length=spec.max_it + 1, reset=True)
     system.make_solver(rigid_body_modes, ksp=snes.getKSP(), setup=False)
