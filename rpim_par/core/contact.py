@@ -18,7 +18,9 @@ first surface node touches the wall (2.7 mm into the indentation) Newton cycles
 between two residual levels (1.8e-3 and 0.35), with penalties of 30 and 1000 mean
 diagonals and line searches l2 and bt, and the step cannot be completed; a
 variational-inequality solve (PETSc SNES vinewtonrsls with the bound u_r >= radius - R,
-tried) stalled as well.  The contact is verified on a squeezed tube
+tried) stalled as well, and a softplus-smoothed penalty either left nodes resting up
+to 0.35 mm off the wall (width 1% of the radius) or did not converge on the tube
+(0.1%).  The contact is verified on a squeezed tube
 (tests/test_finite_strain.py) and not yet usable at the punch edge.
 """
 
