@@ -64,6 +64,8 @@ def read_run(path):
             "mean_stress": stress[:, :3].mean(axis=1),  # (rr + zz + tt) / 3
             "attrs": dict(f["results"].attrs),
         }
+        if "nodes/sets/contact" in f:  # the punch travel of the run (mm)
+            run["depth"] = -float(np.mean(run["u"][np.array(f["nodes/sets/contact"]), 1]))
         if "steps" in f:
             run["steps_d"] = -np.array(f["steps/displacement"])  # punch travel (mm), positive down
             run["steps_f"] = -np.array(f["steps/reaction_contact"])[:, 1]
@@ -99,11 +101,13 @@ def plot_force_displacement(runs, path, csv_path, delta=10.0):
 
 
 def outline_deviation(a, b):
-    """Largest distance (mm) between the deformed outlines of two runs on the same nodes."""
+    """Largest distance (mm) between the deformed outlines of a finite-strain run a and a
+    linear run b on the same nodes, b scaled to a's punch travel (linear: proportional)."""
     if a["coords"].shape != b["coords"].shape or not np.allclose(a["coords"], b["coords"]):
         return None
     ids = outline(a["coords"])
-    return float(np.max(np.linalg.norm(a["u"][ids] - b["u"][ids], axis=1)))
+    scale = a.get("depth", 1.0) / b.get("depth", 1.0)
+    return float(np.max(np.linalg.norm(a["u"][ids] - scale * b["u"][ids], axis=1)))
 
 
 def finite_strain_table(runs):
@@ -123,7 +127,8 @@ def finite_strain_table(runs):
             if "steps_d" not in other:
                 dev = outline_deviation(run, other)
                 if dev is not None:
-                    lines += [f"Largest outline deviation from {other['label']}: {dev:.2f} mm "
+                    lines += [f"Largest outline deviation from {other['label']} (scaled to the same "
+                              f"punch travel, {run.get('depth', 0.0):.2f} mm): {dev:.2f} mm "
                               "(the paper, RPIM against the measured outline: 1.71 mm).", ""]
     return "\n".join(lines)
 
@@ -151,9 +156,9 @@ def plot_outline(runs, path):
 def plot_field(runs, path):
     """One column per run: von Mises (top) and mean stress (bottom), in kPa."""
     fig, axes = plt.subplots(2, len(runs), figsize=(6.5 * len(runs), 11), squeeze=False)
-    vm_top = max(np.percentile(r["von_mises"], 99) for r in runs) * 1e3
+    vm_top = max(np.nanpercentile(r["von_mises"], 99) for r in runs) * 1e3
     for k, run in enumerate(runs):
-        ms_lo, ms_hi = np.percentile(run["mean_stress"] * 1e3, [1, 99])  # own range per run
+        ms_lo, ms_hi = np.nanpercentile(run["mean_stress"] * 1e3, [1, 99])  # own range per run
         c, u = run["coords"], run["u"]
         tri = mtri.Triangulation(c[:, 0], c[:, 1]).triangles
         d = c + u
@@ -161,9 +166,11 @@ def plot_field(runs, path):
                 (run["von_mises"] * 1e3, np.linspace(0.0, vm_top, 30), "viridis", "von Mises stress (kPa)"),
                 (run["mean_stress"] * 1e3, np.linspace(ms_lo, ms_hi, 30), "coolwarm", "mean stress (kPa)"))):
             ax = axes[row, k]
+            bad = ~np.isfinite(values)  # e.g. nodes where the nodal F of a finite-strain run inverted
+            mask = bad[tri].any(axis=1)
             for sign in (1.0, -1.0):
-                t = mtri.Triangulation(sign * d[:, 0], d[:, 1], tri)
-                cs = ax.tricontourf(t, values, levels=levels, cmap=cmap, extend="both")
+                t = mtri.Triangulation(sign * d[:, 0], d[:, 1], tri, mask=mask)
+                cs = ax.tricontourf(t, np.where(bad, 0.0, values), levels=levels, cmap=cmap, extend="both")
             fig.colorbar(cs, ax=ax, label=label + ", 1-99% range")
             ax.set_aspect("equal")
             ax.set_title(run["label"], fontsize=9)
