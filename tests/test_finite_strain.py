@@ -165,8 +165,9 @@ WALL = {"set": "inner", "radius": 5.0, "face_y": 1.1, "travel": 0.0, "penalty": 
 def test_side_wall_contact_keeps_nodes_out_of_the_punch(tmp_path):
     """A tube squeezed 0.5 mm inward at its outer face: without contact its inner face
     (r = 5.2) moves inside r = 5; with a rigid punch r < 5 above z = 1.1, the inner-face
-    nodes above it stay out (penetration = contact force / penalty, measured below
-    1e-3 mm), are pushed back radially, and those below move inside r = 5.2."""
+    nodes above it stay out (augmented Lagrangian: penetration below 1e-4 of the
+    radius, measured 6.6e-7 mm), are pushed back radially, and those below move
+    inside r = 5.2."""
     free = run_in_process(write_case(tmp_path, TUBE, "free.toml"), tmp_path / "free")
     walled = run_in_process(write_case(tmp_path, variant(TUBE, contact=WALL), "wall.toml"), tmp_path / "wall")
     x = free["fields"]["coordinates"]
@@ -177,7 +178,8 @@ def test_side_wall_contact_keeps_nodes_out_of_the_punch(tmp_path):
     assert r_free.min() < 4.9  # without the wall they go well inside
     assert r_wall.min() > 5.0 - 1e-3, r_wall.min()
     last = walled["steps"][-1]["contact"]
-    assert last["active"] >= 1 and last["radial_force"] > 0.0 and last["penetration"] < 1e-3
+    assert last["active"] >= 1 and last["radial_force"] > 0.0 and last["penetration"] < 5e-4
+    assert len(walled["steps"]) == 4  # no cut-back: the augmented Lagrangian's active set settles
     lower = inner[x[inner, 1] < 1.0]
     assert np.all(x[lower, 0] + walled["fields"]["displacement"][lower, 0] < 5.2)
 

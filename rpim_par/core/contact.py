@@ -4,24 +4,28 @@
 The punch occupies r < radius above its face, which moves from face_y by travel * t
 (the prescribed displacement of the bonded face nodes).  A candidate node whose
 current position (R + u_r, Z + u_z) is inside (r < radius and z > face) is pushed out
-through the nearer of the punch's two surfaces by a penalty force k d (d the depth
-below that surface; per node: a force on the whole ring, as every nodal force of the
-axisymmetric model): radially out of the side wall, or down out of the face (only
-at the corner, where a node dragged down with the bonded face sits at the face's
-level; an on/off wall force there made Newton cycle).  The wall is frictionless,
-so its force is radial and adds nothing to the punch's axial force directly (it
-changes the deformation, hence the face force).  Node-to-surface penalty: simple, local to the
-node's own DOF (the tangent gets k on the u_r diagonal of active nodes), exact in the
-limit k -> infinity; the penetration left is (contact force) / k and is reported.
-Limit, measured on cases/indentation_neohookean_contact.toml (3,125 nodes): once the
-first surface node touches the wall (2.7 mm into the indentation) Newton cycles
-between two residual levels (1.8e-3 and 0.35), with penalties of 30 and 1000 mean
-diagonals and line searches l2 and bt, and the step cannot be completed; a
-variational-inequality solve (PETSc SNES vinewtonrsls with the bound u_r >= radius - R,
-tried) stalled as well, and a softplus-smoothed penalty either left nodes resting up
-to 0.35 mm off the wall (width 1% of the radius) or did not converge on the tube
-(0.1%).  The contact is verified on a squeezed tube
-(tests/test_finite_strain.py) and not yet usable at the punch edge.
+through the nearer of the punch's two surfaces (radially out of the side wall, or
+down out of the face: only at the corner, where a node dragged down with the bonded
+face sits at the face's level), by a force per node (a ring force, as every nodal
+force of the axisymmetric model).  The wall is frictionless, so its force is radial
+and adds nothing to the punch's axial force directly (it changes the deformation,
+hence the face force).
+
+Method: augmented Lagrangian with the active set held fixed during each Newton solve
+(fixed_set_force: lambda + k d on the active nodes, a smooth problem for Newton), then
+Uzawa updates of lambda and of the active set (update) until the set holds and the
+penetration is below 1e-4 of the radius (parallel/newton.py).  Measured: a plain
+penalty k max(d, 0) inside Newton cycles between two active sets as soon as a node
+touches (squeezed tube; the punch at 2.7 mm: residuals alternating 1.8e-3 and 0.35,
+penalties 30 and 1000 mean diagonals, line searches l2 and bt); so did a
+variational-inequality solve (SNES vinewtonrsls, u_r >= radius - R) and a
+softplus-smoothed penalty (nodes resting up to 0.35 mm off the wall, or no
+convergence); starting an entering node's multiplier at k d overshoots and cycles,
+starting it at 0 does not.  Limit: at the punch (cases/indentation_neohookean_contact.toml,
+3,125 nodes) the step at 2.75 mm, where the first node touches, still fails: the
+Newton solve with the active set fixed does not converge in 12 iterations, with
+penalties of 10 and 1000 mean diagonals (not yet understood; the same step without
+contact converges in 3).
 """
 
 from dataclasses import dataclass
@@ -32,8 +36,8 @@ import numpy as np
 @dataclass(frozen=True)
 class SideWallContact:
     """nodes (n,) candidate node ids (case order) and their reference coordinates
-    points (n, 2); the punch radius, face_y and travel (length); k: penalty stiffness
-    (force / length)."""
+    points (n, 2); the punch radius, face_y and travel (length); k: the augmented
+    Lagrangian's penalty stiffness (force / length)."""
 
     nodes: np.ndarray
     points: np.ndarray
@@ -45,17 +49,57 @@ class SideWallContact:
     def face(self, t):
         return self.face_y + self.travel * t
 
-    def evaluate(self, u_nodes, t):
-        """(active (n,) bool, penetration (n,) >= 0, force on each node (n, 2): (k d, 0)
-        through the wall or (0, -k d) through the face) at the nodal displacements
-        u_nodes (n, 2) of the candidates and the load factor t."""
+    def _gaps(self, u_nodes, t):
         r = self.points[:, 0] + u_nodes[:, 0]
         z = self.points[:, 1] + u_nodes[:, 1]
         to_wall, to_face = self.radius - r, z - self.face(t)
-        active = (to_wall > 0) & (to_face > 0)
-        through_wall = to_wall <= to_face
-        pen = np.where(active, np.minimum(to_wall, to_face), 0.0)
-        force = np.zeros((len(r), 2))
-        force[:, 0] = np.where(active & through_wall, self.k * pen, 0.0)
-        force[:, 1] = np.where(active & ~through_wall, -self.k * pen, 0.0)
-        return active, pen, force
+        return to_wall, to_face, to_face > 0, to_wall <= to_face
+
+    def depth(self, u_nodes, t, through_wall):
+        """Depth (n,) below the wall (through_wall) or the face, negative outside."""
+        to_wall, to_face, _, _ = self._gaps(u_nodes, t)
+        return np.where(through_wall, to_wall, to_face)
+
+    def fixed_set_force(self, u_nodes, t, state):
+        """Force (n, 2) and stiffness (n, 2) of an augmented-Lagrangian step with the
+        active set held fixed (state: ContactState): lambda + k d on the active nodes,
+        in the direction of their surface, whatever the sign (so that Newton sees a
+        smooth problem); zero elsewhere."""
+        d = self.depth(u_nodes, t, state.wall)
+        magnitude = np.where(state.active, state.lam + self.k * d, 0.0)
+        force = np.zeros((len(d), 2))
+        stiffness = np.zeros((len(d), 2))
+        force[:, 0] = np.where(state.wall, magnitude, 0.0)
+        force[:, 1] = np.where(state.wall, 0.0, -magnitude)
+        stiffness[:, 0] = np.where(state.active & state.wall, self.k, 0.0)
+        stiffness[:, 1] = np.where(state.active & ~state.wall, self.k, 0.0)
+        return force, stiffness
+
+    def update(self, u_nodes, t, state):
+        """The next ContactState (Uzawa update): an active node keeps lambda <- lambda + k d
+        while that is positive (above the face); a node that enters the punch becomes
+        active with lambda = 0 (its first solve is the plain penalty: starting from
+        k d of the unconstrained state overshoots and the active set cycles, measured
+        on the squeezed tube); each node's surface is the nearer one when it enters."""
+        to_wall, to_face, above, wall = self._gaps(u_nodes, t)
+        wall = np.where(state.active, state.wall, wall)  # an active node keeps its surface
+        d = np.where(wall, to_wall, to_face)
+        trial = state.lam + self.k * d
+        stays = state.active & above & (trial > 0)
+        enters = ~state.active & above & (d > 0)
+        active = stays | enters
+        return ContactState(np.where(stays, trial, 0.0), active, wall)
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Augmented-Lagrangian state of the candidates: multipliers lam (n,) (force), the
+    active set (n,) and whether each pushes through the wall (else the face) (n,)."""
+
+    lam: np.ndarray
+    active: np.ndarray
+    wall: np.ndarray
+
+    @classmethod
+    def empty(cls, n):
+        return cls(np.zeros(n), np.zeros(n, dtype=bool), np.ones(n, dtype=bool))

@@ -30,6 +30,7 @@ from mpi4py import MPI
 
 from .. import errors
 from ..core import finite_strain
+from ..core.contact import ContactState
 from . import solver
 from .comm import COMM, allgather
 from .options import PREFIX
@@ -61,27 +62,39 @@ class FiniteStrainProblem:
         self.contact = None  # core.contact.SideWallContact of this rank's owned candidates, with their DOFs
 
     def add_contact(self, contact, dofs):
-        """Side-wall contact (core.contact.SideWallContact, a penalty) of owned candidate
-        nodes whose solver DOFs (u_r, u_z) are dofs (n, 2)."""
+        """Side-wall contact (core.contact.SideWallContact, augmented Lagrangian) of owned
+        candidate nodes whose solver DOFs (u_r, u_z) are dofs (n, 2)."""
         self.contact = (contact, np.asarray(dofs, dtype=np.int64))
+        self.contact_fixed = ContactState.empty(len(dofs))
 
     @property
     def penalty(self):
         return self.contact is not None
 
+    def contact_update(self, X):
+        """Uzawa update of the multipliers and the active set at X; returns (changed:
+        the active set changed on some rank, largest penetration of active nodes)."""
+        contact, dofs = self.contact
+        u, _ = self.split(X)
+        new = contact.update(u[dofs], self.t, self.contact_fixed)
+        changed = bool(np.any(new.active != self.contact_fixed.active))
+        self.contact_fixed = new
+        pen = np.where(new.active, np.maximum(contact.depth(u[dofs], self.t, new.wall), 0.0), 0.0)
+        return (bool(COMM.allreduce(changed, op=MPI.LOR)),
+                float(COMM.allreduce(float(pen.max(initial=0.0)), op=MPI.MAX)))
+
     def contact_report(self, X):
         """{active, radial_force, axial_force, penetration} of the contact at X, summed over ranks."""
+        contact, dofs = self.contact
         u, _ = self.split(X)
-        active, pen, force = self.contact_state(u)
+        force, _ = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
+        active = self.contact_fixed.active
+        pen = np.where(active, np.maximum(contact.depth(u[dofs], self.t, self.contact_fixed.wall), 0.0), 0.0)
         return {"active": int(COMM.allreduce(int(active.sum()))),
                 "radial_force": float(COMM.allreduce(float(force[:, 0].sum()))),
                 "axial_force": float(COMM.allreduce(float(force[:, 1].sum()))),
                 "penetration": float(COMM.allreduce(float(pen.max(initial=0.0)), op=MPI.MAX))}
 
-    def contact_state(self, u):
-        """(active, penetration, radial force) of this rank's candidates at u (ndof,)."""
-        contact, dofs = self.contact
-        return contact.evaluate(u[dofs], self.t)
     # -- state ---------------------------------------------------------------
     def split(self, X):
         """(full displacement (ndof,) in solver numbering on every rank, this rank's q or None)."""
@@ -107,9 +120,10 @@ class FiniteStrainProblem:
         (_, f, vol), u, q = self._evaluate(X, tangent=False)
         self.residual_evaluations += 1
         f = f.copy()
-        if self.penalty:  # the punch's force is external: R -= f_contact
-            _, _, force = self.contact_state(u)
-            np.subtract.at(f, self.contact[1].ravel(), force.ravel())
+        if self.penalty:  # the punch's force is external: R -= f_contact (active set held fixed)
+            contact, dofs = self.contact
+            force, _ = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
+            np.subtract.at(f, dofs.ravel(), force.ravel())
         f[self.system.lo:self.system.hi] -= self.t * self.f_ext[self.system.lo:self.system.hi]
         touched = np.flatnonzero(f)
         out.zeroEntries()
@@ -133,9 +147,10 @@ class FiniteStrainProblem:
         """Refill the system's matrix with the tangent at X (no prescribed rows yet)."""
         (rows, _, vol), u, _ = self._evaluate(X, tangent=True)
         if self.penalty:  # k on the diagonal of the pushed component of active candidates
-            active, _, force = self.contact_state(u)
-            d = np.where(force[:, 0] != 0.0, self.contact[1][:, 0], self.contact[1][:, 1])[active]
-            rows.add(d, d, np.full(len(d), self.contact[0].k))
+            contact, dofs = self.contact
+            _, stiffness = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
+            d, k = dofs.ravel(), stiffness.ravel()
+            rows.add(d[k > 0], d[k > 0], k[k > 0])
         if vol is None:
             self.system.assemble(rows)
         else:
@@ -259,6 +274,36 @@ def _predict(problem, snes, X, X_old, t, t_old, t_new):
     return best is not None
 
 
+AUGMENTATIONS = 12  # Uzawa updates of the contact multipliers per load step at most
+
+
+def _solve_step(problem, snes, X):
+    """SNES on one load step; with contact, repeated with updated multipliers and active
+    set (augmented Lagrangian) until the active set holds and the penetration is below
+    1e-4 of the punch radius.  Returns (ok, reason, Newton iterations, norm, history)."""
+    PETSc = init()
+    its_total, norms = 0, []
+    if problem.contact is not None:
+        problem.contact_update(X)  # the active set of the predicted state
+    for _ in range(AUGMENTATIONS if problem.contact is not None else 1):
+        try:
+            snes.solve(None, X)
+        except PETSc.Error:
+            return False, None, its_total, float("nan"), norms
+        reason, norm = snes.getConvergedReason(), snes.getFunctionNorm()
+        its_total += snes.getIterationNumber()
+        norms += [float(r) for r in snes.getConvergenceHistory()[0]]
+        problem.linear_iterations += snes.getLinearSolveIterations()
+        if reason <= 0:
+            return False, reason, its_total, norm, norms
+        if problem.contact is None:
+            return True, reason, its_total, norm, norms
+        changed, pen = problem.contact_update(X)
+        if not changed and pen < 1e-4 * problem.contact[0].radius:
+            return True, reason, its_total, norm, norms
+    return False, reason, its_total, norm, norms
+
+
 def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
     """Load steps t = 1/steps, 2/steps, ... 1 with cut-backs; on_step(t, X, info) after
     each converged step.  Raises SolverError (exit 4) naming the step and the residual
@@ -274,14 +319,10 @@ def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
         ok = _predict(problem, snes, X, X_old, t, t_old, t_new)
         reason, its, norm = None, 0, float("nan")
         if ok:
-            try:
-                snes.solve(None, X)
-                reason, its, norm = snes.getConvergedReason(), snes.getIterationNumber(), snes.getFunctionNorm()
-                norms = [float(r) for r in snes.getConvergenceHistory()[0]]
-                problem.linear_iterations += snes.getLinearSolveIterations()
-                ok = reason > 0
-            except init().Error:
-                ok = False
+            saved = problem.contact_fixed if problem.contact is not None else None
+            ok, reason, its, norm, norms = _solve_step(problem, snes, X)
+            if not ok and saved is not None:
+                problem.contact_fixed = saved
         if not ok:
             X_prev.copy(X)
             dt *= 0.5
