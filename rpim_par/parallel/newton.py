@@ -226,18 +226,14 @@ def make_snes(problem, spec, rigid_body_modes):
         snes.setFromOptions()
     except PETSc.Error as e:
         raise errors.SolverError(f"PETSc could not read the SNES options ({solver._petsc_line(e)})") from None
-    key = PREFIX + "ksp_rtol"
-    if not PETSc.Options().hasName(key) or key in solver._from_case:  # unless given on the command line
+    if not solver.from_command_line(PREFIX + "ksp_rtol"):
         snes.getKSP().setTolerances(rtol=spec.linear_rtol)  # inexact Newton
     return snes, F
 
 
 def reason_name(reason):
-    PETSc = init()
-    for name in dir(PETSc.SNES.ConvergedReason):
-        if not name.startswith("_") and getattr(PETSc.SNES.ConvergedReason, name) == reason:
-            return name
-    return str(reason)
+    """Name of a SNES converged-reason value."""
+    return solver.reason_name(reason, init().SNES.ConvergedReason)
 
 
 def _predict(problem, snes, X, X_old, t, t_old, t_new):

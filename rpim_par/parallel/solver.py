@@ -94,13 +94,20 @@ def _refused(e, what, option=None):
     return errors.SolverError(f"{subject} is not accepted by PETSc ({line})")
 
 
-def reason_name(reason):
-    """Name of a KSPConvergedReason value."""
-    PETSc = init()
-    for name in dir(PETSc.KSP.ConvergedReason):
-        if not name.startswith("_") and getattr(PETSc.KSP.ConvergedReason, name) == reason:
+def reason_name(reason, reasons=None):
+    """Name of a converged-reason value of `reasons` (default PETSc.KSP.ConvergedReason;
+    e.g. PETSc.SNES.ConvergedReason)."""
+    reasons = reasons or init().KSP.ConvergedReason
+    for name in dir(reasons):
+        if not name.startswith("_") and getattr(reasons, name) == reason:
             return name
     return str(reason)
+
+
+def from_command_line(key):
+    """Whether the option `key` (with the prefix) was given on the command line (not
+    written from the case file by configure_options)."""
+    return init().Options().hasName(key) and key not in _from_case
 
 
 def make_ksp(A, near_nullspace, splits=None, schur=None, ksp=None):
