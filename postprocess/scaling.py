@@ -137,7 +137,7 @@ def solve_bound_ratio(run, bandwidth):
 
 
 def write_csv(path, runs, bandwidth):
-    head = ["case", "case_file", "ranks", "status", "nodes", "dofs", "quadrature_points", "evaluation_points",
+    head = ["case", "case_file", "ranks", "status", "nu", "formulation", "nodes", "dofs", "quadrature_points", "evaluation_points",
             "nonzeros", "iterations"] + [f"{s}_s" for s in STAGES] + [
             "wall_s", "peak_rss_max_mb", "peak_rss_total_mb", "matvec_gbps", "solve_bound_ratio"]
     with open(path, "w", newline="") as f:
@@ -145,7 +145,8 @@ def write_csv(path, runs, bandwidth):
         w.writerow(head)
         for r in runs:
             rss, t = r.get("peak_rss_mb") or [], r.get("timings", {})
-            w.writerow([r.get("case", ""), r["case_file"], r["ranks"], r["status"], r.get("n_nodes", ""),
+            w.writerow([r.get("case", ""), r["case_file"], r["ranks"], r["status"], r.get("nu", ""),
+                        r.get("formulation", ""), r.get("n_nodes", ""),
                         r.get("n_dofs", ""), r.get("n_quadrature_points", ""), r.get("n_evaluation_points", ""),
                         r.get("nonzeros", ""), r.get("iterations", "")] + [t.get(s, "") for s in STAGES] + [
                         r.get("wall_seconds", ""), max(rss) if rss else "", sum(rss) if rss else "",

@@ -84,7 +84,7 @@ def parse(argv):
 def write_metrics(path, results):
     """The run's figures as JSON (rank 0), written atomically."""
     keys = ("case", "n_ranks", "n_nodes", "n_dofs", "n_quadrature_points", "n_evaluation_points",
-            "nonzeros", "iterations", "converged_reason", "ksp_type", "pc_type", "rtol", "timings",
+            "nonzeros", "iterations", "converged_reason", "ksp_type", "pc_type", "rtol", "nu", "formulation", "timings",
             "peak_rss_mb", "matvec", "solve_model")
     out = {k: results[k] for k in keys if k in results}
     out["wall_seconds"] = time.perf_counter() - _T0

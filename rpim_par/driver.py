@@ -177,7 +177,7 @@ def _results(case, problem, disc, part, integration, n_units, n_evaluations, min
         "integration": integration.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "rtol": float(ksp.getTolerances()[0]),
-        "formulation": case.formulation.type, "sets": problem.sets, "stress_components": problem.kin.stored_stress,
+        "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": problem.sets, "stress_components": problem.kin.stored_stress,
         "fields": _fields(problem, part, u, sigma_solver) if rank == 0 else None,
     }
     if cells is not None:

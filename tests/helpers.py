@@ -34,13 +34,13 @@ def run_cli(case_path, nranks=1, args=(), timeout=240):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
 
 
-def cli_runs(case_path, tmp_path_factory, prefix, ranks=(1, 2)):
+def cli_runs(case_path, tmp_path_factory, prefix, ranks=(1, 2), extra=()):
     """{nranks: (output dir, CompletedProcess)} of one case run through the CLI on each
-    rank count (each run must succeed)."""
+    rank count (each run must succeed); extra: more command line arguments."""
     out = {}
     for n in ranks:
         d = tmp_path_factory.mktemp(f"{prefix}{n}")
-        proc = run_cli(case_path, n, ["--output", str(d)])
+        proc = run_cli(case_path, n, ["--output", str(d), *extra])
         assert proc.returncode == 0, proc.stderr
         out[n] = (d, proc)
     return out

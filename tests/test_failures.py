@@ -60,9 +60,9 @@ def test_invalid_solver_option(tmp_path, name, ranks):
 def test_invalid_sub_solver_option_of_the_mixed_solve(tmp_path):
     """Read by PCSetUp of the fieldsplit only: refused in solver.setup."""
     base = load_toml("indentation_projected.toml")
-    path = _case(tmp_path, base, **{"solver.petsc_options": {"fieldsplit_u_ksp_rtol": "abc"}})
+    path = _case(tmp_path, base, **{"solver.petsc_options": {"fieldsplit_u_pc_gamg_threshold": "abc"}})
     proc = run_cli(path, 1, timeout=120)
-    _check(proc, 4, r'\[solver\] petsc_options fieldsplit_u_ksp_rtol = "abc" is not accepted by PETSc', tmp_path)
+    _check(proc, 4, r'\[solver\] petsc_options fieldsplit_u_pc_gamg_threshold = "abc" is not accepted by PETSc', tmp_path)
 
 
 @pytest.mark.mpi

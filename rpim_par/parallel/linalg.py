@@ -14,7 +14,7 @@ def exchange_ghosts(ghosts, dof_ranges):
     """Send each ghost triplet (rows, cols, vals) to the rank owning its row (DOF
     offsets dof_ranges (nranks + 1,)); returns the triplets received for this
     rank's rows.  Only partition-interface rows travel."""
-    rows, cols, vals = ghosts
+    rows, cols, vals = (np.asarray(a, dtype=t) for a, t in zip(ghosts, (np.int64, np.int64, np.float64)))
     dest = np.searchsorted(dof_ranges, rows, side="right") - 1
     sort = np.argsort(dest, kind="stable")
     rows, cols, vals, dest = rows[sort], cols[sort], vals[sort], dest[sort]
@@ -37,17 +37,27 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
     core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
     sums its rows into CSR, and PETSc takes the CSR arrays directly (no COO sort,
     no off-process stash; peak memory about two copies of the local rows)."""
-    PETSc = init()
+    return matrix_from_csr(owned_csr(owned, dof_ranges), n_dofs, bsize)
+
+
+def owned_csr(owned, dof_ranges):
+    """CSR of this rank's rows of a core.rowsum.OwnedRows, the contributions other
+    ranks computed for them received (collective)."""
     with event("RPIM ghost exchange"):
         received = exchange_ghosts(owned.ghosts(), dof_ranges)
     with event("RPIM sum rows"):
-        csr = owned.owned_csr(extra=received)
+        return owned.owned_csr(extra=received)
+
+
+def matrix_from_csr(csr, n_global, bsize):
+    """MPIAIJ matrix of this rank's rows csr (n_owned, n_global), sorted columns,
+    exactly preallocated; a later nonzero outside the pattern is an error."""
+    PETSc = init()
     n_owned = csr.shape[0]
     with event("RPIM MatCreate CSR"):
-        A = PETSc.Mat().createAIJ(size=((n_owned, n_dofs), (n_owned, n_dofs)), bsize=bsize,
+        A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize,
                                   csr=(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
                                        csr.data), comm=COMM)
-    del csr
     A.setOptionsPrefix(PREFIX)
     A.assemble()
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
@@ -56,11 +66,15 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
 
 def refill_matrix(A, owned, dof_ranges):
     """Replace the values of A (made by create_matrix_from_rows) by this rank's new
-    core.rowsum.OwnedRows of the same sparsity: no new preallocation; a nonzero
-    outside the pattern is a PETSc error (NEW_NONZERO_ALLOCATION_ERR)."""
+    core.rowsum.OwnedRows of the same sparsity (or a subset of it)."""
+    refill_from_csr(A, owned_csr(owned, dof_ranges))
+
+
+def refill_from_csr(A, csr):
+    """Replace the values of A (made by matrix_from_csr) by this rank's rows csr: no
+    new preallocation; entries of the pattern csr lacks become zero, a nonzero outside
+    it is a PETSc error (NEW_NONZERO_ALLOCATION_ERR)."""
     PETSc = init()
-    received = exchange_ghosts(owned.ghosts(), dof_ranges)
-    csr = owned.owned_csr(extra=received)
     A.zeroEntries()
     A.setValuesCSR(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType), csr.data,
                    addv=PETSc.InsertMode.INSERT_VALUES)

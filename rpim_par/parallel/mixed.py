@@ -17,9 +17,10 @@ then the pressures of its volumetric cells.
 """
 
 import numpy as np
+import scipy.sparse as sp
 
+from . import linalg
 from .comm import COMM
-from .options import PREFIX
 from .petsc import init
 
 
@@ -49,41 +50,30 @@ def bulk_split(kappa, mu):
     return k1, kappa - k1
 
 
-def mixed_triplets(layout, dev_triplets, rows_b, weights, kappa):
-    """COO triplets of the mixed matrix from the displacement block's triplets
-    (single-field numbering), the rank's volumetric rows b (n_p, ndof), cell weights
-    W (n_p,) and kappa = kappa_2, the bulk modulus left to the pressure block."""
-    r, c, v = dev_triplets
+def local_rows(layout, dev, rows_b, weights, kappa):
+    """CSR (n_u + n_p, n_total) of this rank's rows of the mixed matrix, monolithic
+    numbering (collective).  dev: the displacement block's rows of this rank (n_u, ndof),
+    single-field columns (parallel.linalg.owned_csr); rows_b: the rank's volumetric rows
+    b (n_p, ndof); weights: cell weights W (n_p,); kappa = kappa_2, the bulk modulus left
+    to the pressure block.  The b^T entries of displacement rows another rank owns
+    are sent to it; nothing of the size of the whole problem is formed."""
     b = rows_b.tocoo()
-    pr = layout.p_index(b.row)
-    uc = layout.u_index(b.col.astype(np.int64))
-    diag = layout.p_index(np.arange(layout.n_p))
-    rows = np.concatenate([layout.u_index(r), pr, uc, diag])
-    cols = np.concatenate([layout.u_index(c), uc, pr, diag])
-    vals = np.concatenate([v, b.data, b.data, -weights / kappa])
-    return rows.astype(np.int64), cols.astype(np.int64), vals
-
-
-def create(layout, triplets):
-    """The mixed MPIAIJ matrix (block size 1), exactly preallocated through COO."""
-    PETSc = init()
-    rows, cols, vals = triplets
-    n = layout.n_u + layout.n_p
-    A = PETSc.Mat().create(comm=COMM)
-    A.setSizes(((n, layout.n_total), (n, layout.n_total)))
-    A.setType(PETSc.Mat.Type.AIJ)
-    A.setOptionsPrefix(PREFIX)
-    A.setPreallocationCOO(rows.astype(PETSc.IntType), cols.astype(PETSc.IntType))
-    A.setValuesCOO(vals.astype(PETSc.ScalarType), addv=PETSc.InsertMode.INSERT_VALUES)
-    A.assemble()
-    return A
-
-
-def refill(A, triplets):
-    """New values of the same COO pattern (as given to create): no new preallocation."""
-    PETSc = init()
-    A.setValuesCOO(triplets[2].astype(PETSc.ScalarType), addv=PETSc.InsertMode.INSERT_VALUES)
-    A.assemble()
+    b_cols = layout.u_index(b.col.astype(np.int64))
+    bt_rows, bt_cols = b_cols, layout.p_index(b.row)
+    mine = (bt_rows >= layout.start) & (bt_rows < layout.start + layout.n_u)
+    got = linalg.exchange_ghosts((bt_rows[~mine], bt_cols[~mine], b.data[~mine]), layout.offsets)
+    bt = sp.csr_matrix((np.concatenate([b.data[mine], got[2]]),
+                        (np.concatenate([bt_rows[mine], got[0]]) - layout.start,
+                         np.concatenate([bt_cols[mine], got[1]]))), shape=(layout.n_u, layout.n_total))
+    top = sp.csr_matrix((dev.data, layout.u_index(dev.indices.astype(np.int64)), dev.indptr),
+                        shape=(layout.n_u, layout.n_total)) + bt  # u_index keeps the column order
+    cells = np.arange(layout.n_p)
+    bottom = sp.csr_matrix((np.concatenate([b.data, -weights / kappa]),
+                            (np.concatenate([b.row, cells]), np.concatenate([b_cols, layout.p_index(cells)]))),
+                           shape=(layout.n_p, layout.n_total))
+    out = sp.vstack([top, bottom], format="csr")
+    out.sort_indices()
+    return out
 
 
 def field_splits(layout, near_nullspace_from):
@@ -91,6 +81,7 @@ def field_splits(layout, near_nullspace_from):
     displacement-layout Vec factory into the near-nullspace that GAMG uses on 'u'."""
     PETSc = init()
     is_u = PETSc.IS().createStride(layout.n_u, first=layout.start, step=1, comm=COMM)
+    is_u.setBlockSize(layout.dim)  # GAMG on the displacement block aggregates nodes, not single DOFs
     is_p = PETSc.IS().createStride(layout.n_p, first=layout.start + layout.n_u, step=1, comm=COMM)
     template = PETSc.Vec().createMPI((layout.n_u, PETSc.DECIDE), bsize=layout.dim, comm=COMM)
     space = near_nullspace_from(template)
@@ -105,10 +96,11 @@ def schur_preconditioner(layout, weights, kappa, mu):
     mass matrix); `kappa` = (kappa_1, kappa_2)."""
     PETSc = init()
     S = PETSc.Mat().createAIJ(((layout.n_p, PETSc.DECIDE), (layout.n_p, PETSc.DECIDE)), nnz=(1, 0), comm=COMM)
-    start, _ = S.getOwnershipRange()
-    for i, w in enumerate(weights):
-        S.setValue(start + i, start + i, -(1.0 / kappa[1] + 1.0 / (kappa[0] + mu)) * w)
+    diag = S.createVecLeft()
+    diag.getArray()[:] = -(1.0 / kappa[1] + 1.0 / (kappa[0] + mu)) * np.asarray(weights, dtype=float)
+    S.setDiagonal(diag)
     S.assemble()
+    diag.destroy()
     return S
 
 

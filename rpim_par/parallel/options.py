@@ -20,24 +20,30 @@ GAMG_DEFAULTS = {
 }
 
 # The mixed u-p system of the projected formulation (parallel/mixed.py): FGMRES +
-# PCFIELDSPLIT Schur, inner GMRES to 1e-3 on the displacement block (FGMRES outside;
-# measured 9-12 outer iterations on Lame for nu 0.3..0.49999, preonly GAMG: 72-221)
-# with the single-field GAMG settings and the three rigid-body modes also in
-# axisymmetry (measured on quadtree-node indentations, nu = 0.4999, 2 ranks: 11,777
-# nodes 12.3 s vs 87 s with the SOR smoothing and axial-only modes used before, which
-# failed in PCSetUp with the three modes; the outer iterations are unchanged, 12);
-# Jacobi on the pressure Schur approximation.
+# PCFIELDSPLIT Schur, upper block-triangular factorisation, one GAMG V-cycle on the
+# displacement block (Chebyshev/Jacobi, 3 sweeps per level, the single-field GAMG
+# settings, the rigid-body modes, block size dim), Jacobi on the scaled pressure mass
+# approximating the Schur complement (mixed.schur_preconditioner).  Measured by
+# benchmarks/mixed_preconditioners.py (2 ranks, nu = 0.4999 indentation family, rtol
+# 1e-8; results in benchmarks/results/): 50,002 nodes, solver 5.5 s in 46 outer
+# iterations against 10.1 s for the nested inner GMRES to 1e-3 used before (7 outer,
+# ~50 inner each); 2 sweeps: 58 outer, 6.3 s; full factorisation 45, 6.4 s; lower 46,
+# 5.6 s; a diagonal one 80.  FGMRES (right preconditioning: rtol on the true residual)
+# also accepts an inner Krylov solve from the command line.  Classical Gram-Schmidt
+# refined when needed: without, the Lame case (231 nodes, nu = 0.4999, rtol 1e-12)
+# loses orthogonality at a residual of 1e-11 and takes 216 iterations, with it 96.
 MIXED_DEFAULTS = {
     "ksp_type": "fgmres",
     "ksp_gmres_restart": 200,
+    "ksp_gmres_cgs_refinement_type": "refine_ifneeded",
     "pc_type": "fieldsplit",
     "pc_fieldsplit_type": "schur",
-    "pc_fieldsplit_schur_fact_type": "full",
-    "fieldsplit_u_ksp_type": "gmres",
-    "fieldsplit_u_ksp_rtol": 1e-3,
+    "pc_fieldsplit_schur_fact_type": "upper",
+    "fieldsplit_u_ksp_type": "preonly",
     "fieldsplit_u_pc_type": "gamg",
     **{"fieldsplit_u_" + k: v for k, v in GAMG_DEFAULTS.items()},
     "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
+    "fieldsplit_u_mg_levels_ksp_max_it": 3,
     "fieldsplit_u_mg_levels_pc_type": "jacobi",
     "fieldsplit_p_ksp_type": "preonly",
     "fieldsplit_p_pc_type": "jacobi",

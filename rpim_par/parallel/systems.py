@@ -17,9 +17,6 @@ refilled.
 """
 
 import numpy as np
-import scipy.sparse as sp
-
-from ..core.rowsum import FixedPattern
 from . import bcs, linalg, mixed, solver
 from .comm import allgather
 
@@ -121,7 +118,6 @@ class MixedSystem(DisplacementSystem):
         self.layout = mixed.MixedLayout(self.lo, self.hi - self.lo, n_groups, dim)
         self.schur = self.is_u = self.is_p = None
         self.weights = None
-        self._patterns = None
 
     def condensed_bulk(self, vol):
         """Only kappa_1 is condensed; kappa_2 stays in the pressure block."""
@@ -131,34 +127,22 @@ class MixedSystem(DisplacementSystem):
         return self.layout.u_index(dofs)
 
     def assemble(self, owned_rows, vol_rows=None, vol_weights=None):
-        """Create the matrix; again: refill its values (rows and volumetric rows are
-        fitted into the pattern of the first call, so that the COO order holds)."""
-        dev = owned_rows.triplets()
-        if self._patterns is not None:
-            dev, vol_rows = self._fit(dev, vol_rows)
-        triplets = mixed.mixed_triplets(self.layout, dev, vol_rows, vol_weights, self.k2)
+        """Create the matrix from this rank's rows (core.rowsum.OwnedRows), volumetric
+        rows b (n_groups, ndof) and cell weights W (n_groups,); again: refill its values."""
+        dev = linalg.owned_csr(owned_rows, self.dof_ranges)
+        csr = mixed.local_rows(self.layout, dev, vol_rows, vol_weights, self.k2)
+        del dev
         if self.A is None:
-            self.A = mixed.create(self.layout, triplets)
+            self.A = linalg.matrix_from_csr(csr, self.layout.n_total, bsize=1)
         else:
-            mixed.refill(self.A, triplets)
+            linalg.refill_from_csr(self.A, csr)
         self.weights = vol_weights
         return linalg.matrix_info(self.A)
 
     def fix_pattern(self, owned_rows, vol_rows):
-        """Fix the sparsity of every later assemble to these (structural) rows; the
-        matrix is created from them (zero values)."""
-        n = self.n_dofs
-        r, c, v = owned_rows.triplets()
-        dev = sp.csr_matrix((np.ones_like(v), (r, c)), shape=(n, n))
-        self._patterns = (FixedPattern(dev), FixedPattern(vol_rows))
-        zero = self._fit((r, c, 0.0 * v), 0.0 * vol_rows)
-        self.A = mixed.create(self.layout, mixed.mixed_triplets(self.layout, *zero, np.ones(vol_rows.shape[0]), self.k2))
-
-    def _fit(self, dev, vol_rows):
-        r, c, v = dev
-        fitted = self._patterns[0].fit(sp.csr_matrix((v, (r, c)), shape=(self.n_dofs, self.n_dofs))).tocoo()
-        return (fitted.row.astype(np.int64), fitted.col.astype(np.int64), fitted.data), \
-            self._patterns[1].fit(vol_rows)
+        """Create the matrix from structural rows (every entry a later refill can have)."""
+        self.assemble(owned_rows, vol_rows, np.ones(vol_rows.shape[0]))
+        self.A.zeroEntries()
 
     def _rhs(self, f_owned):
         return linalg.vector_from_owned(self.A, np.concatenate([f_owned, np.zeros(self.layout.n_p)]), bsize=1)
