@@ -23,6 +23,8 @@ run the study on an otherwise idle machine, and one solver run at a time (as it 
   weak_scaling.png      case A on 1 rank (filled) beside case B with ~R times the nodes on R
                         ranks (open), nodes per rank within 25%; labels: T1(A)/TR(B), 100% =
                         ideal. The solver's loss includes the growth of the CG iterations.
+  (--formulation projected: the plots of the locking-free runs only, and targets.md holds the
+  targets of issue #12, the cost against the displacement-only runs of the same nodes in runs.json)
   matvec_bandwidth.png  GB/s of one stiffness MatMult against the DOFs per rank count; dashed:
                         the triad bandwidth of as many ranks. Near its line, the matvec runs at
                         the memory bandwidth, the bound of sparse matrix-vector products.
@@ -310,8 +312,45 @@ def targets(runs, bandwidth):
     return rows
 
 
-def write_targets(path, runs, bandwidth):
-    rows = targets(runs, bandwidth)
+def formulation(run):
+    """The run's [formulation] type (runs before issue #12 did not record it: displacement)."""
+    return run.get("formulation", "displacement")
+
+
+def mixed_targets(runs, all_runs):
+    """Rows of the targets of the locking-free family (issue #12): `runs` the projected
+    (mixed) runs, `all_runs` also the displacement-only runs of the same node sets."""
+    rows = []
+
+    def row(target, value, passed, run):
+        rows.append((target, value, "n/a" if passed is None else ("pass" if passed else "FAIL"), run))
+
+    R = max((r["ranks"] for r in ok(runs)), default=None)
+    at_r = sorted(ok(runs, R), key=lambda r: r["n_nodes"])
+    if not at_r:
+        return [("any successful locking-free run", "none", "n/a", "")]
+    small, big = at_r[0], at_r[-1]
+    row("(a) wall time of the largest locking-free run <= 240 s", f"{big['wall_seconds']:.1f} s",
+        big["wall_seconds"] <= 240, label(big))
+    gib = sum(big["peak_rss_mb"]) / 1024
+    row("(a) its peak memory, sum over ranks <= 16 GiB", f"{gib:.2f} GiB", gib <= 16, label(big))
+    for r in at_r:
+        twin = [c for c in ok(all_runs, R) if formulation(c) == "displacement" and c["n_nodes"] == r["n_nodes"]]
+        if twin:
+            ratio = r["wall_seconds"] / twin[0]["wall_seconds"]
+            row("(b) wall time over the displacement-only (nu = 0.3, CG + GAMG) run of the same nodes <= 2.5x",
+                f"{ratio:.2f}x ({r['wall_seconds']:.1f} s / {twin[0]['wall_seconds']:.1f} s; peak memory "
+                f"{sum(r['peak_rss_mb']) / 1024:.2f} / {sum(twin[0]['peak_rss_mb']) / 1024:.2f} GiB)",
+                ratio <= 2.5, f"{label(r)} vs `{twin[0]['case_file']}`")
+    growth = big["iterations"] / small["iterations"] if small is not big else None
+    row(f"(c) outer FGMRES iteration growth, smallest to largest case on {R} rank(s) <= 1.5x",
+        "needs two case sizes" if growth is None else f"{small['iterations']} -> {big['iterations']} iterations "
+        f"({growth:.2f}x), {small['n_nodes']:,} -> {big['n_nodes']:,} nodes",
+        None if growth is None else growth <= 1.5, f"{label(small)}; {label(big)}")
+    return rows
+
+
+def write_targets(path, rows, runs, bandwidth):
     lines = ["# Performance targets", "", "| target | measured | result | run |", "| --- | --- | --- | --- |"]
     lines += [f"| {' | '.join(r)} |" for r in rows]
     lines += ["", "The measured bandwidth is the triad of postprocess/stream.py, summed over concurrent ranks:"]
@@ -362,6 +401,9 @@ def main():
     ap.add_argument("--python", default=sys.executable)
     ap.add_argument("--timeout", type=float, default=3600, help="seconds per run before it is killed")
     ap.add_argument("--stream-doubles", type=int, default=2**25, help="STREAM array length (default 2**25)")
+    ap.add_argument("--formulation", choices=["displacement", "projected"],
+                    help="plots and targets of these runs only; 'projected': the targets of the locking-free "
+                         "family (issue #12), its cost against the displacement-only runs of the same nodes")
     args = ap.parse_args()
     runs_path, bw_path = os.path.join(args.out, "runs.json"), os.path.join(args.out, "bandwidth.json")
     if args.plot_only and not os.path.exists(runs_path):
@@ -383,11 +425,13 @@ def main():
             bandwidth = json.load(f)
     out = lambda name: os.path.join(args.out, name)  # noqa: E731
     write_csv(out("runs.csv"), runs, bandwidth)
-    plot_stage_times(out("stage_times.png"), runs)
-    plot_strong(out("strong_scaling.png"), runs)
-    plot_weak(out("weak_scaling.png"), runs)
-    plot_matvec(out("matvec_bandwidth.png"), runs, bandwidth)
-    write_targets(out("targets.md"), runs, bandwidth)
+    sel = [r for r in runs if formulation(r) == args.formulation] if args.formulation else runs
+    plot_stage_times(out("stage_times.png"), sel)
+    plot_strong(out("strong_scaling.png"), sel)
+    plot_weak(out("weak_scaling.png"), sel)
+    plot_matvec(out("matvec_bandwidth.png"), sel, bandwidth)
+    rows = mixed_targets(sel, runs) if args.formulation == "projected" else targets(sel, bandwidth)
+    write_targets(out("targets.md"), rows, runs, bandwidth)
     print(f"wrote {args.out}: runs.csv, 4 plots, targets.md (from runs.json, bandwidth.json)")
 
 

@@ -17,7 +17,6 @@ from rpim_par.core.integration import GaussIntegration, SmoothedIntegration
 from rpim_par.core.kinematics import kinematics
 from rpim_par.core.materials import LinearElastic
 from rpim_par.core.quadrature import cell_quadrature
-from rpim_par.core.rowsum import FixedPattern
 from rpim_par.core.rbf import make_basis
 from rpim_par.core.smoothing import build_cells
 from rpim_par.core.support import find_supports
@@ -177,10 +176,11 @@ def test_tangent_is_the_derivative_of_the_residual():
     K = K_full[:, :disc.ndof]
     assert np.allclose(K @ du, 0.5 * (f1 - fm), rtol=0, atol=1e-7 * np.abs(K @ du).max())
     # the structural pattern holds the tangent at u = 0 (fewer entries) and at u
-    pattern = FixedPattern(finite_strain.structural_rows(disc, chunks, (0, disc.ndof), groups, 15)[0].owned_csr())
+    pattern = finite_strain.structural_rows(disc, chunks, (0, disc.ndof), groups, 15)[0].owned_csr()
+    pattern.data[:] = 1.0
     at_zero = finite_strain.tangent_and_residual(disc, chunks, law, np.zeros(disc.ndof), (0, disc.ndof), **args)[0]
     K0 = at_zero.owned_csr()
     assert K0.nnz < K_full.nnz  # measured 11,624 and 12,016: scipy drops exact zeros
-    for m in (K0, K_full):
-        fitted = pattern.fit(m)
-        assert fitted.nnz == pattern.nnz and abs(fitted - m).max() == 0.0
+    for m in (K0, K_full):  # every entry of m is in the pattern (what MatSetValuesCSR refills)
+        outside = (abs(m) > 0).astype(float) - (abs(m) > 0).multiply(pattern > 0).astype(float)
+        assert m.nnz > 0 and outside.count_nonzero() == 0

@@ -80,7 +80,7 @@ def structural_rows(disc, chunks, rows, groups=None, ngroups=0):
     have: the products with random positive per-point tangents and J F^-T, so that no
     sum cancels.  A tangent at u = 0 has fewer entries (scipy drops products that sum
     to exactly 0, e.g. the in-plane/hoop couplings at F = I); the matrix of a Newton
-    loop is created with this pattern and refilled (core.rowsum.FixedPattern)."""
+    loop is created with this pattern and refilled (parallel.linalg.refill_from_csr)."""
     kin, ndof = disc.kin, disc.ndof
     m = len(kin.gradients)
     rng = np.random.default_rng(0)

@@ -101,38 +101,6 @@ class OwnedRows:
                 np.concatenate([c.astype(np.int64), g[1]]), np.concatenate([v, g[2]]))
 
 
-class FixedPattern:
-    """A sparse pattern that later matrices are fitted into: fit(m) has exactly the
-    pattern's entries (in the pattern's sorted order), m's values where m has them,
-    zeros elsewhere; an entry of m outside the pattern is a ValueError.  So a refilled
-    matrix (PETSc COO values, CSR rows) always has the same length and order."""
-
-    def __init__(self, pattern):
-        p = sp.csr_matrix(pattern, copy=True)
-        p.sum_duplicates()
-        p.sort_indices()
-        self.shape, self.indptr, self.indices = p.shape, p.indptr, p.indices
-        self.keys = self._keys(p)
-        self.nnz = len(self.keys)
-
-    def _keys(self, m):
-        rows = np.repeat(np.arange(m.shape[0], dtype=np.int64), np.diff(m.indptr))
-        return rows * np.int64(self.shape[1]) + m.indices.astype(np.int64)
-
-    def fit(self, m):
-        m = sp.csr_matrix(m)
-        m.sum_duplicates()
-        m.sort_indices()
-        keys = self._keys(m)
-        pos = np.minimum(np.searchsorted(self.keys, keys), max(self.nnz - 1, 0))
-        outside = (self.keys[pos] != keys) if self.nnz else np.ones(len(keys), dtype=bool)
-        if np.any(outside):
-            raise ValueError(f"{int(outside.sum())} entries outside the fixed sparsity pattern")
-        data = np.zeros(self.nnz)
-        data[pos] = m.data
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
-
-
 def _concat(parts):
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
