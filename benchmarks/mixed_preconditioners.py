@@ -4,6 +4,9 @@
     .venv/bin/python benchmarks/mixed_preconditioners.py --cases cases/scaling_incompressible/indentation_0200k_nu4999.toml \
         --variants inner_gmres_1e-3 upper_vcycle_3
     .venv/bin/python benchmarks/mixed_preconditioners.py --nu 0.3 0.49 0.4999 0.49999 --variants upper_vcycle_3
+    .venv/bin/python benchmarks/mixed_preconditioners.py --cases cases/indentation.toml \
+        --set 'nodes.n=[41, 65]' --set 'quadrature.cells=[22, 42]' --set 'solver={rtol=1e-10}' \
+        --set 'formulation={type="projected", solve="mixed"}' --variants upper_vcycle_3 upper_inner_gmres_1e-6
 
 Every case runs with every variant (PETSc options on the command line, which
 override the defaults of parallel/options.py), `mpiexec -n R python -m rpim_par
@@ -47,6 +50,12 @@ VARIANTS = {
                              "3", "-rpim_pc_fieldsplit_schur_precondition", "selfp"] + TRIANGULAR,
     "upper_inner_gmres_0.3": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_ksp_type", "gmres",
                               "-rpim_fieldsplit_u_ksp_rtol", "0.3"],
+    "upper_vcycle_3_threshold_0.2": ["-rpim_pc_fieldsplit_schur_fact_type", "upper",
+                                     "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3",
+                                     "-rpim_fieldsplit_u_pc_gamg_threshold", "0.2"] + TRIANGULAR,
+    # diagnostic: a nearly exact displacement-block solve shows how good the Schur approximation is
+    "upper_inner_gmres_1e-6": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_ksp_type", "gmres",
+                               "-rpim_fieldsplit_u_ksp_rtol", "1e-6"],
     "diag_vcycle_3": ["-rpim_pc_fieldsplit_schur_fact_type", "diag", "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3"]
     + TRIANGULAR,
 }
@@ -75,15 +84,17 @@ def run(case_file, options, ranks, python, mpiexec, timeout):
     return m
 
 
-def with_nu(case_file, nu, tmpdir):
-    """A copy of case_file with [material] nu = nu (the same file when nu is None)."""
-    if nu is None:
+def changed_case(case_file, nu, settings, tmpdir):
+    """A copy of case_file with [material] nu = nu (unless None) and the dotted-key
+    settings {key: value} (the same file when there is nothing to change)."""
+    if nu is None and not settings:
         return case_file
     with open(os.path.join(ROOT, case_file), "rb") as f:
         data = tomllib.load(f)
+    changes = dict(settings, **({} if nu is None else {"material.nu": nu}))
     path = os.path.join(tmpdir, f"{os.path.basename(case_file)[:-5]}_nu{nu}.toml")
     with open(path, "w") as f:
-        f.write(dumps(variant(data, **{"material.nu": nu})))
+        f.write(dumps(variant(data, **changes)))
     return path
 
 
@@ -92,12 +103,18 @@ def main():
     ap.add_argument("--cases", nargs="+", default=DEFAULT_CASES)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--nu", nargs="+", type=float, default=[None])
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="change the case files: dotted key = TOML value, e.g. 'nodes.n=[41, 65]'")
     ap.add_argument("--ranks", type=int, default=2)
     ap.add_argument("--timeout", type=float, default=1800)
     ap.add_argument("--out", default=os.path.join(ROOT, "benchmarks", "results"))
     ap.add_argument("--python", default=sys.executable)
     ap.add_argument("--mpiexec", default=os.path.join(os.path.dirname(sys.executable), "mpiexec"))
     args = ap.parse_args()
+    settings = {}
+    for item in args.set:
+        key, value = item.split("=", 1)
+        settings[key.strip()] = tomllib.loads(f"v = {value}")["v"]
     os.makedirs(args.out, exist_ok=True)
     out_csv = os.path.join(args.out, "mixed_preconditioners.csv")
     new = not os.path.exists(out_csv)
@@ -108,13 +125,13 @@ def main():
         print(" | ".join(FIELDS))
         for case_file in args.cases:
             for nu in args.nu:
-                path = with_nu(case_file, nu, tmp)
+                path = changed_case(case_file, nu, settings, tmp)
                 with open(os.path.join(ROOT, path), "rb") as cf:
                     nu_value = tomllib.load(cf)["material"]["nu"]
                 for name in args.variants:
                     m = run(path, VARIANTS[name], args.ranks, args.python, args.mpiexec, args.timeout)
                     t = m.get("timings", {})
-                    row = {"case": os.path.basename(case_file), "nodes": m.get("n_nodes"), "nu": nu_value,
+                    row = {"case": os.path.basename(case_file) + "".join(f" {k}" for k in args.set), "nodes": m.get("n_nodes"), "nu": nu_value,
                            "variant": name, "ranks": args.ranks, "outer_iterations": m.get("iterations"),
                            "reason": m.get("converged_reason"),
                            "solver_seconds": round(t.get("solver_setup", 0) + t.get("solve", 0), 3) if t else None,
