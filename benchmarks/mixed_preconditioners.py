@@ -31,33 +31,34 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 from rpim_par.io.case_writer import dumps, variant  # noqa: E402
 
-TRIANGULAR = ["-rpim_fieldsplit_u_ksp_type", "preonly"]
+def _variant(fact, sweeps=None, inner=None, *extra):
+    """Options of one preconditioner: Schur factorisation `fact`, a GAMG V-cycle with
+    `sweeps` Chebyshev sweeps per level on the displacement block (every option given,
+    so that a variant does not depend on the defaults of parallel/options.py), or an
+    inner GMRES to rtol `inner` around it."""
+    opts = ["-rpim_pc_fieldsplit_schur_fact_type", fact, "-rpim_fieldsplit_u_mg_levels_ksp_max_it", str(sweeps or 2)]
+    opts += (["-rpim_fieldsplit_u_ksp_type", "gmres", "-rpim_fieldsplit_u_ksp_rtol", str(inner)] if inner else
+             ["-rpim_fieldsplit_u_ksp_type", "preonly"])
+    return opts + list(extra)
+
+
 VARIANTS = {
     # the default until issue #12: full Schur factorisation, inner GMRES to 1e-3 (FGMRES outside)
-    "inner_gmres_1e-3": ["-rpim_pc_fieldsplit_schur_fact_type", "full", "-rpim_fieldsplit_u_ksp_type", "gmres",
-                         "-rpim_fieldsplit_u_ksp_rtol", "1e-3"],
-    "full_vcycle": ["-rpim_pc_fieldsplit_schur_fact_type", "full"] + TRIANGULAR,
-    "upper_vcycle": ["-rpim_pc_fieldsplit_schur_fact_type", "upper"] + TRIANGULAR,
-    "lower_vcycle_3": ["-rpim_pc_fieldsplit_schur_fact_type", "lower", "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3"]
-    + TRIANGULAR,
-    "upper_vcycle_3": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3"]
-    + TRIANGULAR,
-    "upper_vcycle_4": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "4"]
-    + TRIANGULAR,
-    "upper_vcycle_3_gmres": ["-rpim_ksp_type", "gmres", "-rpim_pc_fieldsplit_schur_fact_type", "upper",
-                             "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3"] + TRIANGULAR,
-    "upper_vcycle_3_selfp": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_mg_levels_ksp_max_it",
-                             "3", "-rpim_pc_fieldsplit_schur_precondition", "selfp"] + TRIANGULAR,
-    "upper_inner_gmres_0.3": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_ksp_type", "gmres",
-                              "-rpim_fieldsplit_u_ksp_rtol", "0.3"],
-    "upper_vcycle_3_threshold_0.2": ["-rpim_pc_fieldsplit_schur_fact_type", "upper",
-                                     "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3",
-                                     "-rpim_fieldsplit_u_pc_gamg_threshold", "0.2"] + TRIANGULAR,
+    "inner_gmres_1e-3": _variant("full", 2, 1e-3),
+    "full_vcycle_3": _variant("full", 3),
+    "upper_vcycle_2": _variant("upper", 2),
+    "upper_vcycle_3": _variant("upper", 3),  # the default (parallel/options.py)
+    "upper_vcycle_4": _variant("upper", 4),
+    "lower_vcycle_3": _variant("lower", 3),
+    "diag_vcycle_3": _variant("diag", 3),
+    "upper_vcycle_3_gmres": _variant("upper", 3, None, "-rpim_ksp_type", "gmres"),
+    "upper_vcycle_3_selfp": _variant("upper", 3, None, "-rpim_pc_fieldsplit_schur_precondition", "selfp"),
+    "upper_vcycle_3_threshold_0.2": _variant("upper", 3, None, "-rpim_fieldsplit_u_pc_gamg_threshold", "0.2"),
+    "upper_inner_gmres_0.3": _variant("upper", 2, 0.3),
+    # the case's own [solver] table (e.g. CG + GAMG on a displacement-only case, with --set)
+    "case_solver": [],
     # diagnostic: a nearly exact displacement-block solve shows how good the Schur approximation is
-    "upper_inner_gmres_1e-6": ["-rpim_pc_fieldsplit_schur_fact_type", "upper", "-rpim_fieldsplit_u_ksp_type", "gmres",
-                               "-rpim_fieldsplit_u_ksp_rtol", "1e-6"],
-    "diag_vcycle_3": ["-rpim_pc_fieldsplit_schur_fact_type", "diag", "-rpim_fieldsplit_u_mg_levels_ksp_max_it", "3"]
-    + TRIANGULAR,
+    "upper_inner_gmres_1e-6": _variant("upper", 2, 1e-6),
 }
 DEFAULT_CASES = ["cases/scaling_incompressible/indentation_0012k_nu4999.toml",
                  "cases/scaling_incompressible/indentation_0050k_nu4999.toml"]

@@ -25,10 +25,12 @@ GAMG_DEFAULTS = {
 # settings, the rigid-body modes, block size dim), Jacobi on the scaled pressure mass
 # approximating the Schur complement (mixed.schur_preconditioner).  Measured by
 # benchmarks/mixed_preconditioners.py (2 ranks, nu = 0.4999 indentation family, rtol
-# 1e-8; results in benchmarks/results/): 50,002 nodes, solver 5.5 s in 46 outer
-# iterations against 10.1 s for the nested inner GMRES to 1e-3 used before (7 outer,
-# ~50 inner each); 2 sweeps: 58 outer, 6.3 s; full factorisation 45, 6.4 s; lower 46,
-# 5.6 s; a diagonal one 80.  FGMRES (right preconditioning: rtol on the true residual)
+# 1e-8; benchmarks/results/mixed_preconditioners.csv, README "Scaling study"): 50,002
+# nodes 46 outer iterations, 8.7 s of solver, against 12.9 s for the nested inner GMRES
+# to 1e-3 used before (7 outer, ~50 V-cycles each; 199,997 nodes: 28.0 s against 59.0 s);
+# 2 sweeps 58 iterations, 8.2 s (a tie within this machine's noise; 3 needs fewer);
+# lower triangular as fast as upper; full factorisation 35 iterations of two V-cycles,
+# 10.1 s; diagonal 82, 11.2 s.  FGMRES (right preconditioning: rtol on the true residual)
 # also accepts an inner Krylov solve from the command line.  Classical Gram-Schmidt
 # refined when needed: without, the Lame case (231 nodes, nu = 0.4999, rtol 1e-12)
 # loses orthogonality at a residual of 1e-11 and takes 216 iterations, with it 96.
