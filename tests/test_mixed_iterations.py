@@ -23,6 +23,7 @@ def _run(tmp_path, nu):
     metrics = tmp_path / f"nu{nu}.json"
     proc = run_cli(path, 2, ["--output", str(tmp_path / f"out{nu}"), "--quiet", "--metrics", str(metrics)])
     assert proc.returncode == 0, proc.stderr
+    assert "deprecated" not in (proc.stdout + proc.stderr).lower()  # every default option by its current name
     return json.loads(metrics.read_text())
 
 

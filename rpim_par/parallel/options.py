@@ -37,7 +37,7 @@ GAMG_DEFAULTS = {
 MIXED_DEFAULTS = {
     "ksp_type": "fgmres",
     "ksp_gmres_restart": 200,
-    "ksp_gmres_cgs_refinement_type": "refine_ifneeded",
+    "ksp_orthogonalization_cgs_refinement_type": "refine_ifneeded",
     "pc_type": "fieldsplit",
     "pc_fieldsplit_type": "schur",
     "pc_fieldsplit_schur_fact_type": "upper",
