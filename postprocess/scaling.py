@@ -148,7 +148,7 @@ def write_csv(path, runs, bandwidth):
         for r in runs:
             rss, t = r.get("peak_rss_mb") or [], r.get("timings", {})
             w.writerow([r.get("case", ""), r["case_file"], r["ranks"], r["status"], r.get("nu", ""),
-                        r.get("formulation", ""), r.get("n_nodes", ""),
+                        formulation(r), r.get("n_nodes", ""),
                         r.get("n_dofs", ""), r.get("n_quadrature_points", ""), r.get("n_evaluation_points", ""),
                         r.get("nonzeros", ""), r.get("iterations", "")] + [t.get(s, "") for s in STAGES] + [
                         r.get("wall_seconds", ""), max(rss) if rss else "", sum(rss) if rss else "",
@@ -271,15 +271,22 @@ def label(r):
     return f"{r.get('case', '?')} (`{r['case_file']}`), {r['n_nodes']:,} nodes, {r['ranks']} rank(s)"
 
 
+def verdict(target, value, passed, run):
+    """A targets-table row; passed None: not applicable."""
+    return target, value, "n/a" if passed is None else ("pass" if passed else "FAIL"), run
+
+
+def at_most_ranks(runs):
+    """(the largest rank count of the successful runs, its runs by node count)."""
+    R = max((r["ranks"] for r in ok(runs)), default=None)
+    return R, sorted(ok(runs, R), key=lambda r: r["n_nodes"])
+
+
 def targets(runs, bandwidth):
     """Rows (target, measured, pass/fail/n/a, run) of the targets table."""
     rows = []
-
-    def row(target, value, passed, run):
-        rows.append((target, value, "n/a" if passed is None else ("pass" if passed else "FAIL"), run))
-
-    R = max((r["ranks"] for r in ok(runs)), default=None)
-    at_r = sorted(ok(runs, R), key=lambda r: r["n_nodes"])
+    row = lambda *cells: rows.append(verdict(*cells))  # noqa: E731
+    R, at_r = at_most_ranks(runs)
     if not at_r:
         return [("any successful run", "none", "n/a", "")]
     small, big = at_r[0], at_r[-1]
@@ -321,12 +328,8 @@ def mixed_targets(runs, all_runs):
     """Rows of the targets of the locking-free family (issue #12): `runs` the projected
     (mixed) runs, `all_runs` also the displacement-only runs of the same node sets."""
     rows = []
-
-    def row(target, value, passed, run):
-        rows.append((target, value, "n/a" if passed is None else ("pass" if passed else "FAIL"), run))
-
-    R = max((r["ranks"] for r in ok(runs)), default=None)
-    at_r = sorted(ok(runs, R), key=lambda r: r["n_nodes"])
+    row = lambda *cells: rows.append(verdict(*cells))  # noqa: E731
+    R, at_r = at_most_ranks(runs)
     if not at_r:
         return [("any successful locking-free run", "none", "n/a", "")]
     small, big = at_r[0], at_r[-1]

@@ -92,14 +92,6 @@ class OwnedRows:
         m.sort_indices()
         return m
 
-    def triplets(self):
-        """All contributions as global COO (rows, cols, vals), owned and ghost
-        (for the mixed system, assembled through PETSc's COO interface)."""
-        r, c, v = _concat(self._own)
-        g = self.ghosts()
-        return (np.concatenate([r.astype(np.int64) + self.lo, g[0]]),
-                np.concatenate([c.astype(np.int64), g[1]]), np.concatenate([v, g[2]]))
-
 
 def _concat(parts):
     if not parts:
