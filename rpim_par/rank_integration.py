@@ -9,7 +9,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .core import smoothing, volumetric
-from .core.integration import GaussIntegration, SmoothedIntegration
+from .core.integration import ConsistentGaussIntegration, GaussIntegration, SmoothedIntegration
 from .core.ordering import hilbert_keys
 from .core.quadrature import cell_quadrature
 from .core.support import characteristic_length
@@ -40,7 +40,10 @@ def rank_integration(case, pts, tree, part, rank, projected):
         cells = None
     else:
         cells = smoothing_cells(case, pts, tree)
-        full = SmoothedIntegration(cells, case.geometry, qs.edge_order)
+        if qs.scheme == "smoothed":
+            full = SmoothedIntegration(cells, case.geometry, qs.edge_order)
+        else:
+            full = ConsistentGaussIntegration(cells, case.geometry, qs.order, qs.edge_order)
     where = full.locations
     group_all, group_centres = volumetric_groups(case, pts, tree, where, cells) if projected else (None, None)
     mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
@@ -84,7 +87,10 @@ def volumetric_groups(case, pts, tree, points, cells):
         return (volumetric.background_cell_of(points, case.geometry, fs.cells),
                 volumetric.background_cell_centres(case.geometry, fs.cells))
     coarse = smoothing_cells(case, pts, tree, fs.refine_to)
-    return smoothing.containing_cell(coarse, cells), coarse.centres
+    of_cell = smoothing.containing_cell(coarse, cells)
+    if len(points) != cells.ncells:  # units are points inside the cells (consistent Gauss)
+        of_cell = np.repeat(of_cell, len(points) // cells.ncells)
+    return of_cell, coarse.centres
 
 
 def _in_curve_order(part, points, ids):

@@ -59,6 +59,81 @@ def test_smoothed_rpim_passes_the_patch_test_exactly(tmp_path, edge_order):
         assert np.all(np.abs(reaction) < 2e-11)
 
 
+@pytest.mark.parametrize("order,subcells", [(1, 2), (2, 1), (3, 2)])
+def test_consistent_gauss_passes_the_patch_test_exactly(tmp_path, order, subcells):
+    """Gauss points with the cell-wise gradient correction (scheme "consistent_gauss"):
+    the points integrate every shape-function gradient as the cell's edges do, so the
+    patch test passes at any Gauss order, as with smoothing cells."""
+    data = variant(PATCH, **TRACTIONS, **{"quadrature": {"cells": [8, 4], "scheme": "consistent_gauss",
+                                                         "order": order, "subcells": subcells}})
+    res = _run(tmp_path, data)
+    print("consistent gauss order", order, "patch error", res["error_displacement"], res["error_stress"])
+    assert res["n_quadrature_points"] == 32 * subcells**2 * order**2
+    # round-off level (plain Gauss misses by 5e-3, below): measured 1.2e-13 / 2.8e-13 / 2.2e-12
+    # in displacement, 1.2e-12 / 2.4e-12 / 5.4e-12 in stress (orders 1 / 2 / 3)
+    assert res["error_displacement"] < 1e-11
+    assert res["error_stress"] < 3e-11
+    for reaction in res["reactions"].values():  # self-equilibrated tractions of ~100 N
+        assert np.all(np.abs(reaction) < 1e-10)  # measured up to 3.4e-11 (order 3)
+
+
+def test_consistent_gauss_meets_the_integration_constraint_that_plain_gauss_misses():
+    """The integration constraint of the linear patch test, per node I:
+    sum_q w_q dphi_I/dx(x_q) = int_boundary phi_I n_x (the smoothing cells' edge sum).
+    Plain Gauss points miss it by a fixed fraction of its natural size h (the
+    spacing), at every Gauss order and spacing: each point builds its shape functions
+    on its own support, so the approximation jumps between points.  That is why
+    Gauss-integrated RPIM stalls under refinement (README "Integration").  The
+    corrected Gauss points meet it to round-off, and keep the exact gradient of a
+    linear field."""
+    from scipy.spatial import cKDTree
+
+    from rpim_par.core import smoothing
+    from rpim_par.core.discretisation import Discretisation
+    from rpim_par.core.geometry import Rectangle
+    from rpim_par.core.integration import ConsistentGaussIntegration
+    from rpim_par.core.kinematics import kinematics
+    from rpim_par.core.nodes import jittered
+    from rpim_par.core.rbf import make_basis
+    from rpim_par.core.strain_operators import gauss_strain_operator
+    from rpim_par.core.support import find_supports
+
+    rect = Rectangle(0.0, 2.0, 0.0, 1.0)
+    misses = {}
+    for n in ((13, 7), (49, 25)):
+        nodes = jittered(rect, n, 0.35, 5)
+        tree = cKDTree(nodes)
+        h = 2.0 / (n[0] - 1)
+        disc = Discretisation(nodes, np.arange(len(nodes)), kinematics("plane_stress"), make_basis("multiquadric"),
+                              "linear", lambda p: find_supports(tree, p, "radius", 9, 2.5), tree)
+        cells = smoothing.build_cells(rect, (n[0] - 1, n[1] - 1), 1)
+        x_of = lambda b, w: np.asarray(b[0::3].T @ w).ravel()[:-1:2]  # sum_q w_q dphi_I/dx per node
+        want = x_of(*_only_chunk(ConsistentGaussIntegration(cells, rect, 1, 2), disc))
+        corrected = _only_chunk(ConsistentGaussIntegration(cells, rect, 3, 2), disc)
+        assert np.abs(x_of(*corrected) - want).max() < 1e-12 * h
+        for order in (2, 8):
+            x, w = smoothing.cell_gauss_points(cells, np.arange(cells.ncells), order)
+            sup = disc.find(x)
+            plain = gauss_strain_operator(disc.kin, disc.shape_functions(x, sup).grad, disc.local_dofs(sup.index),
+                                          disc.ndof)
+            misses[n, order] = np.sqrt(np.mean((x_of(plain, w) - want) ** 2)) / h
+        u = np.zeros(disc.ndof + 1)
+        u[0:-1:2] = 0.3 * nodes[:, 0] - 0.2 * nodes[:, 1]
+        u[1:-1:2] = 0.1 * nodes[:, 0] + 0.4 * nodes[:, 1]
+        assert np.abs((corrected[0] @ u).reshape(-1, 3) - [0.3, 0.4, -0.1]).max() < 1e-12
+    print("plain Gauss: rms miss of the integration constraint / h", misses)
+    # measured 0.22 / 0.21 (13 x 7 nodes, orders 2 / 8) and 0.18 / 0.16 (49 x 25): it
+    # neither falls with the spacing nor with the order
+    assert min(misses.values()) > 0.1
+    assert misses[(49, 25), 8] > 0.5 * misses[(13, 7), 2]
+
+
+def _only_chunk(integration, disc):
+    """(b, weights) of an integration held in one chunk."""
+    (chunk,) = list(integration.chunks(disc, budget=1 << 40))
+    return chunk.b, chunk.weights
+
+
 # measured displacement errors of the Gauss-integrated patch test, by Gauss order
 # (measured 7.78e-3, 5.90e-3, 4.68e-3): more points do not make it pass.  The windows are
 # +-20% around the measured values, so that each order is seen to be the one used (an

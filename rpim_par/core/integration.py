@@ -20,7 +20,7 @@ import numpy as np
 
 from . import smoothing
 from .quadrature import Quadrature, side_quadrature
-from .strain_operators import event, gauss_strain_operator, smoothed_strain_operator
+from .strain_operators import corrected_gauss_operator, event, gauss_strain_operator, smoothed_strain_operator
 
 # Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
 # of the batched moment matrices (about 5 arrays of this many doubles).
@@ -150,6 +150,79 @@ class SmoothedIntegration:
                                            volumetric_rows=volume_rows, events=events, gradient=gradient)
             weights = self.cells.areas[ids] * disc.kin.ring_weight(self.cells.centres[ids])
             yield Chunk(start + sort, out[0], weights, out[2] if volume_rows else None, out[1], out[-1])
+
+    def boundary(self, side):
+        """Gauss line rule on the cells' own edge segments along a side."""
+        return smoothing.side_quadrature(self.cells, self.geometry, side, self.edge_order)
+
+
+class ConsistentGaussIntegration:
+    """Gauss points (order x order per cell) on the smoothing cells `cells`, with the
+    shape-function gradients corrected cell by cell so that the points integrate
+    them as the cell's edges do (core.strain_operators.corrected_gauss_operator):
+    the patch test passes exactly, as with smoothing cells, while each point keeps
+    its own strain.  Units are the Gauss points (cell by cell); they are assigned to
+    ranks by their cell's centre, so a cell's points stay together.  `chosen`: the
+    cells this integration holds."""
+
+    label = "consistent Gauss points"
+    scheme = "consistent_gauss"
+
+    def __init__(self, cells, geometry, order, edge_order, chosen=None, support_size=16):
+        self.cells, self.geometry, self.order, self.edge_order = cells, geometry, order, edge_order
+        self.chosen = np.arange(cells.ncells) if chosen is None else chosen
+        self.support_size = support_size
+
+    @property
+    def points_per_cell(self):
+        return self.order**2
+
+    def __len__(self):
+        return len(self.chosen) * self.points_per_cell
+
+    @property
+    def locations(self):
+        """(nunits, dim): the centre of each point's cell (ownership keeps cells whole)."""
+        return np.repeat(self.cells.centres[self.chosen], self.points_per_cell, axis=0)
+
+    def subset(self, ids):
+        """The points `ids`, which must be whole cells, each cell's points consecutive
+        (a stable sort of the repeated cell locations keeps them so)."""
+        nq = self.points_per_cell
+        ids = np.asarray(ids)
+        cells = ids[::nq] // nq
+        if len(ids) != nq * len(cells) or np.any(ids != (nq * cells[:, None] + np.arange(nq)).ravel()):
+            raise ValueError("a subset of consistent Gauss points must hold whole cells")
+        return ConsistentGaussIntegration(self.cells, self.geometry, self.order, self.edge_order,
+                                          self.chosen[cells], self.support_size)
+
+    def prepare(self, disc):
+        """Nothing: each chunk searches the supports of its own points."""
+
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False):
+        """Chunks of cells (sorted within a chunk); volume rows are formed from b by the
+        assembly (exact, since the corrected gradients satisfy the divergence identity)."""
+        nq = self.points_per_cell
+        per_cell = (2 * disc.dim * self.edge_order + nq) * self.support_size**2
+        step = max(1, budget // per_cell)
+        kin = disc.kin
+        hoop = None if kin.hoop is None else (len(kin.gradients) - 1 if gradient else kin.hoop)
+        for start in range(0, len(self.chosen), step):
+            sort = np.argsort(self.chosen[start:start + step])
+            ids = self.chosen[start:start + step][sort]
+            b_cells, seconds, n_edge = smoothed_strain_operator(disc, self.cells, ids, self.edge_order,
+                                                                events=events, gradient=gradient)
+            x, w = smoothing.cell_gauss_points(self.cells, ids, self.order)
+            t0 = time.perf_counter()
+            with event(events, "RPIM shape functions"):
+                sup = disc.find(x)
+                sf = disc.shape_functions(x, sup)
+            seconds += time.perf_counter() - t0
+            b_points = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi,
+                                             x[:, 0], gradient)
+            b = corrected_gauss_operator(b_points, b_cells, w, self.cells.areas[ids], nq, hoop)
+            units = ((start + sort) * nq)[:, None] + np.arange(nq)
+            yield Chunk(units.ravel(), b, w * kin.ring_weight(x), None, seconds, n_edge + len(x))
 
     def boundary(self, side):
         """Gauss line rule on the cells' own edge segments along a side."""

@@ -32,7 +32,7 @@ class SmoothingCells:
     centres (ncells, 2), areas (ncells,); seg_start, seg_end (nseg, 2);
     inc_cell, inc_seg (ninc,) and inc_normal (ninc, 2), sorted by cell;
     level, i, j (ncells,): the quadtree address of each cell (level 0 = the grid of
-    cells x subcells)."""
+    cells x subcells); sizes (ncells, 2): the side lengths of each (rectangular) cell."""
 
     centres: np.ndarray
     areas: np.ndarray
@@ -44,6 +44,7 @@ class SmoothingCells:
     level: np.ndarray = None
     i: np.ndarray = None
     j: np.ndarray = None
+    sizes: np.ndarray = None
 
     @property
     def ncells(self):
@@ -78,7 +79,7 @@ def build_cells(rectangle, cells, subcells=1, target=None):
     seg_start, seg_end, inc_seg = _segments(rectangle, L, i_, j_, d, nx, ny, h0, top)
     order = np.argsort(c, kind="stable")
     return SmoothingCells(centres, hx * hy, seg_start, seg_end, c[order], inc_seg.ravel()[order],
-                          _NORMALS[d[order]], lv, ci, cj)
+                          _NORMALS[d[order]], lv, ci, cj, np.column_stack([hx, hy]))
 
 
 # sides 0..3 = left, right, bottom, top: outward normals and the offset of the cell across
@@ -215,3 +216,16 @@ def side_quadrature(cells, rectangle, side, order):
     pts, wts = segment_points(cells, segs, order)
     normal = {"left": (-1.0, 0.0), "right": (1.0, 0.0), "bottom": (0.0, -1.0), "top": (0.0, 1.0)}[side]
     return Quadrature(pts.reshape(-1, 2), wts.ravel(), np.tile(normal, (wts.size, 1)))
+
+
+def cell_gauss_points(cells, chosen, order):
+    """Tensor Gauss rule of `order` points per direction in each of the cells `chosen`:
+    points (nchosen * order^2, 2), cell by cell, and their weights (area)."""
+    xg, wg = gauss_legendre(order)
+    gx, gy = np.meshgrid(xg, xg, indexing="ij")
+    ref = np.column_stack([gx.ravel(), gy.ravel()])  # (order^2, 2) on [-1, 1]^2
+    wref = np.outer(wg, wg).ravel()
+    half = 0.5 * cells.sizes[chosen]  # (nchosen, 2)
+    pts = cells.centres[chosen][:, None, :] + half[:, None, :] * ref[None, :, :]
+    wts = (half[:, 0] * half[:, 1])[:, None] * wref[None, :]
+    return pts.reshape(-1, 2), wts.ravel()

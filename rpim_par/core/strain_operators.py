@@ -117,3 +117,34 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     ok = (vcols >= 0) & (vvals != 0.0)
     bv = sp.coo_matrix((vvals[ok], (vrows[ok], vcols[ok])), shape=(len(chosen), ndof + 1)).tocsr()
     return b, t_shape, bv, n_eval
+
+
+def corrected_gauss_operator(b_points, b_cells, weights, areas, points_per_cell, hoop_row=None):
+    """B at Gauss points inside cells with the gradient rows corrected cell by cell so
+    that the cell's quadrature satisfies the divergence identity exactly:
+
+        B~_q = B_q + (B~_cell - (1 / A) sum_q' w_q' B_q'),
+
+    i.e. each point keeps the variation of its own gradient about the cell mean, and
+    the mean becomes the smoothed (edge-integrated) one.  The Gauss points' weights
+    then integrate the gradient of every shape function as the cell's boundary does,
+    which is the integration constraint of a linear patch test (variationally
+    consistent integration in the cell-wise form: Chen, Hillman & Rueter, IJNME 2013;
+    Duan et al., IJNME 2014); linear fields keep their exact gradient.
+
+    b_points: CSR (k npts, ncols) at the points, cell by cell (points_per_cell each);
+    b_cells: CSR (k ncells, ncols) smoothed operator of the same cells; weights (npts,)
+    Gauss weights (area); areas (ncells,); hoop_row: the row left uncorrected (the hoop
+    strain u_r / r, not a gradient), or None."""
+    k = b_cells.shape[0] // len(areas)
+    ncells, nq = len(areas), points_per_cell
+    cell_of_point = np.repeat(np.arange(ncells), nq)
+    average = sp.csr_matrix((weights / areas[cell_of_point], (cell_of_point, np.arange(ncells * nq))),
+                            shape=(ncells, ncells * nq))
+    keep = np.ones(k)
+    if hoop_row is not None:
+        keep[hoop_row] = 0.0
+    eye = sp.diags(keep)
+    correction = sp.kron(sp.identity(ncells), eye, format="csr") @ (b_cells - sp.kron(average, sp.identity(k)) @ b_points)
+    expand = sp.csr_matrix((np.ones(ncells * nq), (np.arange(ncells * nq), cell_of_point)), shape=(ncells * nq, ncells))
+    return (b_points + sp.kron(expand, sp.identity(k)) @ correction).tocsr()

@@ -102,8 +102,8 @@ def _formulation(fr, quadrature, model):
     if frefine is not None:
         if fcells is not None:
             fr.fail("[formulation] give either cells or refine_to, not both")
-        if quadrature.scheme != "smoothed" or quadrature.refine_to is None or frefine < quadrature.refine_to:
-            fr.fail("[formulation] refine_to needs [quadrature] scheme = \"smoothed\" with a refine_to "
+        if quadrature.scheme == "gauss" or quadrature.refine_to is None or frefine < quadrature.refine_to:
+            fr.fail("[formulation] refine_to needs [quadrature] scheme = \"smoothed\" (or \"consistent_gauss\") with a refine_to "
                     "no larger than it (the smoothing cells must refine the volumetric ones)")
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
@@ -255,12 +255,14 @@ def _rpim(r):
 
 def _quadrature(r):
     cells = r.get("cells", pair(int))
-    scheme = r.get("scheme", str, "gauss", choices=("gauss", "smoothed"))
+    scheme = r.get("scheme", str, "gauss", choices=("gauss", "smoothed", "consistent_gauss"))
     order, subcells, refine_to = 4, 2, None
     if scheme == "gauss":
         order = r.get("order", int, 4)
         edge_order = r.get("edge_order", int, order)
     else:
+        if scheme == "consistent_gauss":
+            order = r.get("order", int, 2)
         refine_to = r.get("refine_to", float, None)
         subcells = r.get("subcells", int, 1 if refine_to is not None else 2)
         edge_order = r.get("edge_order", int, 2)
