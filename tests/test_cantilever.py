@@ -27,13 +27,15 @@ def test_cantilever_tip_deflection_and_reactions(tmp_path):
     tip = res["probe_displacement"][0, 1]
     print("cantilever tip", tip, "rel. error", abs(tip - EXACT_TIP) / abs(EXACT_TIP),
           "displacement", res["error_displacement"], "stress", res["error_stress"])
-    assert abs(tip - EXACT_TIP) / abs(EXACT_TIP) < 0.004  # measured 0.255%
-    assert res["error_stress"] < 0.012  # measured 0.815% (nodal stresses)
-    assert res["error_displacement"] < 3.8e-3  # measured 2.56e-3
+    # consistent Gauss 2 x 2, radius 2 (the study's defaults; the smoothed 2 x 2 cells of
+    # before: tip 0.255%, stress 0.815%, displacement 2.56e-3, von Mises 0.577%)
+    assert abs(tip - EXACT_TIP) / abs(EXACT_TIP) < 4e-5  # measured 2.58e-5
+    assert res["error_stress"] < 0.012  # measured 0.799% (nodal stresses)
+    assert res["error_displacement"] < 4.3e-5  # measured 2.85e-5
     exact = TimoshenkoCantilever(48.0, 12.0, 3e7, 0.3, 1000.0, origin=(0.0, 0.0))
     vm = von_mises_error(res, exact.stress(res["fields"]["coordinates"]))
     print("cantilever von Mises error", vm)
-    assert vm < 0.009  # measured 0.577%
+    assert vm < 0.0087  # measured 0.579%
     # The clamp carries the whole tip load P = 1000 (in +y) and no net axial force.
     rx, ry = res["reactions"]["clamped"]
     assert abs(ry - 1000.0) < 1e-6 * 1000.0
@@ -42,7 +44,7 @@ def test_cantilever_tip_deflection_and_reactions(tmp_path):
 
 
 # measured (tip error, sigma_zz error, von Mises error) of each formulation at nu = 0.3
-PLANE_STRAIN = {"displacement": (0.00254, 0.0095, 0.0052), "projected": (0.00350, 0.136, 0.0093)}
+PLANE_STRAIN = {"displacement": (2.96e-5, 0.0110, 0.00497), "projected": (5.21e-4, 0.0961, 0.00545)}
 
 
 @pytest.mark.parametrize("form", sorted(PLANE_STRAIN))
@@ -74,35 +76,36 @@ def test_cantilever_convergence_rate(tmp_path):
     h, err, rate = refinement_study(tmp_path, load_toml("cantilever.toml"), grids, 48.0)
     print("cantilever: h", h, "error", err, "rate", rate)
     assert np.all(np.diff(err) < 0)
-    # measured 2.13 (errors 3.1e-2, 6.2e-3, 1.6e-3, 3.5e-4); Gauss integration instead
-    # stalls at 3-4e-3 (rate 0.16), see README "Integration"
-    assert rate > 1.9
+    # measured 1.99 (errors 4.5e-3, 1.17e-3, 1.76e-4, 8.4e-5; the smoothed 2 x 2 cells of
+    # before: 2.13, 3.1e-2 ... 3.5e-4); plain Gauss integration instead stalls at
+    # 3-4e-3 (rate 0.14), see README "Integration"
+    assert rate > 1.8
     # absolute levels at the two finest grids, not only the slope
-    assert err[-2] < 2.4e-3  # measured 1.63e-3
-    assert err[-1] < 5.2e-4  # measured 3.52e-4
+    assert err[-2] < 2.6e-4  # measured 1.76e-4
+    assert err[-1] < 1.3e-4  # measured 8.4e-5
 
 
 # Every basis through the pipeline, with parameters away from the defaults (so that a
 # configured parameter that is silently ignored changes the error): (rpim table,
 # bound on the displacement error, bound on the stress error), measured values quoted.
 BASES = {
-    # measured (displacement, stress): 2.56e-3, 8.15e-3
-    "mq_q1.03": ({"basis": "multiquadric", "alpha_c": 2.0, "q": 1.03}, 3.8e-3, 0.012),
-    # 2.53e-3, 9.90e-3
-    "mq_q0.5": ({"basis": "multiquadric", "alpha_c": 2.0, "q": 0.5}, 3.8e-3, 0.015),
-    # 2.54e-3, 6.02e-3
-    "mq_q1.5_ac1": ({"basis": "multiquadric", "alpha_c": 1.0, "q": 1.5}, 3.8e-3, 0.009),
-    # 2.51e-3, 1.82e-2
-    "gaussian": ({"basis": "gaussian", "alpha_c": 0.3}, 3.8e-3, 0.027),
-    # 2.59e-3, 2.80e-2
-    "gaussian_0.1": ({"basis": "gaussian", "alpha_c": 0.1}, 3.9e-3, 0.042),
-    # 2.53e-3, 4.01e-3
-    "tps": ({"basis": "thin_plate_spline", "eta": 4.001}, 3.8e-3, 0.006),
-    # 2.40e-3, 1.13e-2
-    "tps_3.001": ({"basis": "thin_plate_spline", "eta": 3.001}, 3.6e-3, 0.017),
-    # 2.57e-3, 7.70e-3
+    # measured (displacement, stress): 2.85e-5, 7.99e-3
+    "mq_q1.03": ({"basis": "multiquadric", "alpha_c": 2.0, "q": 1.03}, 4.3e-5, 0.012),
+    # 1.63e-5, 1.27e-2
+    "mq_q0.5": ({"basis": "multiquadric", "alpha_c": 2.0, "q": 0.5}, 2.5e-5, 0.019),
+    # 1.65e-5, 6.93e-3
+    "mq_q1.5_ac1": ({"basis": "multiquadric", "alpha_c": 1.0, "q": 1.5}, 2.5e-5, 0.0104),
+    # 1.34e-4, 2.00e-2
+    "gaussian": ({"basis": "gaussian", "alpha_c": 0.3}, 2.0e-4, 0.030),
+    # 6.32e-5, 1.26e-2
+    "gaussian_0.1": ({"basis": "gaussian", "alpha_c": 0.1}, 9.5e-5, 0.019),
+    # 1.61e-5, 2.17e-3
+    "tps": ({"basis": "thin_plate_spline", "eta": 4.001}, 2.4e-5, 0.0033),
+    # 1.42e-4, 1.31e-2
+    "tps_3.001": ({"basis": "thin_plate_spline", "eta": 3.001}, 2.1e-4, 0.020),
+    # 3.19e-5, 4.68e-3
     "mq_quadratic": ({"basis": "multiquadric", "alpha_c": 2.0, "q": 1.03, "polynomial": "quadratic",
-                      "n_support": 12}, 3.9e-3, 0.012),
+                      "n_support": 12}, 4.8e-5, 0.0070),
 }
 
 
@@ -140,7 +143,7 @@ def test_shape_parameters_reach_the_shape_functions(basis_runs):
         ua, ub = (basis_runs[k]["fields"]["displacement"] for k in (a, b))
         diff = np.linalg.norm(ua - ub) / np.linalg.norm(ua)
         print(a, b, "relative displacement difference", diff)
-        # measured 2.3e-5 (q), 2.3e-5 (q and alpha_c), 8.6e-5 (Gaussian alpha_c), 1.3e-4 (eta);
+        # measured 3.3e-5 (q), 1.5e-5 (q and alpha_c), 1.9e-4 (Gaussian alpha_c), 1.3e-4 (eta);
         # two runs of one case differ by round-off only (< 1e-12)
         assert diff > 2e-6, (a, b, diff)
 
@@ -149,9 +152,10 @@ def test_shape_parameters_reach_the_shape_functions(basis_runs):
 # difference to the default run, measured displacement error).  A parameter dropped
 # between the case file and the kernels leaves the run identical (difference < 1e-12).
 VARIANTS = {
-    "alpha_s": ({"rpim.alpha_s": 3.5}, 8.4e-6, 2.56e-3),
-    "subcells": ({"quadrature.subcells": 3}, 1.43e-3, 1.13e-3),
-    "edge_order": ({"quadrature.edge_order": 3}, 2.6e-6, 2.56e-3),
+    "alpha_s": ({"rpim.alpha_s": 3.5}, 2.89e-5, 5.5e-6),
+    "subcells": ({"quadrature.subcells": 3}, 7.97e-5, 5.33e-5),
+    "edge_order": ({"quadrature.edge_order": 3}, 5.54e-6, 2.54e-5),
+    "order": ({"quadrature.order": 3}, 3.2e-5, 1.03e-5),
 }
 
 

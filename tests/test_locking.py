@@ -123,14 +123,15 @@ def test_plane_strain_cantilever_at_nu_04999(tmp_path):
     tip = res["probe_displacement"][0, 1]
     tip_err = abs(tip - exact.tip_deflection()) / abs(exact.tip_deflection())
     print("plane strain nu = 0.4999 projected: tip error", tip_err, "stress", res["error_stress"])
-    assert tip_err < 0.004  # measured 0.258%
-    assert res["error_stress"] < 0.07  # measured 5.7%; the displacement formulation: 7.1 (710%)
+    # measured 1.75e-5 (0.258% with the smoothed 2 x 2 cells the case used before)
+    assert tip_err < 2.7e-5
+    assert res["error_stress"] < 0.066  # measured 4.4%; the displacement formulation locks (7.1 with smoothed cells)
     # out-of-plane stress of the projected recovery: sigma_zz = nu (sigma_xx + sigma_yy)
     s = exact.stress(res["fields"]["coordinates"])
     szz_exact = 0.4999 * (s[:, 0] + s[:, 1])
     err_zz = np.linalg.norm(res["fields"]["stress"][:, 2] - szz_exact) / np.linalg.norm(szz_exact)
     print("projected sigma_zz error", err_zz)
-    assert err_zz < 0.12  # measured 8.95%
+    assert err_zz < 0.095  # measured 6.3%
 
 
 @pytest.mark.mpi
