@@ -11,6 +11,7 @@ against the converged 0.9004 N of postprocess/results/indentation_projected_conv
     .venv/bin/python benchmarks/accuracy_study.py               # everything (~15 min)
     .venv/bin/python benchmarks/accuracy_study.py --only family # one group of rows
     .venv/bin/python benchmarks/accuracy_study.py --plot-only
+    .venv/bin/python benchmarks/accuracy_study.py --wall       # the shipped case, 2,673 nodes, 2 ranks
 
 Runs are serial, in this process, on one rank (OMP/BLAS threads 1), one after the
 other so that they share the machine's state; the background cells are aligned with
@@ -255,11 +256,44 @@ def plot(rows, png):
     print("wrote", png)
 
 
+def wall_time(repeats=3):
+    """The issue's whole-process target: `cases/cantilever.toml` on 2,673 nodes (81 x 33,
+    cells scaled with it) through `mpiexec -n 2 python -m rpim_par`, best of `repeats`
+    (start-up, imports, output included)."""
+    import subprocess
+
+    with open(os.path.join(ROOT, "cases", "cantilever.toml"), "rb") as f:
+        data = tomllib.load(f)
+    data = variant(data, **{"nodes.n": [81, 33], "quadrature.cells": [80, 32]})
+    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    best, text = None, ""
+    with tempfile.TemporaryDirectory() as work:
+        path = os.path.join(work, "cantilever_2673.toml")
+        with open(path, "w") as f:
+            f.write(dumps(data))
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            proc = subprocess.run([mpiexec, "-n", "2", sys.executable, "-m", "rpim_par", path, "--output",
+                                   os.path.join(work, "out")], capture_output=True, text=True, cwd=ROOT)
+            seconds = time.perf_counter() - t0
+            if proc.returncode:
+                sys.exit(proc.stderr)
+            if best is None or seconds < best:
+                best, text = seconds, proc.stdout
+    print(text)
+    print(f"whole process, 2 ranks, 2,673 nodes: best of {repeats} {best:.2f} s "
+          f"({FORTRAN['seconds'] / best:.1f}x faster than the Fortran code's {FORTRAN['seconds']} s)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="*", help="groups to (re)run: family candidates basis support tune gauss edges indentation")
     ap.add_argument("--plot-only", action="store_true")
+    ap.add_argument("--wall", action="store_true", help="only the whole-process time of the shipped cantilever "
+                    "case on 2,673 nodes, 2 ranks")
     args = ap.parse_args()
+    if args.wall:
+        return wall_time()
     os.makedirs(RESULTS, exist_ok=True)
     if not args.plot_only:
         study(set(args.only or []), CSV)
