@@ -136,6 +136,7 @@ def run_case(data, workdir):
     return res, time.perf_counter() - t0
 
 
+DEFAULT = "consistent gauss 2x2, radius 2"  # the settings of cases/cantilever.toml
 FIELDS = ["group", "label", "case", "nodes", "quadrature_points", "evaluation_points", "nonzeros", "iterations",
           "seconds", "error_displacement", "error_stress", "force", "force_error"]
 
@@ -230,11 +231,14 @@ def plot(rows, png):
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
     rate = rates(rows)
     for ax, key, name in ((axes[0], "error_displacement", "displacement"), (axes[1], "error_stress", "stress")):
-        for label in dict.fromkeys(r["label"] for r in rows if r["group"] in ("family", "candidates")):
+        labels = list(dict.fromkeys(r["label"] for r in rows if r["group"] in ("family", "candidates")))
+        colours = plt.get_cmap("tab20")(np.linspace(0, 1, max(len(labels), 2)))
+        for i, label in enumerate(labels):
             pts = sorted((float(r["seconds"]), float(r[key]), int(r["nodes"])) for r in rows if r["label"] == label)
             t, e, _ = zip(*pts)
             style = "--" if label.startswith("gauss") else ("-." if label.startswith("smoothed") else "-")
-            ax.loglog(t, e, style, marker="o", label=f"{label} (rate {rate.get(label, float('nan')):.2f})"
+            ax.loglog(t, e, style, marker="os^vD"[i % 5], color=colours[i],
+                      lw=2.5 if label == DEFAULT else 1.2, label=f"{label} (rate {rate.get(label, float('nan')):.2f})"
                       if key == "error_displacement" else label)
         others = [r for r in rows if r["group"] in ("basis", "support", "gauss", "edges", "tune")]
         if others:
