@@ -6,12 +6,17 @@ the moment matrix and right-hand side are (local coordinates xi = (x_i - x) / d_
     G = [[R0, P0], [P0^T, 0]],   R0_ij = R(|xi_i - xi_j|),   P0_ik = p_k(xi_i),
     G [phi; b] = [R(x); p(x)],   G [dphi; db] = [dR(x); dp(x)],
 
-so the shape functions phi (n,) and their gradients (n, dim) come out of one
-batched solve.  Supports of different size are padded: a padded node gets an
-identity row in G and a zero right-hand side, hence phi = 0 there exactly.
+so the shape functions phi (n,) and their gradients (n, dim) come out of one solve
+per point.  Two implementations: the compiled kernel of core.shape_kernel (numba;
+2D and 3D), and the numpy code below (2D), which batches the solves of points with
+the same support size.  RPIM_PAR_KERNEL=numpy|numba chooses; by default the kernel
+is used once a process has evaluated KERNEL_AFTER_POINTS points (below).  Both leave phi = 0 and grad = 0 on padded entries and
+raise the same NumericalError for the same first bad point.
 """
 
+import os
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -30,10 +35,25 @@ COINCIDENT_TOLERANCE = 1e-8
 # (e.g. the radius rule on a strongly graded set) gives |phi| of 1e4 and more while
 # still reproducing linear fields.  Such values are rejected.
 PHI_LIMIT = 1e3
-# Points per batched solve: the moment matrices of one block (block x (n+m)^2
-# doubles) stay in cache; measured on 12-node supports, 200k points: 41k points/s
-# in one block, 101k in blocks of 29,000, 138k in blocks of 4,000, 147k of 1,000.
+# Points per batched solve of the numpy path: the moment matrices of one block
+# (block x (n+m)^2 doubles) stay in cache; measured on 12-node supports, 200k points:
+# 41k points/s in one block, 101k in blocks of 29,000, 138k in blocks of 4,000, 147k
+# of 1,000.  The kernel stores no moment matrices and is called once for all points,
+# sorted by support size so that equal sizes share its SIMD lanes.  Measured
+# (benchmarks/shape_kernel.py --variants; 2D radius 1.5 / nearest 12 / radius 2.5 /
+# 3D sets, thousand points/s): one call 293 / 461 / 41.5 / 69; one call per support
+# size and block of BLOCK points (as below) 279 / 391 / 40.7 / 61; one call on
+# unsorted points 57 / 468 / 6.8 / 11.  The sorting matters, the blocks do not.
 BLOCK = 2048
+# RPIM_PAR_KERNEL: 'numba' (the compiled kernel), 'numpy' (the code below), or unset:
+# numpy for the first KERNEL_AFTER_POINTS points a process evaluates, the kernel after.
+# Importing numba and loading the cached kernel costs 0.5-0.8 s per rank (2 ranks
+# loading at once), which the kernel wins back at 13-40 us per point (nearest 12 to
+# radius 2.0 supports): a small case (the 2,673-node cantilever: 10,000 points per
+# rank) is faster without it (measured 2.3 s against 2.1 s for the 697-node case).
+KERNEL_VARIABLE = "RPIM_PAR_KERNEL"
+KERNEL_AFTER_POINTS = 50_000
+_evaluated = [0]  # points this process has evaluated with the numpy path
 
 
 @dataclass(frozen=True)
@@ -49,17 +69,58 @@ def _describe(point, count):
     return f"evaluation point ({coords}) with {int(count)} support nodes"
 
 
-def shape_functions(points, nodes, supports, basis, degree):
-    """RPIM shape functions at `points` (npoints, 2) for `supports` (core.support.Supports).
+def n_terms(degree, dim):
+    """Monomials of the polynomial basis `degree` in `dim` dimensions (2D: those of
+    core.polynomial, 0/3/6; 3D: 0/4/10)."""
+    if dim == 2:
+        return polynomial.n_terms(degree)
+    return {"none": 0, "linear": 1 + dim, "quadratic": 1 + dim + dim * (dim + 1) // 2}[degree]
 
-    Supports must be left-packed (valid ids first, then -1 padding).  Points are
-    grouped by support size, so each batched solve is as small as it can be."""
+
+@cache
+def _compiled_kernel():
+    """core.shape_kernel, or the ImportError that numba (or the module) raised."""
+    try:
+        from . import shape_kernel
+    except ImportError as exc:
+        return exc
+    return shape_kernel
+
+
+def kernel(dim=2):
+    """core.shape_kernel when the shape functions use it (RPIM_PAR_KERNEL; unset: once
+    this process has evaluated KERNEL_AFTER_POINTS points, or in 3D, when numba
+    imports), else None for the numpy path."""
+    choice = os.environ.get(KERNEL_VARIABLE, "").strip().lower()
+    if choice not in ("", "numba", "numpy"):
+        raise ValueError(f"{KERNEL_VARIABLE} must be 'numba' or 'numpy' (got {choice!r})")
+    if choice == "numpy" or (choice == "" and dim == 2 and _evaluated[0] < KERNEL_AFTER_POINTS):
+        return None
+    module = _compiled_kernel()
+    if isinstance(module, ImportError):
+        if choice == "numba":
+            raise ImportError(f"{KERNEL_VARIABLE}=numba, but the compiled kernel does not import: {module}") from module
+        return None
+    return module
+
+
+def shape_functions(points, nodes, supports, basis, degree):
+    """RPIM shape functions at `points` (npoints, dim) for `supports` (core.support.Supports).
+
+    Supports must be left-packed (valid ids first, then -1 padding).  dim 3 needs the
+    compiled kernel.  The numpy path groups points by support size, so each batched
+    solve is as small as it can be."""
     points = np.asarray(points, dtype=float)
     index = supports.index
     npts, width = index.shape
-    m = polynomial.n_terms(degree)
+    dim = points.shape[1]
+    compiled = kernel(dim)
+    if compiled is None and dim != 2:
+        raise ValueError(f"the numpy shape functions are 2D only (points of dimension {dim}): "
+                         f"install numba or set {KERNEL_VARIABLE}=numba")
+    m = n_terms(degree, dim)
     phi = np.zeros((npts, width))
-    grad = np.zeros((npts, width, 2))
+    grad = np.zeros((npts, width, dim))
     if npts == 0:
         return ShapeFunctions(phi, grad)
     too_small = supports.count < max(m, 1)
@@ -69,6 +130,12 @@ def shape_functions(points, nodes, supports, basis, degree):
             f"the moment matrix is singular at the {_describe(points[i], supports.count[i])}: "
             f"a '{degree}' polynomial needs at least {m} nodes in the support"
         )
+    if compiled is not None:
+        bad = _with_kernel(compiled, points, nodes, supports, basis, degree, phi, grad)
+        if bad is not None:
+            raise _untrusted_error(points[bad], supports.count[bad])
+        return ShapeFunctions(phi, grad)
+    _evaluated[0] += npts
     for n in np.unique(supports.count):
         same_size = np.flatnonzero(supports.count == n)
         for start in range(0, len(same_size), BLOCK):
@@ -76,15 +143,53 @@ def shape_functions(points, nodes, supports, basis, degree):
             p, g = _fixed_size(points[rows], nodes, index[rows, :n], supports.dc[rows], basis, degree)
             if p is None:
                 i = int(rows[g])
-                raise NumericalError(
-                    f"the moment matrix is singular or ill-conditioned at the "
-                    f"{_describe(points[i], n)} "
-                    "(coincident or collinear nodes, too few nodes for the polynomial terms, or a support "
-                    "far wider than the local node spacing: try support = \"nearest\" or a smaller alpha_s)"
-                )
+                raise _untrusted_error(points[i], n)
             phi[rows, :n] = p
             grad[rows, :n] = g
     return ShapeFunctions(phi, grad)
+
+
+def _untrusted_error(point, count):
+    return NumericalError(
+        f"the moment matrix is singular or ill-conditioned at the "
+        f"{_describe(point, count)} "
+        "(coincident or collinear nodes, too few nodes for the polynomial terms, or a support "
+        "far wider than the local node spacing: try support = \"nearest\" or a smaller alpha_s)"
+    )
+
+
+def _with_kernel(compiled, points, nodes, supports, basis, degree, phi, grad):
+    """Fill phi, grad with the compiled kernel; returns None, or the point the numpy
+    path would report first when some moment matrices cannot be trusted."""
+    count = np.ascontiguousarray(supports.count, dtype=np.int64)
+    if count.max() > supports.index.shape[1]:
+        raise ValueError("a support count exceeds the width of the support index")
+    order = np.argsort(count, kind="stable")  # the kernel solves equal sizes side by side
+    status = np.zeros(len(count), dtype=np.int8)
+    code, p1, p2 = compiled.basis_parameters(basis)
+    compiled.shape_kernel(
+        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(nodes, dtype=np.float64),
+        np.ascontiguousarray(supports.index, dtype=np.int64), count, order,
+        np.ascontiguousarray(supports.dc, dtype=np.float64), code, p1, p2, compiled.DEGREE_CODES[degree],
+        RESIDUAL_TOLERANCE, UNITY_TOLERANCE, COINCIDENT_TOLERANCE, PHI_LIMIT, phi, grad, status)
+    bad = np.flatnonzero(status)
+    if bad.size == 0:
+        return None
+    return _first_reported(bad, status[bad], count)
+
+
+def _first_reported(bad, status, count):
+    """Among the failed points `bad` (with their kernel status), the one the numpy
+    path reports: it visits support sizes in ascending order, each in blocks of
+    BLOCK points, and within a block reports coincident nodes first, then an exactly
+    singular matrix, then the first other failure."""
+    order = np.argsort(count, kind="stable")
+    position = np.empty(len(count), dtype=np.int64)
+    position[order] = np.arange(len(count))
+    group_start = np.searchsorted(count[order], count[bad])
+    block = (position[bad] - group_start) // BLOCK
+    first = np.lexsort((bad, status, block, count[bad]))[0]
+    return int(bad[first])
 
 
 def _fixed_size(points, nodes, index, dc, basis, degree):
