@@ -1,4 +1,4 @@
-"""Summing chunk contributions into the rows a rank owns (pure numpy/scipy).
+"""Summing chunk contributions into the rows a rank owns.
 
 A rank integrates its own cells (or Gauss points) in chunks.  Each chunk yields a
 small sparse matrix B^T (W D) B; its rows that this rank owns are kept as COO
@@ -7,10 +7,35 @@ pieces (local row, global column, value), the few rows owned by another rank
 their owner (parallel.linalg).  At the end the pieces are summed into one CSR
 matrix of the owned rows: about the size of the assembled matrix, because chunks
 of Hilbert-ordered cells are compact and overlap only at their edges.
+
+Two implementations of the products and the final summation: the numpy/scipy code
+here (the reference), and the compiled kernels of core.product_kernel (numba), used
+for problems large enough that loading them pays (use_kernels); RPIM_PAR_KERNEL=
+numpy|numba forces the choice, as for the shape functions (core.shape).  Both give
+the same entries to round-off.
 """
+
+import os
+import sys
+from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
+
+# the variable of core.shape: 'numba' (the compiled kernels), 'numpy' (the code here)
+KERNEL_VARIABLE = "RPIM_PAR_KERNEL"
+# By default the kernels are used from this many DOFs on.  Measured, 2 ranks on 2
+# cores: loading them costs 0.6 s in a process without numba (import 0.17 s, LLVM
+# start 0.33 s, the cached kernels 0.1 s), 0.13 s once numba runs (e.g. the
+# shape-function kernel has been loaded); they save ~3 us per DOF of the problem on
+# each rank (indentation_0050k, 100,004 DOFs, rank 0 of 2: products, row split and
+# summation 0.49-0.59 s with scipy, 0.21-0.30 s with the kernels).
+KERNEL_MIN_DOFS_COLD = 200_000
+KERNEL_MIN_DOFS_WARM = 40_000
+# Columns are grouped by node in the kernel products (c // 2: the DOFs of a 2D node;
+# any power of two gives the same entries). Measured on a chunk of indentation_0050k
+# (4,096 cells): groups of 1 column 32.6 ms, 2 (nodes) 13.8 ms, 4 17.4 ms (scipy 35.9 ms).
+COLUMN_GROUP = 2
 
 
 def distinct(values, workspace):
@@ -37,6 +62,58 @@ def weighted_tangent(weights, D):
     return sp.bsr_matrix((blocks, np.arange(npts), np.arange(npts + 1)), shape=(k * npts, k * npts)).tocsr()
 
 
+@cache
+def _kernel_module():
+    """core.product_kernel, or the ImportError that numba (or the module) raised."""
+    try:
+        from . import product_kernel
+    except ImportError as exc:
+        return exc
+    return product_kernel
+
+
+def use_kernels(ndof):
+    """Whether the products and summations of a problem of ndof DOFs use the compiled
+    kernels: RPIM_PAR_KERNEL=numba|numpy, else (numba importable) from
+    KERNEL_MIN_DOFS_COLD DOFs on, KERNEL_MIN_DOFS_WARM once numba is loaded."""
+    choice = os.environ.get(KERNEL_VARIABLE, "").strip().lower()
+    if choice not in ("", "numba", "numpy"):
+        raise ValueError(f"{KERNEL_VARIABLE} must be 'numba' or 'numpy' (got {choice!r})")
+    if choice == "numpy":
+        return False
+    if choice == "":
+        if ndof < (KERNEL_MIN_DOFS_WARM if "numba" in sys.modules else KERNEL_MIN_DOFS_COLD):
+            return False
+    module = _kernel_module()
+    if isinstance(module, ImportError):
+        if choice == "numba":
+            raise ImportError(f"{KERNEL_VARIABLE}=numba, but the compiled kernels do not import: {module}") from module
+        return False
+    return True
+
+
+def _float_array(a):
+    """a as a C-contiguous, writeable float64 array (one compiled variant per type)."""
+    return np.require(a, dtype=np.float64, requirements=["C", "W"])
+
+
+def kernel_product(b, weights, D, ndof, workspace=None):
+    """compressed_product by core.product_kernel (same arguments and result; rows
+    ascending, columns sorted within a row)."""
+    if workspace is None:
+        workspace = np.empty(ndof + 1, dtype=np.int64)
+    D = np.asarray(D)
+    if D.ndim == 3 and D.strides[0] == 0:  # a broadcast constant tangent
+        D = D[:1]
+    D = _float_array(D.reshape((-1,) + D.shape[-2:]))
+    symmetric = bool(np.array_equal(D, D.transpose(0, 2, 1)))
+    if b.format != "csr":
+        b = sp.csr_matrix(b)
+    if b.data.dtype != np.float64 or not b.data.flags.writeable:
+        b = sp.csr_matrix((_float_array(b.data), b.indices, b.indptr), shape=b.shape)
+    return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace)
+
+
 def compressed_product(b, weights, D, ndof, workspace=None):
     """B^T (W (x) D) B of a chunk, computed on the chunk's own columns only.
 
@@ -46,7 +123,14 @@ def compressed_product(b, weights, D, ndof, workspace=None):
     for `distinct`.  Returns COO arrays (rows, cols, vals) in global DOF numbering
     (int64, int64, float64), duplicates already summed.  The product never
     touches an array of size ndof, so a chunk costs what its cells cost, whatever
-    the problem size."""
+    the problem size.  The compiled kernel_product when use_kernels(ndof)."""
+    if use_kernels(ndof):
+        return kernel_product(b, weights, D, ndof, workspace)
+    return scipy_product(b, weights, D, ndof, workspace)
+
+
+def scipy_product(b, weights, D, ndof, workspace=None):
+    """compressed_product by scipy sparse products (the reference)."""
     if workspace is None:
         workspace = np.empty(ndof + 1, dtype=np.int64)
     cols, local = distinct(b.indices, workspace)
@@ -59,17 +143,35 @@ def compressed_product(b, weights, D, ndof, workspace=None):
 
 
 class OwnedRows:
-    """Accumulates COO contributions for the DOF rows [lo, hi) of this rank."""
+    """Accumulates COO contributions for the DOF rows [lo, hi) of this rank;
+    `kernels` (default use_kernels(ndof)): split and sum them with core.product_kernel."""
 
     def __init__(self, lo, hi, ndof):
         self.lo, self.hi, self.ndof = lo, hi, ndof
         self.workspace = np.empty(ndof + 1, dtype=np.int64)  # for compressed_product
+        self.kernels = use_kernels(ndof)
         self._own = []
         self._ghost = []
+        self._counts = None  # entries of each owned row r at r + 1 (kernels)
 
     def add(self, rows, cols, vals):
         """Add global COO contributions (rows anywhere; duplicates allowed)."""
+        if self.kernels:
+            n = len(rows)
+            if n == 0:
+                return
+            if self._counts is None:
+                self._counts = np.zeros(self.hi - self.lo + 1, dtype=np.int64)
+            own = np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n)
+            n_own = _kernel_module().split_owned(rows, cols, vals, self.lo, self.hi, *own, self._counts)
+            if n_own == n:
+                self._own.append(own)
+                return
+            self._own.append(tuple(a[:n_own].copy() for a in own))
         mine = (rows >= self.lo) & (rows < self.hi)
+        if self.kernels:
+            self._ghost.append((rows[~mine], cols[~mine], vals[~mine]))
+            return
         self._own.append(((rows[mine] - self.lo).astype(np.int32), cols[mine].astype(np.int32), vals[mine]))
         if not np.all(mine):
             self._ghost.append((rows[~mine], cols[~mine], vals[~mine]))
@@ -85,6 +187,12 @@ class OwnedRows:
         if extra is not None and len(extra[0]):
             r, c, v = extra
             self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32), v))
+            if self.kernels and self._counts is not None:
+                _kernel_module().count_rows(self._own[-1][0], self._counts)
+        if self.kernels:
+            pieces, self._own = self._own, []
+            counts, self._counts = self._counts, None
+            return _kernel_module().csr_from_pieces(pieces, (self.hi - self.lo, self.ndof), counts)
         rows, cols, vals = _concat(self._own)
         self._own = []
         m = sp.coo_matrix((vals, (rows, cols)), shape=(self.hi - self.lo, self.ndof)).tocsr()
