@@ -13,8 +13,9 @@ against the converged 0.9004 N of postprocess/results/indentation_projected_conv
     .venv/bin/python benchmarks/accuracy_study.py --plot-only
     .venv/bin/python benchmarks/accuracy_study.py --wall       # the shipped case, 2,673 nodes, 2 ranks
 
-Runs are serial, in this process, on one rank (OMP/BLAS threads 1), one after the
-other so that they share the machine's state; the background cells are aligned with
+Runs are serial, in this process, on one rank (OMP/BLAS threads 1, the compiled
+kernels throughout unless RPIM_PAR_KERNEL says otherwise), one after the other so
+that they share the machine's state; the background cells are aligned with
 the node grid (one cell per nodal spacing unless a variant says otherwise).  Results:
 benchmarks/results/accuracy_study.csv and accuracy_study.png.
 """
@@ -31,6 +32,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# one kernel for every run (by default the kernels start part-way through a process,
+# core/shape.py KERNEL_AFTER_POINTS, which would time some runs on each path)
+USER_KERNEL = os.environ.get("RPIM_PAR_KERNEL")  # --wall runs the shipped default unless this is set
+os.environ.setdefault("RPIM_PAR_KERNEL", "numba")
 
 import tomllib  # noqa: E402
 
@@ -277,8 +282,11 @@ def wall_time(repeats=3):
             f.write(dumps(data))
         for _ in range(repeats):
             t0 = time.perf_counter()
+            env = {k: v for k, v in os.environ.items() if k != "RPIM_PAR_KERNEL"}
+            if USER_KERNEL is not None:
+                env["RPIM_PAR_KERNEL"] = USER_KERNEL
             proc = subprocess.run([mpiexec, "-n", "2", sys.executable, "-m", "rpim_par", path, "--output",
-                                   os.path.join(work, "out")], capture_output=True, text=True, cwd=ROOT)
+                                   os.path.join(work, "out")], capture_output=True, text=True, cwd=ROOT, env=env)
             seconds = time.perf_counter() - t0
             if proc.returncode:
                 sys.exit(proc.stderr)
