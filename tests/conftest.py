@@ -11,6 +11,7 @@ import mpi4py.MPI  # noqa: E402,F401
 import petsc4py.PETSc  # noqa: E402,F401
 import h5py  # noqa: E402,F401
 import matplotlib  # noqa: E402,F401
+import numba  # noqa: E402,F401
 import numpy  # noqa: E402,F401
 import pyvista  # noqa: E402,F401
 import scipy  # noqa: E402,F401

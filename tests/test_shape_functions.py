@@ -1,5 +1,6 @@
 """RPIM shape functions: partition of unity, linear reproduction, Kronecker delta,
-derivatives against finite differences, and clear errors on singular supports."""
+derivatives against finite differences, and clear errors on singular supports; every
+test on both paths, the numpy code and the compiled kernel (core.shape_kernel)."""
 
 import numpy as np
 import pytest
@@ -18,6 +19,13 @@ TREE = cKDTree(NODES)
 RNG = np.random.default_rng(7)
 POINTS = np.column_stack([RNG.uniform(0, 2, 200), RNG.uniform(0, 1, 200)])
 BASES = ["multiquadric", "gaussian", "thin_plate_spline"]
+
+
+@pytest.fixture(autouse=True, params=["numpy", "numba"])
+def kernel_path(request, monkeypatch):
+    """Run each test with the numpy shape functions and with the compiled kernel."""
+    monkeypatch.setenv("RPIM_PAR_KERNEL", request.param)
+    return request.param
 
 
 def _sf(points, basis="multiquadric", degree="linear", rule="nearest", n=16, supports=None):
