@@ -7,11 +7,13 @@ column ndof, dropped after the products (core.rowsum)."""
 
 import time
 from contextlib import nullcontext
+from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
 
 from . import smoothing
+from .rowsum import use_kernels
 
 
 def event(events, name):
@@ -61,6 +63,60 @@ def _edge_entries(kin, local_cell, wp, normals, dofs, gradient=False):
     return rows, cols, vals
 
 
+def _puts(kin, gradient=False):
+    """(nput, 3) int64 (row, axis a, normal axis b) of _edge_entries' puts: w phi n_b
+    on u_a into that row (core.operator_kernel)."""
+    if gradient:
+        spec = [(row, i, j) for row, (i, j) in enumerate(kin.gradients) if i < kin.dim]
+    else:
+        spec = [(row, axis, axis) for axis, row in kin.normal]
+        for (a, c), row in kin.shear:
+            spec += [(row, a, c), (row, c, a)]
+    return np.array(spec, dtype=np.int64).reshape(-1, 3)
+
+
+def _solver_nodes(disc, index):
+    """The solver nodes of support indices (-1 padding stays -1): disc.local_dofs
+    without the DOFs (kin.dofs: node i holds dim i + a)."""
+    return np.where(index >= 0, disc.order[np.where(index >= 0, index, 0)], -1)
+
+
+@cache
+def _operator_kernel():
+    """core.operator_kernel (imported once numba is known to import: use_kernels)."""
+    from . import operator_kernel
+    return operator_kernel
+
+
+def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, nodes, gradient=False, hoop=None):
+    """The CSR (k ncells, ndof + 1) of smoothed_strain_operator by core.operator_kernel:
+    w (ninc, g) weights / area, phi (nseg, g, n), nodes (nseg, g, n) solver nodes of the
+    supports (-1 padding; DOFs kin.dofs) per segment, seg_of_inc / normals (ninc, ...)
+    per incidence; hoop: (solver nodes, phi / r) (ncells, m) at the cell centres, or None."""
+    k = len(kin.gradients) if gradient else kin.n_strain
+    spec = _puts(kin, gradient)
+    if hoop is None:
+        hoop_nodes, hoop_vals, hoop_row = np.zeros((ncells, 0), dtype=np.int64), np.zeros((ncells, 0)), 0
+    else:
+        hoop_nodes, hoop_vals = hoop
+        hoop_row = len(kin.gradients) - 1 if gradient else kin.hoop
+    bound = len(spec) * w.shape[0] * phi.shape[1] * phi.shape[2] + hoop_nodes.size
+    idx = np.int32 if max(bound, ndof + 1) < np.iinfo(np.int32).max else np.int64
+    indptr = np.empty(k * ncells + 1, dtype=idx)
+    indices = np.empty(bound, dtype=idx)
+    data = np.empty(bound)
+    mod = _operator_kernel()
+    f64 = lambda a: np.require(a, dtype=np.float64, requirements="C")  # noqa: E731
+    i64 = lambda a: np.require(a, dtype=np.int64, requirements="C")  # noqa: E731
+    nnz = mod.smoothed_csr(i64(local_cell), i64(seg_of_inc), f64(w), f64(phi), f64(normals), i64(nodes), kin.dim,
+                           spec, k, ncells, i64(hoop_nodes), f64(hoop_vals), hoop_row, indptr, indices, data,
+                           mod.workspace(ndof // kin.dim + 1))
+    b = sp.csr_matrix((data[:nnz].copy(), indices[:nnz].copy(), indptr), shape=(k * ncells, ndof + 1))
+    b.has_sorted_indices = True
+    b.has_canonical_format = True
+    return b
+
+
 def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None, gradient=False):
     """Smoothed-strain operator B~ of the smoothing cells `chosen` (sorted ids in
     `cells`, a core.smoothing.SmoothingCells): the boundary integral of phi n over each
@@ -82,14 +138,19 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
         sf = disc.shape_functions(flat, sup)
     t_shape = time.perf_counter() - t0
     width = sup.index.shape[1]
-    phi = sf.phi.reshape(len(segs), edge_order, width)[seg_of_inc]  # (ninc, g, n)
-    dofs = disc.local_dofs(sup.index).reshape(len(segs), edge_order, width, dim)[seg_of_inc]
+    kernels = use_kernels(ndof)
     w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
     normals = cells.inc_normal[inc]
-    rows, cols, vals = _edge_entries(kin, local_cell, w[..., None] * phi, normals, dofs, gradient)
+    phi_seg = sf.phi.reshape(len(segs), edge_order, width)
+    if not kernels or volumetric_rows:
+        phi = phi_seg[seg_of_inc]  # (ninc, g, n)
+        dofs = disc.local_dofs(sup.index).reshape(len(segs), edge_order, width, dim)[seg_of_inc]
     k = len(kin.gradients) if gradient else kin.n_strain
     hoop_row = len(kin.gradients) - 1 if gradient else kin.hoop
     n_eval = len(flat)
+    if not kernels:
+        rows, cols, vals = _edge_entries(kin, local_cell, w[..., None] * phi, normals, dofs, gradient)
+    hoop_entries = None
     if kin.hoop is not None:  # hoop strain at the cell centres
         centres = cells.centres[chosen]
         t0 = time.perf_counter()
@@ -97,16 +158,23 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
             csup = disc.find(centres)
             csf = disc.shape_functions(centres, csup)
         t_shape += time.perf_counter() - t0
-        cd = disc.local_dofs(csup.index)[:, 0::dim]  # u_r DOFs
         hoop = csf.phi / centres[:, 0:1]
-        crow = np.broadcast_to((k * np.arange(len(chosen)) + hoop_row)[:, None], cd.shape)
-        ok = cd >= 0
-        rows.append(crow[ok])
-        cols.append(cd[ok])
-        vals.append(hoop[ok])
+        hoop_entries = _solver_nodes(disc, csup.index), hoop
+        if not kernels:
+            cd = disc.local_dofs(csup.index)[:, 0::dim]  # u_r DOFs
+            crow = np.broadcast_to((k * np.arange(len(chosen)) + hoop_row)[:, None], cd.shape)
+            ok = cd >= 0
+            rows.append(crow[ok])
+            cols.append(cd[ok])
+            vals.append(hoop[ok])
         n_eval += len(chosen)
-    b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(k * len(chosen), ndof + 1)).tocsr()
+    if kernels:
+        nodes = _solver_nodes(disc, sup.index).reshape(len(segs), edge_order, width)
+        b = kernel_operator(kin, ndof, len(chosen), local_cell, seg_of_inc, w, phi_seg, normals, nodes,
+                            gradient, hoop_entries)
+    else:
+        b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(k * len(chosen), ndof + 1)).tocsr()
     if not volumetric_rows:
         return b, t_shape, n_eval
     ring = kin.ring_weight(flat).reshape(wts.shape)
