@@ -15,15 +15,15 @@ numpy|numba forces the choice, as for the shape functions (core.shape).  Both gi
 the same entries to round-off.
 """
 
-import os
 import sys
-from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
 
-# the variable of core.shape: 'numba' (the compiled kernels), 'numpy' (the code here)
-KERNEL_VARIABLE = "RPIM_PAR_KERNEL"
+from . import kernel_choice
+
+# 'numba' (the compiled kernels) or 'numpy' (the code here): core.kernel_choice
+KERNEL_VARIABLE = kernel_choice.VARIABLE
 # By default the kernels are used from this many DOFs on.  Measured, 2 ranks on 2
 # cores: loading them costs 0.6 s in a process without numba (import 0.17 s, LLVM
 # start 0.33 s, the cached kernels 0.1 s), 0.13 s once numba runs (e.g. the
@@ -62,34 +62,17 @@ def weighted_tangent(weights, D):
     return sp.bsr_matrix((blocks, np.arange(npts), np.arange(npts + 1)), shape=(k * npts, k * npts)).tocsr()
 
 
-@cache
 def _kernel_module():
     """core.product_kernel, or the ImportError that numba (or the module) raised."""
-    try:
-        from . import product_kernel
-    except ImportError as exc:
-        return exc
-    return product_kernel
+    return kernel_choice.load("product_kernel")
 
 
 def use_kernels(ndof):
     """Whether the products and summations of a problem of ndof DOFs use the compiled
-    kernels: RPIM_PAR_KERNEL=numba|numpy, else (numba importable) from
-    KERNEL_MIN_DOFS_COLD DOFs on, KERNEL_MIN_DOFS_WARM once numba is loaded."""
-    choice = os.environ.get(KERNEL_VARIABLE, "").strip().lower()
-    if choice not in ("", "numba", "numpy"):
-        raise ValueError(f"{KERNEL_VARIABLE} must be 'numba' or 'numpy' (got {choice!r})")
-    if choice == "numpy":
-        return False
-    if choice == "":
-        if ndof < (KERNEL_MIN_DOFS_WARM if "numba" in sys.modules else KERNEL_MIN_DOFS_COLD):
-            return False
-    module = _kernel_module()
-    if isinstance(module, ImportError):
-        if choice == "numba":
-            raise ImportError(f"{KERNEL_VARIABLE}=numba, but the compiled kernels do not import: {module}") from module
-        return False
-    return True
+    kernels (core.kernel_choice; unset: from KERNEL_MIN_DOFS_COLD DOFs on,
+    KERNEL_MIN_DOFS_WARM once numba is loaded)."""
+    threshold = KERNEL_MIN_DOFS_WARM if "numba" in sys.modules else KERNEL_MIN_DOFS_COLD
+    return kernel_choice.compiled(_kernel_module, ndof >= threshold) is not None
 
 
 def _float_array(a):

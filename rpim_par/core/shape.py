@@ -14,14 +14,12 @@ is used once a process has evaluated KERNEL_AFTER_POINTS points (below).  Both l
 raise the same NumericalError for the same first bad point.
 """
 
-import os
 from dataclasses import dataclass
-from functools import cache
 
 import numpy as np
 
 from ..errors import NumericalError
-from . import polynomial
+from . import kernel_choice, polynomial
 
 # Relative residual of the moment-matrix solve above which the matrix is deemed
 # too ill-conditioned to trust (double precision gives ~1e-14 on healthy supports).
@@ -51,7 +49,7 @@ BLOCK = 2048
 # loading at once), which the kernel wins back at 13-40 us per point (nearest 12 to
 # radius 2.0 supports): a small case (the 2,673-node cantilever: 10,000 points per
 # rank) is faster without it (measured 2.3 s against 2.1 s for the 697-node case).
-KERNEL_VARIABLE = "RPIM_PAR_KERNEL"
+KERNEL_VARIABLE = kernel_choice.VARIABLE
 KERNEL_AFTER_POINTS = 50_000
 _evaluated = [0]  # points this process has evaluated with the numpy path
 
@@ -77,31 +75,16 @@ def n_terms(degree, dim):
     return {"none": 0, "linear": 1 + dim, "quadratic": 1 + dim + dim * (dim + 1) // 2}[degree]
 
 
-@cache
 def _compiled_kernel():
     """core.shape_kernel, or the ImportError that numba (or the module) raised."""
-    try:
-        from . import shape_kernel
-    except ImportError as exc:
-        return exc
-    return shape_kernel
+    return kernel_choice.load("shape_kernel")
 
 
 def kernel(dim=2):
-    """core.shape_kernel when the shape functions use it (RPIM_PAR_KERNEL; unset: once
-    this process has evaluated KERNEL_AFTER_POINTS points, or in 3D, when numba
-    imports), else None for the numpy path."""
-    choice = os.environ.get(KERNEL_VARIABLE, "").strip().lower()
-    if choice not in ("", "numba", "numpy"):
-        raise ValueError(f"{KERNEL_VARIABLE} must be 'numba' or 'numpy' (got {choice!r})")
-    if choice == "numpy" or (choice == "" and dim == 2 and _evaluated[0] < KERNEL_AFTER_POINTS):
-        return None
-    module = _compiled_kernel()
-    if isinstance(module, ImportError):
-        if choice == "numba":
-            raise ImportError(f"{KERNEL_VARIABLE}=numba, but the compiled kernel does not import: {module}") from module
-        return None
-    return module
+    """core.shape_kernel when the shape functions use it (core.kernel_choice; unset:
+    once this process has evaluated KERNEL_AFTER_POINTS points, or in 3D), else None
+    for the numpy path."""
+    return kernel_choice.compiled(_compiled_kernel, dim != 2 or _evaluated[0] >= KERNEL_AFTER_POINTS)
 
 
 def shape_functions(points, nodes, supports, basis, degree):

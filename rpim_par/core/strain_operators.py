@@ -7,12 +7,11 @@ column ndof, dropped after the products (core.rowsum)."""
 
 import time
 from contextlib import nullcontext
-from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
 
-from . import smoothing
+from . import kernel_choice, smoothing
 from .rowsum import use_kernels
 
 
@@ -81,11 +80,9 @@ def _solver_nodes(disc, index):
     return np.where(index >= 0, disc.order[np.where(index >= 0, index, 0)], -1)
 
 
-@cache
 def _operator_kernel():
     """core.operator_kernel (imported once numba is known to import: use_kernels)."""
-    from . import operator_kernel
-    return operator_kernel
+    return kernel_choice.load("operator_kernel")
 
 
 def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, nodes, gradient=False, hoop=None):
