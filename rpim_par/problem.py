@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .core import assembly, materials, nodes as node_gen, volumetric
-from .core.exact import LameCylinder, LinearField, TimoshenkoCantilever
+from .core.exact import BentBar, LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.hyperelastic import NeoHookean
 from .core.kinematics import Kinematics, kinematics
@@ -86,15 +86,19 @@ def build_nodes(case, dim=2):
     outside = ~case.geometry.contains(pts, tol)
     if np.any(outside):
         i = int(np.flatnonzero(outside)[0])
-        raise CaseError(f"{case.path}: [nodes] node {i} at ({pts[i, 0]:.6g}, {pts[i, 1]:.6g}) lies outside [geometry]")
+        raise CaseError(f"{case.path}: [nodes] node {i} at {_point(pts[i])} lies outside [geometry]")
     pairs = node_gen.coincident_pairs(pts, 1e-10 * case.geometry.size)
     if len(pairs):
         i, j = pairs[0]
         raise CaseError(
-            f"{case.path}: [nodes] nodes {i} and {j} coincide at ({pts[i, 0]:.6g}, {pts[i, 1]:.6g}); "
+            f"{case.path}: [nodes] nodes {i} and {j} coincide at {_point(pts[i])}; "
             "RPIM needs distinct nodes"
         )
     return pts
+
+
+def _point(p):
+    return "(" + ", ".join(f"{c:.6g}" for c in p) + ")"
 
 
 def node_sets(case, pts):
@@ -116,6 +120,9 @@ def exact_solution(case, D):
     g = case.geometry
     if case.exact.type == "linear":
         return LinearField(np.array(case.exact.coefficients), D)
+    if case.exact.type == "bending":
+        centre = 0.5 * (np.asarray(g.lower) + np.asarray(g.upper))
+        return BentBar(case.exact.curvature, case.material.E, case.material.nu, origin=(g.x0, centre[1], centre[2]))
     if case.exact.type == "lame":
         if g.x0 <= 0:
             raise CaseError(f"{case.path}: [exact] type 'lame' needs an inner radius x0 > 0")
@@ -138,14 +145,14 @@ def prescribed_dofs(case, pts, sets, exact, dim):
             u = exact.displacement(pts[ids])
             comps = [(c, u[:, c]) for c in range(dim)]
         else:
-            comps = [(c, np.full(ids.size, v)) for c, v in ((0, bc.ux), (1, bc.uy)) if v is not None]
+            comps = [(c, np.full(ids.size, v)) for c, v in bc.components]
         for c, vals in comps:
             for node, v in zip(ids, vals):
                 dof = dim * int(node) + c
                 if dof in values and abs(values[dof] - v) > 1e-12 * max(1.0, abs(v)):
                     raise CaseError(
                         f"{case.path}: [[displacement]] sets {origin[dof]!r} and {bc.set!r} prescribe "
-                        f"different values for u_{'xy'[c]} of node {node}"
+                        f"different values for u_{'xyz'[c]} of node {node}"
                     )
                 values[dof] = float(v)
                 origin[dof] = bc.set

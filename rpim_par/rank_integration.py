@@ -12,7 +12,7 @@ from .core import smoothing, volumetric
 from .core.integration import ConsistentGaussIntegration, GaussIntegration, SmoothedIntegration
 from .core.ordering import hilbert_keys
 from .core.quadrature import cell_quadrature
-from .core.support import characteristic_length
+from .core.support import characteristic_length, spacing_neighbours
 from .parallel import comm
 
 
@@ -60,17 +60,20 @@ def smoothing_cells(case, pts, tree=None, refine_to=None):
     the local nodal spacing."""
     qs = case.quadrature
     refine_to = refine_to or qs.refine_to
+    if case.geometry.dim == 3:  # hexahedra, uniform (the case reader refuses refine_to in 3D)
+        return smoothing.build_box_cells(case.geometry, qs.cells, qs.subcells)
     if refine_to is None:
         return smoothing.build_cells(case.geometry, qs.cells, qs.subcells)
     tree = tree or cKDTree(pts)
-    k = min(9, len(pts))
+    dim = pts.shape[1]
+    k = min(spacing_neighbours(dim), len(pts))
 
     def target(centres):
         """refine_to x the spacing at each centre; the k-d tree queries are split
         over the ranks (every rank builds the same cells)."""
         share = np.array_split(np.arange(len(centres)), comm.size())[comm.rank()]
         d, _ = tree.query(centres[share], k=k)
-        spacing = np.concatenate(comm.allgather(characteristic_length(d.reshape(len(share), -1)[:, -1], k)))
+        spacing = np.concatenate(comm.allgather(characteristic_length(d.reshape(len(share), -1)[:, -1], k, dim)))
         return refine_to * spacing
 
     return smoothing.build_cells(case.geometry, qs.cells, 1, target)

@@ -8,7 +8,7 @@ from scipy.spatial import cKDTree
 
 from rpim_par.core import nodes as gen
 from rpim_par.core.discretisation import Discretisation
-from rpim_par.core.geometry import Rectangle
+from rpim_par.core.geometry import Box, Rectangle
 from rpim_par.core.kinematics import MODELS, kinematics
 from rpim_par.core.materials import LinearElastic
 from rpim_par.core.quadrature import cell_quadrature
@@ -19,12 +19,15 @@ from rpim_par.core.support import find_supports
 
 RECT = Rectangle(1.0, 3.0, 0.0, 1.0)  # r >= 1: valid for axisymmetry too
 NODES = gen.jittered(RECT, (11, 6), 0.3, seed=2)
+BOX = Box((1.0, 0.0, 0.0), (3.0, 1.0, 1.0))  # the solid model's domain
+NODES_3D = gen.jittered(BOX, (6, 4, 4), 0.3, seed=2)
 
 
 def _disc(model):
-    tree = cKDTree(NODES)
-    return Discretisation(NODES, np.arange(len(NODES)), kinematics(model), make_basis("multiquadric"), "linear",
-                          lambda p: find_supports(tree, p, "nearest", 12))
+    nodes = NODES_3D if kinematics(model).dim == 3 else NODES
+    tree = cKDTree(nodes)
+    return Discretisation(nodes, np.arange(len(nodes)), kinematics(model), make_basis("multiquadric"), "linear",
+                          lambda p: find_supports(tree, p, "nearest", 12 if len(nodes) == len(NODES) else 20))
 
 
 @pytest.mark.parametrize("model", sorted(MODELS))
@@ -33,21 +36,24 @@ def test_strain_operator_and_nodal_strain_of_a_linear_field(model):
     points, and kin.strain the same from nodal values."""
     disc = _disc(model)
     kin = disc.kin
-    G = np.array([[0.1, -0.03], [0.02, 0.05]])
-    u = NODES @ G.T
-    quad = cell_quadrature(RECT, (4, 2), 2)
+    G = np.array([[0.1, -0.03, 0.04], [0.02, 0.05, -0.01], [0.03, -0.02, 0.06]])[:kin.dim, :kin.dim]
+    u = disc.nodes @ G.T
+    quad = cell_quadrature(BOX, (3, 2, 2), 2) if kin.dim == 3 else cell_quadrature(RECT, (4, 2), 2)
     sup = disc.find(quad.points)
     sf = disc.shape_functions(quad.points, sup)
     b = gauss_strain_operator(kin, sf.grad, disc.local_dofs(sup.index), disc.ndof, sf.phi, quad.points[:, 0])
     eps = (b[:, :disc.ndof] @ u.ravel()).reshape(-1, kin.n_strain)
-    want = {"xx": G[0, 0], "yy": G[1, 1], "xy": G[0, 1] + G[1, 0], "rr": G[0, 0], "zz": G[1, 1],
-            "rz": G[0, 1] + G[1, 0]}
+    want = {"xx": G[0, 0], "yy": G[1, 1], "xy": G[0, 1] + G[1, 0], "rr": G[0, 0], "rz": G[0, 1] + G[1, 0]}
+    if kin.dim == 3:
+        want.update(zz=G[2, 2], yz=G[1, 2] + G[2, 1], xz=G[0, 2] + G[2, 0])
+    else:
+        want["zz"] = G[1, 1]  # axisymmetric (r, z)
     hoop = (quad.points @ G.T)[:, 0] / quad.points[:, 0]  # u_r / r
     for i, name in enumerate(kin.strains):
         assert np.allclose(eps[:, i], hoop if name == "tt" else want[name], atol=1e-10), name
     eps_nodes = kin.strain(sf.grad, sup.index, u, sf.phi, quad.points[:, 0])
     assert np.allclose(eps_nodes, eps, atol=1e-10)
-    assert np.isclose(kin.identity.sum(), 3.0 if kin.axisymmetric else 2.0)
+    assert np.isclose(kin.identity.sum(), 3.0 if kin.axisymmetric or kin.dim == 3 else 2.0)
 
 
 def test_kinematics_tensor_is_symmetric_and_places_the_shear():

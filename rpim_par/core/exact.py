@@ -55,20 +55,55 @@ class TimoshenkoCantilever:
 
 @dataclass(frozen=True)
 class LinearField:
-    """u(x) = a + G x with a (2,) and G (2, 2); the stress D [G_xx, G_yy, G_xy + G_yx]
-    is constant, so body forces vanish: the field of the linear patch test."""
+    """u(x) = a + G x with a (dim,) and G (dim, dim); the stress D eps(G) is constant,
+    so body forces vanish: the field of the linear patch test.  Voigt strain: 2D
+    [G_xx, G_yy, G_xy + G_yx]; 3D [xx, yy, zz, yz, xz, xy] (core.kinematics)."""
 
-    coefficients: np.ndarray  # (2, 3): rows [c0, c_x, c_y] of u_x and u_y
-    D: np.ndarray  # (3, 3) elasticity matrix
+    coefficients: np.ndarray  # (dim, dim + 1): rows [c0, c_x, c_y(, c_z)] of each component
+    D: np.ndarray  # (3, 3) or (6, 6) elasticity matrix
 
     def displacement(self, points):
         c = np.asarray(self.coefficients)
         return c[:, 0][None, :] + points @ c[:, 1:].T
 
     def stress(self, points):
-        c = np.asarray(self.coefficients)
-        strain = np.array([c[0, 1], c[1, 2], c[0, 2] + c[1, 1]])
+        G = np.asarray(self.coefficients)[:, 1:]
+        if len(G) == 2:
+            strain = np.array([G[0, 0], G[1, 1], G[0, 1] + G[1, 0]])
+        else:
+            strain = np.array([G[0, 0], G[1, 1], G[2, 2], G[1, 2] + G[2, 1], G[0, 2] + G[2, 0], G[0, 1] + G[1, 0]])
         return np.tile(self.D @ strain, (len(points), 1))
+
+
+@dataclass(frozen=True)
+class BentBar:
+    """Pure bending of a prismatic 3D bar along x in the x-y plane: sigma_xx = -E k y,
+    every other stress zero (k the curvature, 1/length), so the lateral faces are
+    traction-free and any cross-section carries the bending moment only; the exact
+    displacement (Timoshenko & Goodier, pure bending of prismatic bars)
+
+        u_x = -k x y,   u_y = k/2 (x^2 + nu (y^2 - z^2)),   u_z = nu k y z,
+
+    with (x, y, z) measured from `origin` (the bar's end, on its axis).  Quadratic:
+    a linear-basis RPIM does not reproduce it, so it measures a convergence rate."""
+
+    curvature: float
+    E: float
+    nu: float
+    origin: tuple = (0.0, 0.0, 0.0)
+
+    def displacement(self, points):
+        """(npoints, 3)."""
+        x, y, z = (np.asarray(points) - np.asarray(self.origin)).T
+        k, nu = self.curvature, self.nu
+        return np.column_stack([-k * x * y, 0.5 * k * (x * x + nu * (y * y - z * z)), nu * k * y * z])
+
+    def stress(self, points):
+        """Voigt stress [xx, yy, zz, yz, xz, xy] (npoints, 6)."""
+        y = np.asarray(points)[:, 1] - self.origin[1]
+        s = np.zeros((len(y), 6))
+        s[:, 0] = -self.E * self.curvature * y
+        return s
 
 
 @dataclass(frozen=True)

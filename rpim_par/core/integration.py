@@ -105,9 +105,10 @@ class GaussIntegration:
                         None, seconds, len(x))
 
     def boundary(self, side):
-        """Gauss line rule on a side: one segment per background cell along it."""
-        axis = 1 if side in ("left", "right") else 0
-        return side_quadrature(self.geometry, side, self.cells[axis], self.edge_order)
+        """Gauss rule on a side: one segment (3D: face) per background cell along it."""
+        axis = self.geometry.side_coordinate(side)[0]
+        along = [self.cells[a] for a in range(self.geometry.dim) if a != axis]
+        return side_quadrature(self.geometry, side, along if len(along) > 1 else along[0], self.edge_order)
 
 
 class SmoothedIntegration:
@@ -141,7 +142,7 @@ class SmoothedIntegration:
         """Chunks of cells (sorted within a chunk, so that shared edges are found
         once); volume_rows: also the exact volume integral of div u per cell;
         gradient: the smoothed displacement gradient instead of the smoothed strain."""
-        per_cell = 2 * disc.dim * self.edge_order * self.support_size**2
+        per_cell = 2 * disc.dim * smoothing.facet_points(self.edge_order, disc.dim) * self.support_size**2
         step = max(1, budget // per_cell)
         for start in range(0, len(self.chosen), step):
             sort = np.argsort(self.chosen[start:start + step])
@@ -175,7 +176,7 @@ class ConsistentGaussIntegration:
 
     @property
     def points_per_cell(self):
-        return self.order**2
+        return self.order**self.cells.dim
 
     def __len__(self):
         return len(self.chosen) * self.points_per_cell
@@ -203,7 +204,7 @@ class ConsistentGaussIntegration:
         """Chunks of cells (sorted within a chunk); volume rows are formed from b by the
         assembly (exact, since the corrected gradients satisfy the divergence identity)."""
         nq = self.points_per_cell
-        per_cell = (2 * disc.dim * self.edge_order + nq) * self.support_size**2
+        per_cell = (2 * disc.dim * smoothing.facet_points(self.edge_order, disc.dim) + nq) * self.support_size**2
         step = max(1, budget // per_cell)
         kin = disc.kin
         hoop = None if kin.hoop is None else (len(kin.gradients) - 1 if gradient else kin.hoop)

@@ -34,8 +34,8 @@ class Kinematics:
     @property
     def gradients(self):
         """Components (i, j) of the 3 x 3 displacement gradient H = F - I that the
-        displacement field moves, in the row order of gradient_operator: the in-plane
-        du_i / dX_j, then in axisymmetry the hoop stretch u_r / R at (2, 2) (plane
+        displacement field moves, in the row order of gradient_operator: du_i / dX_j
+        (in-plane in 2D, all nine in 3D), then in axisymmetry the hoop stretch u_r / R at (2, 2) (plane
         strain: H[2, 2] = 0; x = r, y = z, 2 = theta)."""
         comps = tuple((i, j) for i in range(self.dim) for j in range(self.dim))
         if self.hoop is not None:
@@ -98,7 +98,7 @@ class Kinematics:
         return 2.0 * np.pi * points[:, 0]
 
     def tensor(self, voigt):
-        """In-plane (dim, dim) tensors (npoints, dim, dim) from Voigt stresses (npoints,
+        """(dim, dim) tensors (npoints, dim, dim) from Voigt stresses (npoints,
         n_strain) (the hoop component, out of plane, is left out)."""
         t = np.zeros((len(voigt), self.dim, self.dim))
         for axis, row in self.normal:
@@ -145,6 +145,8 @@ MODELS = {
                                stored=("xx", "yy", "zz", "xy")),
     "axisymmetric": Kinematics("axisymmetric", 2, ("rr", "zz", "tt", "rz"), ((0, 0), (1, 1)), (((0, 1), 3),),
                                hoop=2),
+    "solid": Kinematics("solid", 3, ("xx", "yy", "zz", "yz", "xz", "xy"), ((0, 0), (1, 1), (2, 2)),
+                        (((1, 2), 3), ((0, 2), 4), ((0, 1), 5))),
 }
 
 

@@ -18,7 +18,15 @@ from .kinematics import Kinematics
 
 
 def elasticity_matrix(model, E, nu):
-    """D (3, 3) for 'plane_stress'/'plane_strain', (4, 4) for 'axisymmetric', stress units."""
+    """D (3, 3) for 'plane_stress'/'plane_strain', (4, 4) for 'axisymmetric', (6, 6) for
+    'solid' (Voigt [xx, yy, zz, yz, xz, xy], engineering shear strains), stress units."""
+    if model == "solid":
+        lam, mu = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
+        D = np.zeros((6, 6))
+        D[:3, :3] = lam
+        D[[0, 1, 2], [0, 1, 2]] += 2.0 * mu
+        D[[3, 4, 5], [3, 4, 5]] = mu
+        return D
     if model == "axisymmetric":
         c = E / ((1.0 + nu) * (1.0 - 2.0 * nu))
         a, b = 1.0 - nu, nu

@@ -1,4 +1,5 @@
-"""Node-set generators on a rectangle (node files are read by io/node_files.py).
+"""Node-set generators on a box (core.geometry.Box; grid and jittered in 2D and 3D,
+the graded ones in 2D; node files are read by io/node_files.py).
 Every generator is deterministic (seeded), so all ranks build the same node set in
 the same order."""
 
@@ -6,12 +7,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 
-def grid(rectangle, n):
-    """Regular n[0] x n[1] grid (x varies fastest within a row of constant y)."""
-    x = np.linspace(rectangle.x0, rectangle.x1, n[0])
-    y = np.linspace(rectangle.y0, rectangle.y1, n[1])
-    gx, gy = np.meshgrid(x, y, indexing="xy")
-    return np.column_stack([gx.ravel(), gy.ravel()])
+def grid(box, n):
+    """Regular n[0] x n[1] (x n[2]) grid; x varies fastest, then y (then z)."""
+    axes = [np.linspace(lo, hi, count) for lo, hi, count in zip(box.lower, box.upper, n)]
+    mesh = np.meshgrid(*axes[::-1], indexing="ij")[::-1]  # last axis slowest
+    return np.column_stack([g.ravel() for g in mesh])
 
 
 def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0):
@@ -39,16 +39,15 @@ def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0):
     return pts
 
 
-def _perturb(pts, spacing, rectangle, jitter, seed):
-    """Move points by uniform offsets of up to jitter * spacing (npoints, 2); points
+def _perturb(pts, spacing, box, jitter, seed):
+    """Move points by uniform offsets of up to jitter * spacing (npoints, dim); points
     on a side move only along it."""
     rng = np.random.default_rng(seed)
     offset = rng.uniform(-jitter, jitter, size=pts.shape) * spacing
-    tol = 1e-12 * rectangle.size
-    on_x = (np.abs(pts[:, 0] - rectangle.x0) < tol) | (np.abs(pts[:, 0] - rectangle.x1) < tol)
-    on_y = (np.abs(pts[:, 1] - rectangle.y0) < tol) | (np.abs(pts[:, 1] - rectangle.y1) < tol)
-    offset[on_x, 0] = 0.0
-    offset[on_y, 1] = 0.0
+    tol = 1e-12 * box.size
+    for axis in range(pts.shape[1]):
+        on = (np.abs(pts[:, axis] - box.lower[axis]) < tol) | (np.abs(pts[:, axis] - box.upper[axis]) < tol)
+        offset[on, axis] = 0.0
     return pts + offset
 
 
@@ -133,14 +132,13 @@ def quadtree(rectangle, h0, slope, focus, h_max=None):
     return pts[np.sort(first)]
 
 
-def jittered(rectangle, n, jitter, seed):
+def jittered(box, n, jitter, seed):
     """Regular grid with every node moved by a uniform random offset of up to
     `jitter` times the local spacing; boundary nodes move only along their side
     and corners stay put, so the boundary is still sampled exactly."""
-    pts = grid(rectangle, n)
-    hx = (rectangle.x1 - rectangle.x0) / (n[0] - 1)
-    hy = (rectangle.y1 - rectangle.y0) / (n[1] - 1)
-    return _perturb(pts, np.tile([hx, hy], (len(pts), 1)), rectangle, jitter, seed)
+    pts = grid(box, n)
+    h = box.lengths / (np.asarray(n) - 1)
+    return _perturb(pts, np.tile(h, (len(pts), 1)), box, jitter, seed)
 
 
 def coincident_pairs(nodes, tol):

@@ -1,4 +1,5 @@
-"""Background-cell Gauss quadrature over a rectangle and Gauss line quadrature on its sides."""
+"""Background-cell Gauss quadrature over a box (2D or 3D) and Gauss quadrature on its
+sides (lines in 2D, faces in 3D)."""
 
 from dataclasses import dataclass
 
@@ -7,8 +8,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Quadrature:
-    """points: (npoints, 2); weights: (npoints,) area (or length) weights;
-    normals: (npoints, 2) outward unit normals for line quadrature, else None."""
+    """points: (npoints, dim); weights: (npoints,) area/volume (or length/area on a
+    side) weights; normals: (npoints, dim) outward unit normals on a side, else None."""
 
     points: np.ndarray
     weights: np.ndarray
@@ -33,27 +34,34 @@ def _line_rule(lo, hi, nseg, order):
     return pts, wts
 
 
-def cell_quadrature(rectangle, cells, order):
-    """Tensor Gauss rule of `order` points per direction on `cells` = (nx, ny) equal cells."""
-    px, wx = _line_rule(rectangle.x0, rectangle.x1, cells[0], order)
-    py, wy = _line_rule(rectangle.y0, rectangle.y1, cells[1], order)
-    gx, gy = np.meshgrid(px, py, indexing="ij")
-    weights = np.outer(wx, wy).ravel()
-    return Quadrature(np.column_stack([gx.ravel(), gy.ravel()]), weights)
+def _tensor_rule(lo, hi, cells, order):
+    """Tensor product of the 1D rules: points (npoints, len(lo)), weights (npoints,)."""
+    rules = [_line_rule(a, b, n, order) for a, b, n in zip(lo, hi, cells)]
+    pts = np.meshgrid(*[p for p, _ in rules], indexing="ij")
+    wts = np.meshgrid(*[w for _, w in rules], indexing="ij")
+    return np.column_stack([p.ravel() for p in pts]), np.prod([w.ravel() for w in wts], axis=0)
 
 
-def side_quadrature(rectangle, side, nseg, order):
-    """Gauss rule on one side ('left', 'right', 'bottom', 'top') of the rectangle, nseg segments."""
-    if side in ("left", "right"):
-        t, w = _line_rule(rectangle.y0, rectangle.y1, nseg, order)
-        x = np.full_like(t, rectangle.x0 if side == "left" else rectangle.x1)
-        pts = np.column_stack([x, t])
-        normal = [-1.0, 0.0] if side == "left" else [1.0, 0.0]
-    elif side in ("bottom", "top"):
-        t, w = _line_rule(rectangle.x0, rectangle.x1, nseg, order)
-        y = np.full_like(t, rectangle.y0 if side == "bottom" else rectangle.y1)
-        pts = np.column_stack([t, y])
-        normal = [0.0, -1.0] if side == "bottom" else [0.0, 1.0]
-    else:
-        raise ValueError(f"unknown side {side!r}")
-    return Quadrature(pts, w, np.tile(normal, (len(w), 1)))
+def cell_quadrature(box, cells, order):
+    """Tensor Gauss rule of `order` points per direction on `cells` = (nx, ny[, nz])
+    equal cells of the box."""
+    pts, wts = _tensor_rule(box.lower, box.upper, cells, order)
+    return Quadrature(pts, wts)
+
+
+def side_quadrature(box, side, nseg, order):
+    """Gauss rule on one side of the box (core.geometry: 'left', 'right', 'bottom',
+    'top', in 3D also 'front', 'back'): nseg segments (2D), or nseg = the cells
+    (n_a, n_b) along the face's two axes in increasing axis order (3D)."""
+    try:
+        axis, value = box.side_coordinate(side)
+    except KeyError:
+        raise ValueError(f"unknown side {side!r}") from None
+    others = [a for a in range(box.dim) if a != axis]
+    counts = np.atleast_1d(nseg)
+    counts = np.broadcast_to(counts, (len(others),))
+    t, w = _tensor_rule([box.lower[a] for a in others], [box.upper[a] for a in others], counts, order)
+    pts = np.empty((len(w), box.dim))
+    pts[:, axis] = value
+    pts[:, others] = t
+    return Quadrature(pts, w, np.tile(box.side_normal(side), (len(w), 1)))

@@ -13,6 +13,12 @@ uniform split into s x s sub-cells, or a refinement until every cell is no large
 than a given fraction of the local nodal spacing (for graded node sets).  Where a
 cell borders finer cells, its side is integrated over the same segments as theirs,
 so neighbouring cells always share their edge points.
+
+In 3D (build_box_cells) the cells are the hexahedra of the background cells split
+into s x s x s sub-cells (no refinement yet) and the "segments" are their faces:
+axis-aligned rectangles stored by their lower and upper corners (equal along the
+face's normal axis), integrated by an order x order Gauss rule, each face shared
+by the two cells on either side (the divergence theorem again holds cell by cell).
 """
 
 from dataclasses import dataclass
@@ -26,13 +32,15 @@ MAX_LEVELS = 20
 
 @dataclass(frozen=True)
 class SmoothingCells:
-    """ncells cells with nseg edge segments; an incidence (cell, segment, normal) says
-    that the segment is part of the cell's boundary with that outward unit normal.
+    """ncells cells with nseg edge segments (3D: faces); an incidence (cell, segment,
+    normal) says that the segment is part of the cell's boundary with that outward
+    unit normal.
 
-    centres (ncells, 2), areas (ncells,); seg_start, seg_end (nseg, 2);
-    inc_cell, inc_seg (ninc,) and inc_normal (ninc, 2), sorted by cell;
-    level, i, j (ncells,): the quadtree address of each cell (level 0 = the grid of
-    cells x subcells); sizes (ncells, 2): the side lengths of each (rectangular) cell."""
+    centres (ncells, dim), areas (ncells,) (volumes in 3D); seg_start, seg_end
+    (nseg, dim) (3D: a face's lower and upper corners); inc_cell, inc_seg (ninc,) and
+    inc_normal (ninc, dim), sorted by cell; level, i, j (ncells,): the quadtree
+    address of each cell (level 0 = the grid of cells x subcells; None in 3D);
+    sizes (ncells, dim): the side lengths of each (rectangular) cell."""
 
     centres: np.ndarray
     areas: np.ndarray
@@ -49,6 +57,10 @@ class SmoothingCells:
     @property
     def ncells(self):
         return len(self.areas)
+
+    @property
+    def dim(self):
+        return self.centres.shape[1]
 
     def incidences(self, cells):
         """Incidence rows of the (sorted) `cells`."""
@@ -80,6 +92,37 @@ def build_cells(rectangle, cells, subcells=1, target=None):
     order = np.argsort(c, kind="stable")
     return SmoothingCells(centres, hx * hy, seg_start, seg_end, c[order], inc_seg.ravel()[order],
                           _NORMALS[d[order]], lv, ci, cj, np.column_stack([hx, hy]))
+
+
+def build_box_cells(box, cells, subcells=1):
+    """Hexahedral smoothing cells on a 3D box: background `cells` (nx, ny, nz), each
+    split into subcells^3 equal cells; faces shared between neighbours."""
+    n = np.asarray(cells, dtype=np.int64) * subcells
+    h = box.lengths / n
+    idx = np.stack(np.meshgrid(*[np.arange(c) for c in n], indexing="ij"), axis=-1).reshape(-1, 3)
+    ncells = len(idx)
+    lower = np.asarray(box.lower) + idx * h
+    # faces normal to axis a: planes 0..n_a, numbered plane-major within the axis's block
+    face_counts = [int(np.prod(n + np.eye(3, dtype=np.int64)[a])) for a in range(3)]
+    offsets = np.concatenate([[0], np.cumsum(face_counts)])
+    inc_seg, inc_normal = np.empty((ncells, 6), np.int64), np.zeros((ncells, 6, 3))
+    seg_start, seg_end = np.empty((offsets[-1], 3)), np.empty((offsets[-1], 3))
+    for a in range(3):
+        shape = n + np.eye(3, dtype=np.int64)[a]
+        for side, shift in ((0, 0), (1, 1)):
+            pos = idx.copy()
+            pos[:, a] += shift
+            face = offsets[a] + np.ravel_multi_index(pos.T, shape)
+            inc_seg[:, 2 * a + side] = face
+            inc_normal[:, 2 * a + side, a] = 1.0 if side else -1.0
+            start = lower.copy()
+            start[:, a] += shift * h[a]
+            end = start + h
+            end[:, a] = start[:, a]
+            seg_start[face], seg_end[face] = start, end
+    return SmoothingCells(lower + 0.5 * h, np.full(ncells, float(np.prod(h))), seg_start, seg_end,
+                          np.repeat(np.arange(ncells), 6), inc_seg.ravel(), inc_normal.reshape(-1, 3),
+                          sizes=np.tile(h, (ncells, 1)))
 
 
 # sides 0..3 = left, right, bottom, top: outward normals and the offset of the cell across
@@ -195,37 +238,57 @@ def containing_cell(coarse, fine):
 
 
 def segment_points(cells, segments, order):
-    """Gauss points (nseg, order, 2) and weights (nseg, order) (length) on segments."""
+    """Gauss points (nseg, g, dim) and weights (nseg, g) on segments: g = order points
+    per segment (weights: length) in 2D; order x order per face (area) in 3D."""
     xg, wg = gauss_legendre(order)
     a, b = cells.seg_start[segments], cells.seg_end[segments]
     t = 0.5 * (1.0 + xg)
-    pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
-    length = np.linalg.norm(b - a, axis=1)
-    return pts, 0.5 * length[:, None] * wg[None, :]
+    if a.shape[1] == 2:
+        pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
+        length = np.linalg.norm(b - a, axis=1)
+        return pts, 0.5 * length[:, None] * wg[None, :]
+    # an axis-aligned face: its two tangent axes are where the corners differ
+    d = b - a
+    tangent = np.argsort(np.abs(d) == 0.0, axis=1, kind="stable")[:, :2]  # (nseg, 2) axes with d != 0
+    rows = np.arange(len(a))[:, None]
+    e1 = np.zeros_like(d)
+    e2 = np.zeros_like(d)
+    e1[rows[:, 0], tangent[:, 0]] = d[rows[:, 0], tangent[:, 0]]
+    e2[rows[:, 0], tangent[:, 1]] = d[rows[:, 0], tangent[:, 1]]
+    u, v = np.meshgrid(t, t, indexing="ij")
+    pts = a[:, None, :] + u.ravel()[None, :, None] * e1[:, None, :] + v.ravel()[None, :, None] * e2[:, None, :]
+    area = np.abs(np.prod(np.take_along_axis(d, tangent, axis=1), axis=1))
+    return pts, 0.25 * area[:, None] * np.outer(wg, wg).ravel()[None, :]
 
 
-def side_quadrature(cells, rectangle, side, order):
-    """Gauss rule (core.quadrature.Quadrature) on the boundary segments of the cells that
-    lie on one side of the rectangle, so that loads use the cells' own edge points."""
+def facet_points(order, dim):
+    """Gauss points per segment (2D) or face (3D) of segment_points."""
+    return order ** (dim - 1)
+
+
+def side_quadrature(cells, box, side, order):
+    """Gauss rule (core.quadrature.Quadrature) on the boundary segments (3D: faces) of
+    the cells that lie on one side of the box, so that loads use the cells' own edge
+    points."""
     from .quadrature import Quadrature
 
-    axis, value = rectangle.side_coordinate(side)
-    tol = 1e-9 * rectangle.size
+    axis, value = box.side_coordinate(side)
+    tol = 1e-9 * box.size
     on = (np.abs(cells.seg_start[:, axis] - value) < tol) & (np.abs(cells.seg_end[:, axis] - value) < tol)
     segs = np.flatnonzero(on)
     pts, wts = segment_points(cells, segs, order)
-    normal = {"left": (-1.0, 0.0), "right": (1.0, 0.0), "bottom": (0.0, -1.0), "top": (0.0, 1.0)}[side]
-    return Quadrature(pts.reshape(-1, 2), wts.ravel(), np.tile(normal, (wts.size, 1)))
+    return Quadrature(pts.reshape(-1, box.dim), wts.ravel(), np.tile(box.side_normal(side), (wts.size, 1)))
 
 
 def cell_gauss_points(cells, chosen, order):
     """Tensor Gauss rule of `order` points per direction in each of the cells `chosen`:
-    points (nchosen * order^2, 2), cell by cell, and their weights (area)."""
+    points (nchosen * order^dim, dim), cell by cell, and their weights (area/volume)."""
+    dim = cells.dim
     xg, wg = gauss_legendre(order)
-    gx, gy = np.meshgrid(xg, xg, indexing="ij")
-    ref = np.column_stack([gx.ravel(), gy.ravel()])  # (order^2, 2) on [-1, 1]^2
-    wref = np.outer(wg, wg).ravel()
-    half = 0.5 * cells.sizes[chosen]  # (nchosen, 2)
+    grids = np.meshgrid(*([xg] * dim), indexing="ij")
+    ref = np.column_stack([g.ravel() for g in grids])  # (order^dim, dim) on [-1, 1]^dim
+    wref = np.prod(np.meshgrid(*([wg] * dim), indexing="ij"), axis=0).ravel()
+    half = 0.5 * cells.sizes[chosen]  # (nchosen, dim)
     pts = cells.centres[chosen][:, None, :] + half[:, None, :] * ref[None, :, :]
-    wts = (half[:, 0] * half[:, 1])[:, None] * wref[None, :]
-    return pts.reshape(-1, 2), wts.ravel()
+    wts = np.prod(half, axis=1)[:, None] * wref[None, :]
+    return pts.reshape(-1, dim), wts.ravel()

@@ -138,10 +138,11 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     kernels = use_kernels(ndof)
     w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
     normals = cells.inc_normal[inc]
-    phi_seg = sf.phi.reshape(len(segs), edge_order, width)
+    g = wts.shape[1]  # points per segment (3D: per face)
+    phi_seg = sf.phi.reshape(len(segs), g, width)
     if not kernels or volumetric_rows:
         phi = phi_seg[seg_of_inc]  # (ninc, g, n)
-        dofs = disc.local_dofs(sup.index).reshape(len(segs), edge_order, width, dim)[seg_of_inc]
+        dofs = disc.local_dofs(sup.index).reshape(len(segs), g, width, dim)[seg_of_inc]
     k = len(kin.gradients) if gradient else kin.n_strain
     hoop_row = len(kin.gradients) - 1 if gradient else kin.hoop
     n_eval = len(flat)
@@ -166,7 +167,7 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
             vals.append(hoop[ok])
         n_eval += len(chosen)
     if kernels:
-        nodes = _solver_nodes(disc, sup.index).reshape(len(segs), edge_order, width)
+        nodes = _solver_nodes(disc, sup.index).reshape(len(segs), g, width)
         b = kernel_operator(kin, ndof, len(chosen), local_cell, seg_of_inc, w, phi_seg, normals, nodes,
                             gradient, hoop_entries)
     else:

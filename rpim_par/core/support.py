@@ -4,16 +4,25 @@ Two rules, both with a k-d tree:
 - 'nearest': the n_support nearest nodes;
 - 'radius':  every node within r_s = alpha_s * h(x), at least n_support of them,
   where h(x) is the local nodal spacing from Eq. (7) of the paper applied to the
-  9 nearest nodes.
+  3^dim nearest nodes (9 in 2D, 27 in 3D).
 The characteristic length d_c of each point follows Eq. (7) on its support:
-d_c = sqrt(A_s) / (sqrt(n) - 1), with A_s = pi r_s^2 the area of the support circle.
+d_c = sqrt(A_s) / (sqrt(n) - 1), with A_s = pi r_s^2 the area of the support circle;
+in 3D its analogue d_c = V_s^(1/3) / (n^(1/3) - 1), V_s = 4/3 pi r_s^3 the support
+ball's volume (n nodes spread evenly over a cube of that volume are 1/(n^(1/3) - 1)
+of its side apart, as the 2D rule is for a square).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-SPACING_NEIGHBOURS = 9
+SPACING_NEIGHBOURS = 9  # in 2D; 3D: SPACING_NEIGHBOURS_3D (a 3 x 3 (x 3) block of lattice nodes)
+SPACING_NEIGHBOURS_3D = 27
+
+
+def spacing_neighbours(dim):
+    """Nodes whose distance gives the local spacing h(x) (Eq. 7): 3^dim."""
+    return SPACING_NEIGHBOURS if dim == 2 else SPACING_NEIGHBOURS_3D
 
 
 @dataclass(frozen=True)
@@ -41,15 +50,18 @@ class Supports:
         return Supports(self.index[rows, :width], count, self.radius[rows], self.dc[rows])
 
 
-def characteristic_length(radius, count):
-    """Eq. (7): d_c = sqrt(A_s) / (sqrt(n) - 1) with A_s = pi r^2."""
+def characteristic_length(radius, count, dim=2):
+    """Eq. (7): d_c = sqrt(A_s) / (sqrt(n) - 1) with A_s = pi r^2 in 2D;
+    d_c = V_s^(1/3) / (n^(1/3) - 1) with V_s = 4/3 pi r^3 in 3D."""
+    if dim == 3:
+        return np.cbrt(4.0 / 3.0 * np.pi) * radius / (np.cbrt(count) - 1.0)
     return np.sqrt(np.pi) * radius / (np.sqrt(count) - 1.0)
 
 
 def find_supports(tree, points, rule, n_support, alpha_s=None):
     """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`."""
     points = np.asarray(points, dtype=float)
-    nnodes = tree.n
+    nnodes, dim = tree.n, tree.m
     k_min = min(n_support, nnodes)
     if rule == "nearest":
         dist, index = tree.query(points, k=k_min)
@@ -58,9 +70,9 @@ def find_supports(tree, points, rule, n_support, alpha_s=None):
         count = np.full(len(points), index.shape[1], dtype=np.int64)
         radius = dist[:, -1]
     elif rule == "radius":
-        d_near, _ = tree.query(points, k=min(SPACING_NEIGHBOURS, nnodes))
+        d_near, _ = tree.query(points, k=min(spacing_neighbours(dim), nnodes))
         d_near = d_near.reshape(len(points), -1)
-        spacing = characteristic_length(d_near[:, -1], d_near.shape[1])
+        spacing = characteristic_length(d_near[:, -1], d_near.shape[1], dim)
         r_s = alpha_s * spacing
         inside = tree.query_ball_point(points, r_s, return_length=True)
         k = int(min(max(int(np.max(inside, initial=0)), k_min), nnodes))
@@ -76,5 +88,5 @@ def find_supports(tree, points, rule, n_support, alpha_s=None):
         raise ValueError(f"unknown support rule {rule!r}")
     # Radius of a support that is a single node is zero; keep d_c finite.
     radius = np.where(radius > 0.0, radius, 1.0)
-    dc = characteristic_length(radius, np.maximum(count, 2))
+    dc = characteristic_length(radius, np.maximum(count, 2), dim)
     return Supports(index, count, radius, dc)

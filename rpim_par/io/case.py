@@ -9,7 +9,7 @@ import os
 import tomllib
 
 from ..core import polynomial, rbf, volumetric
-from ..core.geometry import SIDES, NodeSetRule, Rectangle
+from ..core.geometry import SIDES, Box, NodeSetRule, sides
 from ..errors import CaseError
 from .case_spec import (Case, ContactSpec, DisplacementBC, ExactSpec, FormulationSpec, MaterialSpec,  # noqa: F401
                         NodesSpec,
@@ -39,26 +39,27 @@ def load_case(path):
     name = top.get("name", str, os.path.splitext(os.path.basename(fname))[0])
     if not name or any(c in name for c in "/\\") or name.startswith("."):
         top.fail(f"name must be a plain file name (got {name!r})")
-    model = top.get("model", str, choices=("plane_stress", "plane_strain", "axisymmetric"))
+    model = top.get("model", str, choices=("plane_stress", "plane_strain", "axisymmetric", "solid"))
+    dim = 3 if model == "solid" else 2
 
-    geometry = _geometry(Reader(fname, "geometry", top.get("geometry", dict)))
+    geometry = _geometry(Reader(fname, "geometry", top.get("geometry", dict)), dim)
     if model == "axisymmetric" and geometry.x0 < 0:
         top.fail(f"[geometry] x is the radius r in an axisymmetric model and must be >= 0 (got x = [{geometry.x0}, {geometry.x1}])")
-    nodes = _nodes(Reader(fname, "nodes", top.get("nodes", dict)), base)
+    nodes = _nodes(Reader(fname, "nodes", top.get("nodes", dict)), base, dim)
     material = _material(Reader(fname, "material", top.get("material", dict)))
     rpim = _rpim(Reader(fname, "rpim", top.get("rpim", dict, {})))
-    quadrature = _quadrature(Reader(fname, "quadrature", top.get("quadrature", dict)))
+    quadrature = _quadrature(Reader(fname, "quadrature", top.get("quadrature", dict)), dim)
     sets = {}
     for set_name, table in top.get("sets", dict, {}).items():
         sets[set_name] = _node_set(Reader(fname, f"sets.{set_name}", table), geometry)
     exact_table = top.get("exact", dict, None)
     exact = None if exact_table is None else _exact(Reader(fname, "exact", exact_table), model)
     displacements = tuple(
-        _displacement(Reader(fname, f"displacement #{i + 1}", t), sets, exact)
+        _displacement(Reader(fname, f"displacement #{i + 1}", t), sets, exact, dim)
         for i, t in enumerate(_array_of_tables(top, "displacement"))
     )
     tractions = tuple(
-        _traction(Reader(fname, f"traction #{i + 1}", t), exact)
+        _traction(Reader(fname, f"traction #{i + 1}", t), exact, dim)
         for i, t in enumerate(_array_of_tables(top, "traction"))
     )
     solver = _solver(Reader(fname, "solver", top.get("solver", dict, {})))
@@ -67,19 +68,20 @@ def load_case(path):
     if nl_table is not None and material.law == "linear_elastic":
         top.fail("[nonlinear] is for a finite-strain law: set [material] law = \"neo_hookean\" or remove it")
     nonlinear = _nonlinear(Reader(fname, "nonlinear", nl_table or {}))
-    if material.law == "neo_hookean" and model == "plane_stress":
-        top.fail("[material] law = \"neo_hookean\" needs model = \"plane_strain\" or \"axisymmetric\"")
+    if material.law == "neo_hookean" and model in ("plane_stress", "solid"):
+        top.fail("[material] law = \"neo_hookean\" needs model = \"plane_strain\" or \"axisymmetric\" "
+                 "(3D finite strain is not implemented yet)")
     contact_table = top.get("contact", dict, None)
     contact = None
     if contact_table is not None:
         if material.law != "neo_hookean" or model != "axisymmetric":
             top.fail("[contact] needs [material] law = \"neo_hookean\" and model = \"axisymmetric\"")
         contact = _contact(Reader(fname, "contact", contact_table), sets)
-    output = _output(Reader(fname, "output", top.get("output", dict, {})), name)
+    output = _output(Reader(fname, "output", top.get("output", dict, {})), name, dim)
     top.done()
     if not displacements:
         top.fail("no [[displacement]] condition: the stiffness matrix would be singular")
-    m = polynomial.n_terms(rpim.polynomial)
+    m = {"none": 0, "linear": 1 + dim, "quadratic": (dim + 1) * (dim + 2) // 2}[rpim.polynomial]
     if rpim.n_support < max(m + 1, 3):
         top.fail(
             f"[rpim] n_support = {rpim.n_support} cannot hold the {m} '{rpim.polynomial}' "
@@ -89,7 +91,7 @@ def load_case(path):
                 displacements, tractions, exact, solver, output, formulation, nonlinear, contact)
 
 
-def _formulation(fr, quadrature, model):
+def _formulation(fr, quadrature, model):  # noqa: C901
     """[formulation]: displacement-only, or projected (condensed or mixed solve)."""
     ftype = fr.get("type", str, "displacement", choices=("displacement", "projected"))
     fcells = fr.get("cells", pair(int), None) if ftype == "projected" else None
@@ -108,6 +110,8 @@ def _formulation(fr, quadrature, model):
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
     formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve, fpoint)
+    if formulation.type == "projected" and model == "solid":
+        fr.fail("[formulation] type = \"projected\" is not implemented in 3D yet (model = \"solid\")")
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")
@@ -119,18 +123,21 @@ def _array_of_tables(top, key):
     return value
 
 
-def _geometry(r):
-    kind = r.get("type", str, "rectangle", choices=("rectangle",))
-    x = r.get("x", pair(float))
-    y = r.get("y", pair(float))
+def _geometry(r, dim):
+    expected = "rectangle" if dim == 2 else "box"
+    kind = r.get("type", str, expected, choices=("rectangle", "box"))
+    if kind != expected:
+        r.fail(f"[geometry] type = {kind!r} does not fit a {dim}D model: use type = {expected!r}")
+    names = "xyz"[:dim]
+    spans = [r.get(a, pair(float)) for a in names]
     r.done()
-    if not (x[1] > x[0] and y[1] > y[0]):
-        r.fail(f"[geometry] x and y must be increasing intervals (got x = {list(x)}, y = {list(y)})")
-    assert kind == "rectangle"
-    return Rectangle(x[0], x[1], y[0], y[1])
+    if not all(s[1] > s[0] for s in spans):
+        got = ", ".join(f"{a} = {list(s)}" for a, s in zip(names, spans))
+        r.fail(f"[geometry] {', '.join(names)} must be increasing intervals (got {got})")
+    return Box(tuple(s[0] for s in spans), tuple(s[1] for s in spans))
 
 
-def _nodes(r, base):
+def _nodes(r, base, dim=2):
     gen = r.get("generator", str, choices=("grid", "jittered", "graded", "expanding", "quadtree", "file"))
     if gen == "file":
         path = r.get("file", str)
@@ -142,6 +149,8 @@ def _nodes(r, base):
         if not full.endswith((".csv", ".h5", ".hdf5")):
             r.fail(f"[nodes] file {path!r} must be .csv, .h5 or .hdf5")
         return NodesSpec(gen, file=full, dataset=dataset)
+    if dim == 3 and gen not in ("grid", "jittered", "file"):
+        r.fail(f"[nodes] generator {gen!r} is 2D only; a 3D model takes 'grid', 'jittered' or 'file'")
     if gen == "quadtree":
         h0 = r.get("h0", float)
         slope = r.get("slope", float)
@@ -167,7 +176,7 @@ def _nodes(r, base):
             if side not in SIDES:
                 r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
         return NodesSpec(gen, h0=h0, fine=fine, growth=growth, toward=toward, jitter=jitter, seed=seed)
-    n = r.get("n", pair(int))
+    n = r.get("n", ("list", int, dim))
     if min(n) < 2:
         r.fail(f"[nodes] n must be at least 2 in each direction (got {list(n)})")
     jitter, seed, ratio, toward = 0.25, 0, (1.0, 1.0), ()
@@ -253,8 +262,8 @@ def _rpim(r):
     return RpimSpec(basis, alpha_c, q, eta, poly, support, n_support, alpha_s)
 
 
-def _quadrature(r):
-    cells = r.get("cells", pair(int))
+def _quadrature(r, dim=2):
+    cells = r.get("cells", ("list", int, dim))
     scheme = r.get("scheme", str, "gauss", choices=("gauss", "smoothed", "consistent_gauss"))
     order, subcells, refine_to = 4, 2, None
     if scheme == "gauss":
@@ -269,6 +278,8 @@ def _quadrature(r):
     r.done()
     if refine_to is not None and refine_to <= 0:
         r.fail(f"[quadrature] refine_to must be > 0 (got {refine_to})")
+    if refine_to is not None and dim == 3:
+        r.fail("[quadrature] refine_to (quadtree smoothing cells) is 2D only; in 3D give subcells")
     if min(cells) < 1:
         r.fail(f"[quadrature] cells must be >= 1 in each direction (got {list(cells)})")
     for key, v in (("order", order), ("edge_order", edge_order), ("subcells", subcells)):
@@ -278,18 +289,26 @@ def _quadrature(r):
 
 
 def _node_set(r, geometry):
-    side = r.get("side", str, None, choices=SIDES + ("boundary",))
-    vals = {k: r.get(k, float, None) for k in ("x", "y", "x_min", "x_max", "y_min", "y_max", "tolerance")}
+    side = r.get("side", str, None, choices=sides(geometry.dim) + ("boundary",))
+    axes = "xyz"[:geometry.dim]
+    keys = [a + s for s in ("", "_min", "_max") for a in axes]
+    vals = {k: r.get(k, float, None) for k in keys + ["tolerance"]}
     r.done()
     if side is None and all(v is None for k, v in vals.items() if k != "tolerance"):
-        r.fail(f"[{r.where}] needs at least one condition (side, x, y, x_min, x_max, y_min, y_max)")
+        r.fail(f"[{r.where}] needs at least one condition (side, {', '.join(keys)})")
     if vals["tolerance"] is not None and vals["tolerance"] < 0:
         r.fail(f"[{r.where}] tolerance must be >= 0 (got {vals['tolerance']})")
     return NodeSetRule(side=side, **vals)
 
 
 def _exact(r, model):
-    kind = r.get("type", str, choices=("timoshenko", "linear", "lame"))
+    kind = r.get("type", str, choices=("timoshenko", "linear", "lame", "bending"))
+    if kind == "bending":
+        curvature = r.get("curvature", float)
+        r.done()
+        if model != "solid":
+            r.fail("[exact] type 'bending' (pure bending of a 3D bar) needs model = \"solid\"")
+        return ExactSpec(kind, curvature=curvature)
     if kind == "lame":
         pressure = r.get("pressure", float)
         r.done()
@@ -297,21 +316,22 @@ def _exact(r, model):
             r.fail("[exact] type 'lame' needs model = \"axisymmetric\"")
         return ExactSpec(kind, pressure=pressure)
     if kind == "timoshenko":
-        if model == "axisymmetric":
+        if model in ("axisymmetric", "solid"):
             r.fail("[exact] type 'timoshenko' needs a plane model")
         P = r.get("P", float)
         r.done()
         return ExactSpec(kind, P=P)
-    ux = r.get("ux", ("list", float, 3))
-    uy = r.get("uy", ("list", float, 3))
+    dim = 3 if model == "solid" else 2
+    coefficients = tuple(r.get(f"u{a}", ("list", float, dim + 1)) for a in "xyz"[:dim])
     r.done()
-    return ExactSpec(kind, coefficients=(ux, uy))
+    return ExactSpec(kind, coefficients=coefficients)
 
 
-def _displacement(r, sets, exact):
+def _displacement(r, sets, exact, dim=2):
     set_name = r.get("set", str)
     ux = r.get("ux", float, None)
     uy = r.get("uy", float, None)
+    uz = r.get("uz", float, None) if dim == 3 else None
     use_exact = r.get("exact", bool, False)
     r.done()
     if set_name not in sets:
@@ -319,22 +339,23 @@ def _displacement(r, sets, exact):
         r.fail(f"[{r.where}] set {set_name!r} is not a node set under [sets] (known: {known})")
     if use_exact and exact is None:
         r.fail(f"[{r.where}] exact = true needs an [exact] table")
-    if use_exact and (ux is not None or uy is not None):
-        r.fail(f"[{r.where}] give either exact = true or ux/uy values, not both")
-    if not use_exact and ux is None and uy is None:
-        r.fail(f"[{r.where}] prescribes nothing: give ux, uy or exact = true")
-    return DisplacementBC(set_name, ux, uy, use_exact)
+    names = "ux/uy" if dim == 2 else "ux/uy/uz"
+    if use_exact and (ux is not None or uy is not None or uz is not None):
+        r.fail(f"[{r.where}] give either exact = true or {names} values, not both")
+    if not use_exact and ux is None and uy is None and uz is None:
+        r.fail(f"[{r.where}] prescribes nothing: give {names.replace('/', ', ')} or exact = true")
+    return DisplacementBC(set_name, ux, uy, use_exact, uz)
 
 
-def _traction(r, exact):
-    side = r.get("side", str, choices=SIDES)
-    value = r.get("value", pair(float), None)
+def _traction(r, exact, dim=2):
+    side = r.get("side", str, choices=sides(dim))
+    value = r.get("value", ("list", float, dim), None)
     use_exact = r.get("exact", bool, False)
     r.done()
     if use_exact and exact is None:
         r.fail(f"[{r.where}] exact = true needs an [exact] table")
     if use_exact == (value is not None):
-        r.fail(f"[{r.where}] give exactly one of value = [tx, ty] or exact = true")
+        r.fail(f"[{r.where}] give exactly one of value = [{', '.join('t' + a for a in 'xyz'[:dim])}] or exact = true")
     return TractionBC(side, value, use_exact)
 
 
@@ -358,12 +379,12 @@ def _solver(r):
     return spec
 
 
-def _output(r, name):
+def _output(r, name, dim=2):
     spec = OutputSpec(
         directory=r.get("directory", str, os.path.join("output", name)),
         vtk=r.get("vtk", bool, True),
         hdf5=r.get("hdf5", bool, True),
-        probes=r.get("probes", ("list", pair(float), None), ()),
+        probes=r.get("probes", ("list", ("list", float, dim), None), ()),
     )
     r.done()
     return spec

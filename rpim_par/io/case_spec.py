@@ -73,6 +73,12 @@ class DisplacementBC:
     ux: float = None
     uy: float = None
     exact: bool = False
+    uz: float = None
+
+    @property
+    def components(self):
+        """((component, value), ...) of the prescribed components."""
+        return tuple((c, v) for c, v in enumerate((self.ux, self.uy, self.uz)) if v is not None)
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,7 @@ class ExactSpec:
     P: float = None
     coefficients: tuple = None
     pressure: float = None
+    curvature: float = None
 
 
 @dataclass(frozen=True)

@@ -157,7 +157,7 @@ def _write_steps(h5, case, results):
     g = h5.create_group("steps")
     t = np.array([s["t"] for s in steps])
     g.create_dataset("load_factor", data=t)
-    values = [v for bc in case.displacements for v in (bc.ux, bc.uy) if v is not None]
+    values = [v for bc in case.displacements for _, v in bc.components]
     largest = max(values, key=abs) if values else 0.0
     g.create_dataset("displacement", data=t * largest)
     for name in steps[-1]["reactions"]:

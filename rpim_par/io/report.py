@@ -6,6 +6,9 @@ import time
 _T0 = time.perf_counter()
 
 
+UNITS = {"gauss": "Gauss points", "smoothed": "smoothing cells", "consistent_gauss": "consistent Gauss points"}
+
+
 def progress(msg):
     print(f"[{time.perf_counter() - _T0:8.2f} s] {msg}", flush=True)
 
@@ -13,7 +16,7 @@ def progress(msg):
 def summary(results):
     lines = [f"case {results['case']}: {results['n_nodes']} nodes, {results['n_dofs']} DOFs, "
              f"{results['n_ranks']} rank(s), {results['n_quadrature_points']} "
-             f"{'Gauss points' if results['integration'] == 'gauss' else 'smoothing cells'}"]
+             f"{UNITS.get(results['integration'], 'integration units')}"]
     lines.append(f"solver: {results['ksp_type']} + {results['pc_type']}, {results['iterations']} iterations, "
                  f"{results['converged_reason']}")
     lines.append("time per stage (s, max over ranks):")
@@ -23,13 +26,14 @@ def summary(results):
         total += t
     lines.append(f"  {'total':<20s} {total:9.3f}")
     lines.append("reaction forces (N):")
-    for name, (rx, ry) in results["reactions"].items():
-        lines.append(f"  {name:<20s} Rx = {rx: .6e}   Ry = {ry: .6e}")
+    for name, r in results["reactions"].items():
+        lines.append(f"  {name:<20s} " + "   ".join(f"R{a} = {v: .6e}" for a, v in zip("xyz", r)))
     if "error_displacement" in results:
         lines.append(f"relative nodal error vs exact: displacement {results['error_displacement']:.3e}, "
                      f"stress {results['error_stress']:.3e}")
     for p, u in zip(results.get("probes", ()), results.get("probe_displacement", ())):
-        lines.append(f"displacement at ({p[0]:g}, {p[1]:g}): ux = {u[0]: .6e}  uy = {u[1]: .6e}")
+        where = ", ".join(f"{c:g}" for c in p)
+        lines.append(f"displacement at ({where}): " + "  ".join(f"u{a} = {v: .6e}" for a, v in zip("xyz", u)))
     for path in results.get("files", ()):
         lines.append(f"wrote {path}")
     print("\n".join(lines), flush=True)

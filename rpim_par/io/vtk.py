@@ -1,8 +1,9 @@
 """VTK XML UnstructuredGrid (.vtu) writer, numpy only (no VTK dependency at run time).
 
-Points get z = 0 and vectors three components, so a deformed shape in ParaView is
-one "Warp By Vector" (displacement) away.  Cells are the Delaunay triangles of the
-nodes (for colouring surfaces; the solver itself uses no mesh), or plain vertices.
+2D points get z = 0 and vectors three components, so a deformed shape in ParaView is
+one "Warp By Vector" (displacement) away.  Cells are the Delaunay triangles (3D:
+tetrahedra, so that ParaView shows a body with its surface and clips) of the nodes
+(for colouring; the solver itself uses no mesh), or plain vertices.
 """
 
 import base64
@@ -10,13 +11,14 @@ import base64
 import numpy as np
 from scipy.spatial import Delaunay
 
-VTK_VERTEX, VTK_TRIANGLE = 1, 5
+VTK_VERTEX, VTK_TRIANGLE, VTK_TETRA = 1, 5, 10
 _TYPES = {np.dtype("float64"): "Float64", np.dtype("int64"): "Int64", np.dtype("uint8"): "UInt8",
           np.dtype("float32"): "Float32", np.dtype("int32"): "Int32"}
 
 
 def triangulate(points):
-    """Delaunay triangles (ntri, 3) of 2D points."""
+    """Delaunay simplices of the points: triangles (ntri, 3) in 2D, tetrahedra
+    (ntet, 4) in 3D (slivers of flat 3D faces included: they are only drawn)."""
     return Delaunay(points).simplices.astype(np.int64)
 
 
@@ -42,17 +44,17 @@ def as3d(a):
 
 
 def write_vtu(path, points, point_data, cells="delaunay", components=None):
-    """Write points (N, 2) and point_data {name: (N,) or (N, k)} to `path`; cells:
-    "delaunay", "vertex", or given triangles (ntri, 3).
+    """Write points (N, 2 or 3) and point_data {name: (N,) or (N, k)} to `path`; cells:
+    "delaunay", "vertex", or given simplices (triangles (ntri, 3) or tetrahedra (ntet, 4)).
     components: {name: component names} for multi-component arrays."""
     components = components or {}
     n = len(points)
-    if isinstance(cells, np.ndarray):  # given triangles
+    if isinstance(cells, str) and cells == "delaunay" and n > points.shape[1]:
+        cells = triangulate(points)
+    if isinstance(cells, np.ndarray):  # given simplices
         conn = cells
-        ctype, per = VTK_TRIANGLE, 3
-    elif cells == "delaunay" and n >= 3:
-        conn = triangulate(points)
-        ctype, per = VTK_TRIANGLE, 3
+        per = conn.shape[1]
+        ctype = VTK_TRIANGLE if per == 3 else VTK_TETRA
     else:
         conn = np.arange(n, dtype=np.int64)[:, None]
         ctype, per = VTK_VERTEX, 1

@@ -1,0 +1,144 @@
+"""3D solid (model = "solid"): the linear patch test on hexahedral smoothing cells and
+consistent Gauss points, pure bending of a bar against its exact solution with a
+convergence rate, 1 vs 2 ranks, and the case-file checks of 3D keys.
+
+Measured (jittered nodes, linear basis, MQ a_c 2, q 1.03, nearest 20 nodes):
+  patch test, 7 x 4 x 5 nodes, tractions on all six faces, 6 DOFs fixed:
+    smoothed (2x2x2 sub-cells, 2x2 face points) 3.2e-13 / 6.3e-13 (displacement / stress),
+    consistent Gauss 2x2x2                       4.7e-13 / 8.6e-13,
+    plain Gauss 4x4x4                            5.8e-2  / 4.9e-1 (it cannot pass: README "Integration");
+  bent bar 4 x 1 x 1 (consistent Gauss, one cell per spacing), displacement errors
+    7.8e-3 / 2.4e-3 / 1.0e-3 at 13x4x4 / 25x7x7 / 49x13x13 nodes.
+"""
+
+import numpy as np
+import pytest
+
+from helpers import read_results, run_cli, run_in_process, variant, write_case
+
+U = {"ux": [0.1, 0.01, 0.02, -0.03], "uy": [-0.2, 0.015, -0.01, 0.005], "uz": [0.05, -0.02, 0.03, 0.01]}
+
+
+def _linear(c, x, y, z):
+    return c[0] + c[1] * x + c[2] * y + c[3] * z
+
+
+PATCH = {
+    "name": "patch3d",
+    "model": "solid",
+    "geometry": {"type": "box", "x": [0.0, 2.0], "y": [0.0, 1.0], "z": [0.0, 1.5]},
+    "nodes": {"generator": "jittered", "n": [7, 4, 5], "jitter": 0.3, "seed": 2},
+    "material": {"E": 1000.0, "nu": 0.3},
+    "rpim": {"support": "nearest", "n_support": 20},
+    "quadrature": {"cells": [4, 2, 3], "scheme": "smoothed", "subcells": 2, "edge_order": 2},
+    # three corners remove the six rigid-body modes; tractions on every face
+    "sets": {"a": {"x": 0.0, "y": 0.0, "z": 0.0}, "b": {"x": 2.0, "y": 0.0, "z": 0.0},
+             "c": {"x": 0.0, "y": 1.0, "z": 0.0}},
+    "exact": {"type": "linear", **U},
+    "displacement": [{"set": "a", "exact": True},
+                     {"set": "b", "uy": _linear(U["uy"], 2, 0, 0), "uz": _linear(U["uz"], 2, 0, 0)},
+                     {"set": "c", "uz": _linear(U["uz"], 0, 1, 0)}],
+    "traction": [{"side": s, "exact": True} for s in ("left", "right", "front", "back", "bottom", "top")],
+    "solver": {"rtol": 1e-14},
+    "output": {"vtk": False},
+}
+
+BAR = {
+    "name": "bar3d",
+    "model": "solid",
+    "geometry": {"type": "box", "x": [0.0, 4.0], "y": [-0.5, 0.5], "z": [-0.5, 0.5]},
+    "nodes": {"generator": "jittered", "n": [13, 4, 4], "jitter": 0.2, "seed": 1},
+    "material": {"E": 1000.0, "nu": 0.3},
+    "rpim": {"support": "nearest", "n_support": 20},
+    "quadrature": {"cells": [12, 3, 3], "scheme": "consistent_gauss", "order": 2, "subcells": 1},
+    "sets": {"clamped": {"side": "left"}},
+    "exact": {"type": "bending", "curvature": 0.01},
+    "displacement": [{"set": "clamped", "exact": True}],
+    "traction": [{"side": "right", "exact": True}],
+    "output": {"vtk": False, "probes": [[4.0, 0.0, 0.0]]},
+}
+
+
+@pytest.mark.parametrize("quadrature", [
+    {"scheme": "smoothed", "subcells": 2, "edge_order": 2},
+    {"scheme": "smoothed", "subcells": 2, "edge_order": 1},
+    {"scheme": "consistent_gauss", "order": 2, "subcells": 1},
+])
+def test_3d_patch_test_is_exact(tmp_path, quadrature):
+    data = variant(PATCH, quadrature={"cells": [4, 2, 3], **quadrature})
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "out")
+    print("3D patch", quadrature, res["error_displacement"], res["error_stress"])
+    assert res["error_displacement"] < 1e-10
+    assert res["error_stress"] < 1e-10
+    for reaction in res["reactions"].values():  # self-equilibrated tractions
+        assert np.all(np.abs(reaction) < 1e-9)
+
+
+def test_3d_plain_gauss_misses_the_patch_test(tmp_path):
+    """The paper's scheme in 3D: the same integration-constraint miss as in 2D."""
+    data = variant(PATCH, quadrature={"cells": [4, 2, 3], "scheme": "gauss", "order": 4})
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "out")
+    assert res["error_displacement"] > 1e-3  # measured 5.8e-2
+
+
+def test_bent_bar_converges(tmp_path):
+    """Pure bending (a quadratic field) on refined jittered nodes: error falls at a
+    rate >= 1.5 in h (measured 1.7 from 13x4x4 to 25x7x7 nodes); tip deflection
+    k L^2 / 2 = 0.08 and a moment-only clamped end (zero net force)."""
+    errors = []
+    for k in (3, 6):
+        data = variant(BAR, **{"nodes.n": [4 * k + 1, k + 1, k + 1], "quadrature.cells": [4 * k, k, k]})
+        res = run_in_process(write_case(tmp_path, data, f"bar{k}.toml"), tmp_path / f"out{k}")
+        errors.append(res["error_displacement"])
+        tip = res["probe_displacement"][0]
+        print("bent bar", k, res["error_displacement"], res["error_stress"], tip)
+        assert abs(tip[1] - 0.08) < 0.02 * 0.08
+        assert np.all(np.abs(res["reactions"]["clamped"]) < 1e-6)
+    rate = np.log2(errors[0] / errors[1])
+    print("bent bar rate", rate)
+    assert errors[1] < 3e-3  # measured 2.4e-3
+    assert rate > 1.5
+
+
+def test_3d_one_and_two_ranks_agree(tmp_path):
+    path = write_case(tmp_path, variant(BAR, **{"output.vtk": True}))
+    out = {}
+    for n in (1, 2):
+        proc = run_cli(path, n, ["--output", str(tmp_path / f"o{n}")])
+        assert proc.returncode == 0, proc.stderr
+        out[n] = read_results(tmp_path / f"o{n}" / "bar3d.h5")
+    (u1, a1), (u2, a2) = out[1], out[2]
+    assert u1.shape[1] == 3
+    assert np.max(np.abs(u1 - u2)) < 1e-8 * np.max(np.abs(u1))
+    assert abs(a1["error_displacement"] - a2["error_displacement"]) < 1e-8
+    assert (tmp_path / "o2" / "bar3d.vtu").exists()
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"geometry": {"type": "rectangle", "x": [0.0, 4.0], "y": [0.0, 1.0], "z": [0.0, 1.0]}},
+     r"type = 'rectangle' does not fit a 3D model"),
+    ({"nodes.n": [13, 4]}, r"\[nodes\] n must have 3 entries"),
+    ({"nodes": {"generator": "quadtree", "h0": 0.1, "slope": 0.1, "focus": [[0.0, 0.0]]}},
+     r"generator 'quadtree' is 2D only"),
+    ({"quadrature.refine_to": 1.0}, r"refine_to .* is 2D only"),
+    ({"formulation": {"type": "projected"}}, r"not implemented in 3D yet"),
+    ({"traction": [{"side": "right", "value": [1.0, 0.0]}]}, r"value must have 3 entries"),
+])
+def test_3d_case_errors(tmp_path, change, message):
+    import re
+
+    data = variant(BAR, **change)
+    data["output"] = {"directory": str(tmp_path / "out")}
+    proc = run_cli(write_case(tmp_path, data))
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert re.search(message, proc.stderr), proc.stderr
+
+
+def test_2d_case_rejects_3d_keys(tmp_path):
+    from helpers import load_toml
+
+    data = variant(load_toml("cantilever.toml"), **{"sets.clamped": {"side": "front"}})
+    data["output"] = {"directory": str(tmp_path / "out")}
+    proc = run_cli(write_case(tmp_path, data))
+    assert proc.returncode == 2 and "[sets.clamped] side must be one of" in proc.stderr, proc.stderr
