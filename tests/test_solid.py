@@ -114,6 +114,26 @@ def test_3d_one_and_two_ranks_agree(tmp_path):
     assert (tmp_path / "o2" / "bar3d.vtu").exists()
 
 
+def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
+    """Nu sweep on the bent bar (13 x 4 x 4 nodes): the projected formulation, solved
+    mixed (FGMRES + fieldsplit), keeps its error flat up to nu = 0.49999 and its
+    iterations bounded; the displacement-only one locks.  Measured: mixed 1.62e-2 /
+    8.17e-3 / 8.16e-3 (39 / 60 / 60 iterations) at nu = 0.3 / 0.4999 / 0.49999;
+    displacement-only 7.8e-3 at 0.3 and 0.155 at 0.4999 (stress error 110)."""
+    def run(nu, formulation):
+        data = variant(BAR, **{"material.nu": nu, "formulation": formulation})
+        return run_in_process(write_case(tmp_path, data, f"b{nu}{formulation['type']}.toml"), tmp_path / "o")
+
+    mixed = {"type": "projected", "solve": "mixed"}
+    base, stiff = run(0.3, mixed), run(0.49999, mixed)
+    print("3D locking, mixed", base["error_displacement"], stiff["error_displacement"], stiff["iterations"])
+    assert stiff["error_displacement"] < 1.1 * base["error_displacement"]
+    assert stiff["error_stress"] < 1.1 * base["error_stress"]
+    assert stiff["iterations"] < 120
+    locked = run(0.4999, {"type": "displacement"})
+    assert locked["error_displacement"] > 10 * stiff["error_displacement"]
+
+
 @pytest.mark.parametrize("change,message", [
     ({"geometry": {"type": "rectangle", "x": [0.0, 4.0], "y": [0.0, 1.0], "z": [0.0, 1.0]}},
      r"type = 'rectangle' does not fit a 3D model"),
@@ -121,7 +141,7 @@ def test_3d_one_and_two_ranks_agree(tmp_path):
     ({"nodes": {"generator": "quadtree", "h0": 0.1, "slope": 0.1, "focus": [[0.0, 0.0]]}},
      r"generator 'quadtree' is 2D only"),
     ({"quadrature.refine_to": 1.0}, r"refine_to .* is 2D only"),
-    ({"formulation": {"type": "projected"}}, r"not implemented in 3D yet"),
+    ({"formulation": {"type": "projected", "cells": [2, 2]}}, r"\[formulation\] cells must have 3 entries"),
     ({"traction": [{"side": "right", "value": [1.0, 0.0]}]}, r"value must have 3 entries"),
 ])
 def test_3d_case_errors(tmp_path, change, message):

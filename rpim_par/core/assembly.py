@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import volumetric
-from .rowsum import OwnedRows, compressed_product
+from .rowsum import OwnedRows
 from .strain_operators import event
 
 
@@ -25,10 +25,10 @@ class _Accumulator:
     (core.rowsum.OwnedRows); with a volumetric split, the deviatoric part per point
     and the volumetric rows per group (core.volumetric)."""
 
-    def __init__(self, ndof, tangent, rows, vol=None, ngroups=0, condense=None):
+    def __init__(self, ndof, tangent, rows, vol=None, ngroups=0, condense=None, dim=2):
         self.ndof, self.vol, self.ngroups = ndof, vol, ngroups
         self.tangent = tangent if vol is None else vol.D_points
-        self.owned = OwnedRows(rows[0], rows[1], ndof)
+        self.owned = OwnedRows(rows[0], rows[1], ndof, dim)
         # cell bulk modulus whose volumetric energy is condensed into the matrix (default: all)
         self.condense = (vol.kappa_cells if vol is not None else 0.0) if condense is None else condense
         self._rows = []  # per chunk: volumetric rows (COO), summed once in result()
@@ -39,7 +39,7 @@ class _Accumulator:
         point; point_rows: int w div u per point (npoints, ncols), else w m^T B;
         tangent: this chunk's per-point tangents (npoints, k, k), else the constant one."""
         C = self.tangent if tangent is None else tangent
-        self.owned.add(*compressed_product(b, w, C, self.ndof, self.owned.workspace))
+        self.owned.add_product(b, w, C)
         if self.vol is None:
             return
         if point_rows is None:
@@ -63,7 +63,7 @@ class _Accumulator:
             scale = np.where(used, self.condense / np.where(used, self.weights, 1.0), 0.0)
             # one product over all cells: in slices of 8,000 cells its duplicates stay unsummed
             # (measured, 50,002 nodes, 2 ranks: peak RSS 529 MB per rank against 460 MB at once)
-            self.owned.add(*compressed_product(rows, scale, np.ones((1, 1)), self.ndof, self.owned.workspace))
+            self.owned.add_product(rows, scale, np.ones((1, 1)))
         return self.owned, rows[:, :self.ndof].tocsr(), self.weights
 
 
@@ -80,7 +80,7 @@ def stiffness_rows(disc, chunks, tangent, rows, vol=None, groups=None, ngroups=0
     per_point = np.ndim(tangent) == 3
     if per_point and vol is not None:
         raise ValueError("per-point tangents with the projected volumetric split are not implemented")
-    acc = _Accumulator(disc.ndof, None if per_point else tangent, rows, vol, ngroups, condense)
+    acc = _Accumulator(disc.ndof, None if per_point else tangent, rows, vol, ngroups, condense, disc.dim)
     stats = {"shape_functions": 0.0, "assembly": 0.0, "evaluations": 0}
     t_end = time.perf_counter()
     for ch in chunks:
@@ -119,7 +119,7 @@ def tangent_and_residual(disc, chunks, law, u, rows, states=None):
     per chunk, eps = B u, (sigma, C, state) = law.evaluate(eps, state),
     K += B^T (W C) B, f_int += B^T (W sigma).  Returns (core.rowsum.OwnedRows,
     f_int (ndof,) of this rank's units, the new states (list per chunk))."""
-    acc = _Accumulator(disc.ndof, None, rows)
+    acc = _Accumulator(disc.ndof, None, rows, dim=disc.dim)
     f = np.zeros(disc.ndof)
     u1 = np.append(u, 0.0)  # the dummy column
     k = disc.kin.n_strain

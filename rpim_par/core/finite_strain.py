@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .hyperelastic import jacobian_derivatives, reduce
-from .rowsum import OwnedRows, compressed_product
+from .rowsum import OwnedRows
 from .volumetric import group_weights, sum_by_group
 
 
@@ -84,11 +84,11 @@ def structural_rows(disc, chunks, rows, groups=None, ngroups=0):
     kin, ndof = disc.kin, disc.ndof
     m = len(kin.gradients)
     rng = np.random.default_rng(0)
-    owned = OwnedRows(rows[0], rows[1], ndof)
+    owned = OwnedRows(rows[0], rows[1], ndof, disc.dim)
     g_rows = sp.csr_matrix((ngroups, ndof + 1)) if groups is not None else None
     for ch in chunks:
         n = len(ch.weights)
-        owned.add(*compressed_product(ch.b, np.ones(n), 1.0 + rng.random((n, m, m)), ndof, owned.workspace))
+        owned.add_product(ch.b, np.ones(n), 1.0 + rng.random((n, m, m)))
         if groups is not None:
             JQ = 1.0 + rng.random((n, 3, 3))
             g_rows = g_rows + _group_rows(kin, ch.b, np.ones(n), JQ, groups[ch.units], ngroups)
@@ -97,7 +97,7 @@ def structural_rows(disc, chunks, rows, groups=None, ngroups=0):
                 vr.data = 1.0 + rng.random(vr.nnz)
                 g_rows = g_rows + sum_by_group(vr, groups[ch.units], ngroups)
     if groups is not None:
-        owned.add(*compressed_product(g_rows.tocsr(), np.ones(ngroups), np.ones((1, 1)), ndof, owned.workspace))
+        owned.add_product(g_rows.tocsr(), np.ones(ngroups), np.ones((1, 1)))
         g_rows = g_rows[:, :ndof].tocsr()
     return owned, g_rows
 
@@ -115,7 +115,7 @@ def tangent_and_residual(disc, chunks, law, u, rows, groups=None, ngroups=0, con
     None or dict(theta, weights, rows=g_V (ngroups, ndof) CSR, pressure p_V).
     tangent=False: the residual only (rows stay empty)."""
     kin, ndof = disc.kin, disc.ndof
-    owned = OwnedRows(rows[0], rows[1], ndof)
+    owned = OwnedRows(rows[0], rows[1], ndof, disc.dim)
     f = np.zeros(ndof)
     u1 = np.append(u, 0.0)
     vol = None
@@ -136,14 +136,14 @@ def tangent_and_residual(disc, chunks, law, u, rows, groups=None, ngroups=0, con
             g_rows = rows_g if g_rows is None else g_rows + rows_g
         P_red, A_red = reduce(kin, P, A)
         if tangent:
-            owned.add(*compressed_product(ch.b, ch.weights, A_red, ndof, owned.workspace))
+            owned.add_product(ch.b, ch.weights, A_red)
         f += np.asarray(ch.b.T @ (ch.weights[:, None] * P_red).ravel()).ravel()[:ndof]
     if groups is not None:
         g_rows = g_rows if g_rows is not None else sp.csr_matrix((ngroups, ndof + 1))
         if tangent and condense > 0:  # U''(theta) / W_V g_V^T g_V
             used = W > 0
             scale = np.where(used, condense / np.where(used, W, 1.0), 0.0)
-            owned.add(*compressed_product(g_rows.tocsr(), scale, np.ones((1, 1)), ndof, owned.workspace))
+            owned.add_product(g_rows.tocsr(), scale, np.ones((1, 1)))
         vol = {"theta": theta, "weights": W, "rows": g_rows[:, :ndof].tocsr(), "pressure": p_cells}
     return owned, f, vol
 

@@ -32,6 +32,11 @@ KERNEL_VARIABLE = kernel_choice.VARIABLE
 # summation 0.49-0.59 s with scipy, 0.21-0.30 s with the kernels).
 KERNEL_MIN_DOFS_COLD = 200_000
 KERNEL_MIN_DOFS_WARM = 40_000
+# In 3D the kernels are used at any size: numba is loaded anyway (the 3D shape
+# functions need it) and a 3D DOF carries ~10x the products of a 2D one.  Measured
+# (bent bar, consistent Gauss 2x2x2, nearest 20, one rank): 624 DOFs 1.30-1.42 s whole
+# process with scipy, 1.29-1.34 s with the kernels; 3,675 DOFs 2.96-3.54 s / 2.40-2.77 s;
+# 24,843 DOFs products 13.6 s / local matrices 5.0 s.
 # Columns are grouped by node in the kernel products (c // 2: the DOFs of a 2D node;
 # any power of two gives the same entries). Measured on a chunk of indentation_0050k
 # (4,096 cells): groups of 1 column 32.6 ms, 2 (nodes) 13.8 ms, 4 17.4 ms (scipy 35.9 ms).
@@ -67,12 +72,12 @@ def _kernel_module():
     return kernel_choice.load("product_kernel")
 
 
-def use_kernels(ndof):
-    """Whether the products and summations of a problem of ndof DOFs use the compiled
-    kernels (core.kernel_choice; unset: from KERNEL_MIN_DOFS_COLD DOFs on,
-    KERNEL_MIN_DOFS_WARM once numba is loaded)."""
+def use_kernels(ndof, dim=2):
+    """Whether the products and summations of a problem of ndof DOFs in `dim`
+    dimensions use the compiled kernels (core.kernel_choice; unset: in 3D always, in
+    2D from KERNEL_MIN_DOFS_COLD DOFs on, KERNEL_MIN_DOFS_WARM once numba is loaded)."""
     threshold = KERNEL_MIN_DOFS_WARM if "numba" in sys.modules else KERNEL_MIN_DOFS_COLD
-    return kernel_choice.compiled(_kernel_module, ndof >= threshold) is not None
+    return kernel_choice.compiled(_kernel_module, dim == 3 or ndof >= threshold) is not None
 
 
 def _float_array(a):
@@ -97,7 +102,7 @@ def kernel_product(b, weights, D, ndof, workspace=None):
     return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace)
 
 
-def compressed_product(b, weights, D, ndof, workspace=None):
+def compressed_product(b, weights, D, ndof, workspace=None, kernels=None):
     """B^T (W (x) D) B of a chunk, computed on the chunk's own columns only.
 
     b: CSR strain operator (k npoints, ndof + 1), column ndof a dummy for padding
@@ -106,8 +111,9 @@ def compressed_product(b, weights, D, ndof, workspace=None):
     for `distinct`.  Returns COO arrays (rows, cols, vals) in global DOF numbering
     (int64, int64, float64), duplicates already summed.  The product never
     touches an array of size ndof, so a chunk costs what its cells cost, whatever
-    the problem size.  The compiled kernel_product when use_kernels(ndof)."""
-    if use_kernels(ndof):
+    the problem size.  The compiled kernel_product if `kernels` (default
+    use_kernels(ndof))."""
+    if use_kernels(ndof) if kernels is None else kernels:
         return kernel_product(b, weights, D, ndof, workspace)
     return scipy_product(b, weights, D, ndof, workspace)
 
@@ -127,12 +133,13 @@ def scipy_product(b, weights, D, ndof, workspace=None):
 
 class OwnedRows:
     """Accumulates COO contributions for the DOF rows [lo, hi) of this rank;
-    `kernels` (default use_kernels(ndof)): split and sum them with core.product_kernel."""
+    `kernels` (use_kernels(ndof, dim)): split and sum them, and form the products of
+    add_product, with core.product_kernel."""
 
-    def __init__(self, lo, hi, ndof):
+    def __init__(self, lo, hi, ndof, dim=2):
         self.lo, self.hi, self.ndof = lo, hi, ndof
         self.workspace = np.empty(ndof + 1, dtype=np.int64)  # for compressed_product
-        self.kernels = use_kernels(ndof)
+        self.kernels = use_kernels(ndof, dim)
         self._own = []
         self._ghost = []
         self._counts = None  # entries of each owned row r at r + 1 (kernels)
@@ -158,6 +165,10 @@ class OwnedRows:
         self._own.append(((rows[mine] - self.lo).astype(np.int32), cols[mine].astype(np.int32), vals[mine]))
         if not np.all(mine):
             self._ghost.append((rows[~mine], cols[~mine], vals[~mine]))
+
+    def add_product(self, b, weights, D):
+        """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
+        self.add(*compressed_product(b, weights, D, self.ndof, self.workspace, self.kernels))
 
     def ghosts(self):
         """(rows, cols, vals) of the contributions to rows of other ranks."""

@@ -103,20 +103,22 @@ def group_weights(weights, groups, ngroups):
     return np.bincount(groups, weights=weights, minlength=ngroups)
 
 
-def background_cell_of(points, rectangle, cells):
-    """Index (npoints,) of the background cell (nx, ny grid, x fastest) containing each point."""
-    nx, ny = cells
-    i = np.clip(((points[:, 0] - rectangle.x0) / (rectangle.x1 - rectangle.x0) * nx).astype(np.int64), 0, nx - 1)
-    j = np.clip(((points[:, 1] - rectangle.y0) / (rectangle.y1 - rectangle.y0) * ny).astype(np.int64), 0, ny - 1)
-    return j * nx + i
+def background_cell_of(points, box, cells):
+    """Index (npoints,) of the background cell (nx x ny (x nz) grid, x fastest, then y)
+    containing each point."""
+    index = np.zeros(len(points), dtype=np.int64)
+    for axis in range(len(cells) - 1, -1, -1):
+        lo, hi, n = box.lower[axis], box.upper[axis], cells[axis]
+        i = np.clip(((points[:, axis] - lo) / (hi - lo) * n).astype(np.int64), 0, n - 1)
+        index = index * n + i
+    return index
 
 
-def background_cell_centres(rectangle, cells):
-    """(nx ny, 2) centres of the background cells, in background_cell_of order."""
-    nx, ny = cells
-    hx, hy = (rectangle.x1 - rectangle.x0) / nx, (rectangle.y1 - rectangle.y0) / ny
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-    return np.column_stack([rectangle.x0 + (i.ravel() + 0.5) * hx, rectangle.y0 + (j.ravel() + 0.5) * hy])
+def background_cell_centres(box, cells):
+    """(prod(cells), dim) centres of the background cells, in background_cell_of order."""
+    h = box.lengths / np.asarray(cells)
+    grids = np.meshgrid(*[np.arange(n) for n in cells[::-1]], indexing="ij")[::-1]  # x fastest
+    return np.column_stack([box.lower[a] + (g.ravel() + 0.5) * h[a] for a, g in enumerate(grids)])
 
 
 def nodal_pressure(points, centres, pressure, k=4):

@@ -94,7 +94,7 @@ def load_case(path):
 def _formulation(fr, quadrature, model):  # noqa: C901
     """[formulation]: displacement-only, or projected (condensed or mixed solve)."""
     ftype = fr.get("type", str, "displacement", choices=("displacement", "projected"))
-    fcells = fr.get("cells", pair(int), None) if ftype == "projected" else None
+    fcells = fr.get("cells", ("list", int, len(quadrature.cells)), None) if ftype == "projected" else None
     frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
     fsolve = fr.get("solve", str, "condensed", choices=("condensed", "mixed")) if ftype == "projected" else "condensed"
     fpoint = fr.get("point_bulk", float, volumetric.POINT_BULK) if ftype == "projected" else volumetric.POINT_BULK
@@ -110,8 +110,6 @@ def _formulation(fr, quadrature, model):  # noqa: C901
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
     formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve, fpoint)
-    if formulation.type == "projected" and model == "solid":
-        fr.fail("[formulation] type = \"projected\" is not implemented in 3D yet (model = \"solid\")")
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")
