@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .core import assembly, materials, nodes as node_gen, volumetric
+from .core import assembly, materials, nodes as node_gen, octree, volumetric
 from .core.exact import BentBar, LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.hyperelastic import NeoHookean
@@ -66,6 +66,8 @@ def build_nodes(case, dim=2):
         pts = node_gen.grid(rect, spec.n)
     elif spec.generator == "jittered":
         pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
+    elif spec.generator == "octree":
+        pts = octree.graded_nodes(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
     elif spec.generator == "quadtree":
         pts = node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
     elif spec.generator == "expanding":

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .core import smoothing, volumetric
+from .core import octree, smoothing, volumetric
 from .core.integration import ConsistentGaussIntegration, GaussIntegration, SmoothedIntegration
 from .core.ordering import hilbert_keys
 from .core.quadrature import cell_quadrature
@@ -60,10 +60,9 @@ def smoothing_cells(case, pts, tree=None, refine_to=None):
     the local nodal spacing."""
     qs = case.quadrature
     refine_to = refine_to or qs.refine_to
-    if case.geometry.dim == 3:  # hexahedra, uniform (the case reader refuses refine_to in 3D)
-        return smoothing.build_box_cells(case.geometry, qs.cells, qs.subcells)
+    build = octree.build_tree_cells if case.geometry.dim == 3 else smoothing.build_cells
     if refine_to is None:
-        return smoothing.build_cells(case.geometry, qs.cells, qs.subcells)
+        return build(case.geometry, qs.cells, qs.subcells)
     tree = tree or cKDTree(pts)
     dim = pts.shape[1]
     k = min(spacing_neighbours(dim), len(pts))
@@ -76,7 +75,7 @@ def smoothing_cells(case, pts, tree=None, refine_to=None):
         spacing = np.concatenate(comm.allgather(characteristic_length(d.reshape(len(share), -1)[:, -1], k, dim)))
         return refine_to * spacing
 
-    return smoothing.build_cells(case.geometry, qs.cells, 1, target)
+    return build(case.geometry, qs.cells, 1, target)
 
 
 def volumetric_groups(case, pts, tree, points, cells):

@@ -74,6 +74,23 @@ def test_3d_patch_test_is_exact(tmp_path, quadrature):
         assert np.all(np.abs(reaction) < 1e-9)
 
 
+@pytest.mark.parametrize("quadrature", [
+    {"scheme": "smoothed", "refine_to": 0.5, "edge_order": 2},
+    {"scheme": "consistent_gauss", "refine_to": 1.0, "order": 2},
+])
+def test_3d_patch_test_on_octree_nodes_and_refined_cells(tmp_path, quadrature):
+    """Octree-graded nodes toward a corner and octree smoothing cells refined to the
+    local spacing: faces cut where the cell across is finer, so the patch test still
+    holds exactly across levels (measured 1.5e-12 / 4.4e-12 in displacement)."""
+    data = variant(PATCH, nodes={"generator": "octree", "h0": 0.15, "slope": 0.4, "focus": [[0.0, 0.0, 1.5]]},
+                   quadrature={"cells": [4, 2, 3], **quadrature})
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "out")
+    print("3D octree patch", quadrature, res["n_nodes"], res["error_displacement"], res["error_stress"])
+    assert res["n_nodes"] == 268
+    assert res["error_displacement"] < 1e-10
+    assert res["error_stress"] < 1e-10
+
+
 def test_3d_plain_gauss_misses_the_patch_test(tmp_path):
     """The paper's scheme in 3D: the same integration-constraint miss as in 2D."""
     data = variant(PATCH, quadrature={"cells": [4, 2, 3], "scheme": "gauss", "order": 4})
@@ -140,7 +157,8 @@ def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
     ({"nodes.n": [13, 4]}, r"\[nodes\] n must have 3 entries"),
     ({"nodes": {"generator": "quadtree", "h0": 0.1, "slope": 0.1, "focus": [[0.0, 0.0]]}},
      r"generator 'quadtree' is 2D only"),
-    ({"quadrature.refine_to": 1.0}, r"refine_to .* is 2D only"),
+    ({"nodes": {"generator": "octree", "h0": 0.1, "slope": 0.1, "focus": [[0.0, 0.0]]}},
+     r"\[nodes\] focus must have 3 entries"),
     ({"formulation": {"type": "projected", "cells": [2, 2]}}, r"\[formulation\] cells must have 3 entries"),
     ({"traction": [{"side": "right", "value": [1.0, 0.0]}]}, r"value must have 3 entries"),
 ])

@@ -14,11 +14,11 @@ than a given fraction of the local nodal spacing (for graded node sets).  Where 
 cell borders finer cells, its side is integrated over the same segments as theirs,
 so neighbouring cells always share their edge points.
 
-In 3D (build_box_cells) the cells are the hexahedra of the background cells split
-into s x s x s sub-cells (no refinement yet) and the "segments" are their faces:
-axis-aligned rectangles stored by their lower and upper corners (equal along the
-face's normal axis), integrated by an order x order Gauss rule, each face shared
-by the two cells on either side (the divergence theorem again holds cell by cell).
+In 3D (core.octree.build_tree_cells, the same tree in any dimension) the cells are
+hexahedra and the "segments" are face pieces: axis-aligned rectangles stored by
+their lower and upper corners (equal along the face's normal axis), integrated by
+an order x order Gauss rule, each shared by the cells on either side (the
+divergence theorem again holds cell by cell).
 """
 
 from dataclasses import dataclass
@@ -53,6 +53,7 @@ class SmoothingCells:
     i: np.ndarray = None
     j: np.ndarray = None
     sizes: np.ndarray = None
+    k: np.ndarray = None  # 3D: the third index of the tree address
 
     @property
     def ncells(self):
@@ -92,37 +93,6 @@ def build_cells(rectangle, cells, subcells=1, target=None):
     order = np.argsort(c, kind="stable")
     return SmoothingCells(centres, hx * hy, seg_start, seg_end, c[order], inc_seg.ravel()[order],
                           _NORMALS[d[order]], lv, ci, cj, np.column_stack([hx, hy]))
-
-
-def build_box_cells(box, cells, subcells=1):
-    """Hexahedral smoothing cells on a 3D box: background `cells` (nx, ny, nz), each
-    split into subcells^3 equal cells; faces shared between neighbours."""
-    n = np.asarray(cells, dtype=np.int64) * subcells
-    h = box.lengths / n
-    idx = np.stack(np.meshgrid(*[np.arange(c) for c in n], indexing="ij"), axis=-1).reshape(-1, 3)
-    ncells = len(idx)
-    lower = np.asarray(box.lower) + idx * h
-    # faces normal to axis a: planes 0..n_a, numbered plane-major within the axis's block
-    face_counts = [int(np.prod(n + np.eye(3, dtype=np.int64)[a])) for a in range(3)]
-    offsets = np.concatenate([[0], np.cumsum(face_counts)])
-    inc_seg, inc_normal = np.empty((ncells, 6), np.int64), np.zeros((ncells, 6, 3))
-    seg_start, seg_end = np.empty((offsets[-1], 3)), np.empty((offsets[-1], 3))
-    for a in range(3):
-        shape = n + np.eye(3, dtype=np.int64)[a]
-        for side, shift in ((0, 0), (1, 1)):
-            pos = idx.copy()
-            pos[:, a] += shift
-            face = offsets[a] + np.ravel_multi_index(pos.T, shape)
-            inc_seg[:, 2 * a + side] = face
-            inc_normal[:, 2 * a + side, a] = 1.0 if side else -1.0
-            start = lower.copy()
-            start[:, a] += shift * h[a]
-            end = start + h
-            end[:, a] = start[:, a]
-            seg_start[face], seg_end[face] = start, end
-    return SmoothingCells(lower + 0.5 * h, np.full(ncells, float(np.prod(h))), seg_start, seg_end,
-                          np.repeat(np.arange(ncells), 6), inc_seg.ravel(), inc_normal.reshape(-1, 3),
-                          sizes=np.tile(h, (ncells, 1)))
 
 
 # sides 0..3 = left, right, bottom, top: outward normals and the offset of the cell across
@@ -214,11 +184,21 @@ def _segments(rectangle, L, i_, j_, d, nx, ny, h0, top):
 
 def containing_cell(coarse, fine):
     """For each cell of `fine`, the index of the `coarse` cell containing it; both are
-    quadtrees on the same level-0 grid and `fine` is nowhere coarser than `coarse`
-    (dyadic cells either nest or are disjoint)."""
-    width = int(max(coarse.i.max(), coarse.j.max(), fine.i.max(), fine.j.max())) + 2
+    trees (quadtree, octree) on the same level-0 grid and `fine` is nowhere coarser
+    than `coarse` (dyadic cells either nest or are disjoint)."""
+    axes = ("i", "j") if coarse.k is None else ("i", "j", "k")
+    c_idx = [getattr(coarse, a) for a in axes]
+    f_idx = [getattr(fine, a) for a in axes]
+    width = int(max(max(x.max() for x in c_idx), max(x.max() for x in f_idx))) + 2
     top = int(max(coarse.level.max(), fine.level.max())) + 1
-    keys = (coarse.level * width + coarse.i) * width + coarse.j
+
+    def key(level, idx):
+        k = level.astype(np.int64)
+        for x in idx:
+            k = k * width + x
+        return k
+
+    keys = key(coarse.level, c_idx)
     sort = np.argsort(keys)
     keys = keys[sort]
     found = np.full(fine.ncells, -1, dtype=np.int64)
@@ -227,7 +207,7 @@ def containing_cell(coarse, fine):
         todo = (found < 0) & (lv >= 0)
         if not np.any(todo):
             break
-        k = (lv[todo] * width + (fine.i[todo] >> up)) * width + (fine.j[todo] >> up)
+        k = key(lv[todo], [x[todo] >> up for x in f_idx])
         pos = np.minimum(np.searchsorted(keys, k), len(keys) - 1)
         hit = keys[pos] == k
         idx = np.flatnonzero(todo)

@@ -136,7 +136,7 @@ def _geometry(r, dim):
 
 
 def _nodes(r, base, dim=2):
-    gen = r.get("generator", str, choices=("grid", "jittered", "graded", "expanding", "quadtree", "file"))
+    gen = r.get("generator", str, choices=("grid", "jittered", "graded", "expanding", "quadtree", "octree", "file"))
     if gen == "file":
         path = r.get("file", str)
         dataset = r.get("dataset", str, "nodes")
@@ -147,16 +147,18 @@ def _nodes(r, base, dim=2):
         if not full.endswith((".csv", ".h5", ".hdf5")):
             r.fail(f"[nodes] file {path!r} must be .csv, .h5 or .hdf5")
         return NodesSpec(gen, file=full, dataset=dataset)
-    if dim == 3 and gen not in ("grid", "jittered", "file"):
-        r.fail(f"[nodes] generator {gen!r} is 2D only; a 3D model takes 'grid', 'jittered' or 'file'")
-    if gen == "quadtree":
+    if dim == 3 and gen not in ("grid", "jittered", "file", "octree"):
+        r.fail(f"[nodes] generator {gen!r} is 2D only; a 3D model takes 'grid', 'jittered', 'octree' or 'file'")
+    if dim == 2 and gen == "octree":
+        r.fail("[nodes] generator 'octree' is 3D; a 2D model takes 'quadtree'")
+    if gen in ("quadtree", "octree"):
         h0 = r.get("h0", float)
         slope = r.get("slope", float)
-        focus = r.get("focus", ("list", pair(float), None))
+        focus = r.get("focus", ("list", ("list", float, dim), None))
         h_max = r.get("h_max", float, None)
         r.done()
         if h0 <= 0 or slope < 0 or not focus or (h_max is not None and h_max < h0):
-            r.fail("[nodes] quadtree needs h0 > 0, slope >= 0, h_max >= h0 and at least one focus point")
+            r.fail(f"[nodes] {gen} needs h0 > 0, slope >= 0, h_max >= h0 and at least one focus point")
         return NodesSpec(gen, h0=(h0, h0), slope=slope, focus=focus, h_max=h_max)
     if gen == "expanding":
         h0 = r.get("h0", pair(float))
@@ -276,8 +278,6 @@ def _quadrature(r, dim=2):
     r.done()
     if refine_to is not None and refine_to <= 0:
         r.fail(f"[quadrature] refine_to must be > 0 (got {refine_to})")
-    if refine_to is not None and dim == 3:
-        r.fail("[quadrature] refine_to (quadtree smoothing cells) is 2D only; in 3D give subcells")
     if min(cells) < 1:
         r.fail(f"[quadrature] cells must be >= 1 in each direction (got {list(cells)})")
     for key, v in (("order", order), ("edge_order", edge_order), ("subcells", subcells)):

@@ -1,0 +1,133 @@
+"""Dyadic refinement in any dimension (2D: quadtree, 3D: octree): graded node sets and
+refined smoothing cells whose faces are shared across refinement levels.
+
+Cells live on a level-0 grid of n[a] cells per axis of sizes h0[a]; a cell of level L
+has integer index (i_0, ..., i_{dim-1}) and sizes h0 / 2^L.  Used for 3D (the 2D
+quadtree of core.smoothing and core.nodes.quadtree is the same construction, kept
+there because every 2D result depends on its exact numbering).
+"""
+
+import itertools
+
+import numpy as np
+
+from .smoothing import MAX_LEVELS, SmoothingCells
+
+
+def _corners(dim):
+    """(2^dim, dim) 0/1 offsets of a cell's corners (or children)."""
+    return np.array(list(itertools.product((0, 1), repeat=dim)), dtype=np.int64)
+
+
+def graded_nodes(box, h0, slope, focus, h_max=None):
+    """Corners of the cells of a dyadic tree refined until each cell is no larger than
+    h(x) = h0 + slope * (distance from x to the nearest focus point), capped at h_max
+    (core.nodes.quadtree in any dimension: cells stay nearly cubic, so the node set is
+    locally isotropic however strong the grading).  Returns (N, dim)."""
+    focus = np.atleast_2d(np.asarray(focus, dtype=float))
+    lengths = box.lengths
+    dim = len(lengths)
+    h_top = lengths.min() if h_max is None else min(h_max, lengths.min())
+    n = np.maximum(1, np.ceil(lengths / h_top).astype(np.int64))
+    size = lengths / n
+    grid = np.stack(np.meshgrid(*[np.arange(c) for c in n], indexing="ij"), axis=-1).reshape(-1, dim)
+    lo = np.asarray(box.lower) + grid * size
+    offsets = _corners(dim)
+    leaves = []
+    while len(lo):
+        centre = lo + 0.5 * size
+        dist = np.min(np.linalg.norm(centre[:, None, :] - focus[None, :, :], axis=2), axis=1)
+        target = h0 + slope * np.maximum(dist - 0.5 * np.linalg.norm(size), 0.0)
+        split = size.max() > target
+        if size.max() <= 0.5 * h0:  # finest level reached
+            split[:] = False
+        leaves.append((lo[~split], size.copy()))
+        size = 0.5 * size
+        lo = (lo[split][:, None, :] + offsets[None, :, :] * size).reshape(-1, dim)
+    pts = np.concatenate([(c[:, None, :] + offsets[None, :, :] * s).reshape(-1, dim) for c, s in leaves if len(c)])
+    key = np.round((pts - np.asarray(box.lower)) / (1e-9 * box.size)).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return pts[np.sort(first)]
+
+
+def _key(level, index, width):
+    """One int64 per (level, index (m, dim)) cell address."""
+    k = level.astype(np.int64)
+    for a in range(index.shape[1]):
+        k = k * width + index[:, a]
+    return k
+
+
+def _leaves(n, h0, lower, target):
+    """(level (m,), index (m, dim)) of the leaf cells and [(level, index) of the split
+    cells] of the tree over the level-0 grid n with cell sizes h0."""
+    dim = len(n)
+    index = np.stack(np.meshgrid(*[np.arange(c) for c in n], indexing="ij"), axis=-1).reshape(-1, dim)
+    pending, leaves, split = (np.zeros(len(index), np.int64), index), [], []
+    children = _corners(dim)
+    for level in range(MAX_LEVELS + 1):
+        lv, idx = pending
+        if not len(lv):
+            break
+        h = h0 / 2.0**level
+        refine = np.zeros(len(lv), dtype=bool)
+        if target is not None and level < MAX_LEVELS:
+            refine = h.max() > target(lower + (idx + 0.5) * h)
+        leaves.append((lv[~refine], idx[~refine]))
+        split.append((lv[refine], idx[refine]))
+        child = (2 * idx[refine][:, None, :] + children[None, :, :]).reshape(-1, dim)
+        pending = (np.full(len(child), level + 1, np.int64), child)
+    return tuple(np.concatenate(x) for x in zip(*leaves)), split
+
+
+def build_tree_cells(box, cells, subcells=1, target=None):
+    """Smoothing cells (core.smoothing.SmoothingCells) of a box in any dimension:
+    background `cells`, each split into subcells^dim, then (with target(points) ->
+    sizes) split again while a cell's largest side exceeds target(centre).  Faces
+    (2D: edges) are cut where the cell across is finer, so that neighbours share every
+    face piece and its Gauss points (the patch test holds across levels)."""
+    n = np.asarray(cells, dtype=np.int64) * subcells
+    dim = len(n)
+    h0 = box.lengths / n
+    lower = np.asarray(box.lower, dtype=float)
+    (lv, idx), split = _leaves(n, h0, lower, target)
+    top = int(lv.max()) if len(lv) else 0
+    width = int(n.max()) * 2 ** (top + 1) + 2
+    split_keys = np.sort(np.concatenate([_key(L, i, width) for L, i in split]))
+    ncells = len(lv)
+    # face pieces (cell, level, index, axis, side), split while the cell across is split
+    unit = np.eye(dim, dtype=np.int64)
+    todo = [(np.repeat(np.arange(ncells), 2 * dim), np.repeat(lv, 2 * dim), np.repeat(idx, 2 * dim, axis=0),
+             np.tile(np.repeat(np.arange(dim), 2), ncells), np.tile(np.tile([0, 1], dim), ncells))]
+    done = []
+    while todo:
+        c, L, i, a, s = todo.pop()
+        across = i + (2 * s - 1)[:, None] * unit[a]
+        inside = np.all((across >= 0) & (across < n[None, :] * (2**L)[:, None]), axis=1)
+        k = _key(L, np.where(inside[:, None], across, 0), width)
+        pos = np.minimum(np.searchsorted(split_keys, k), max(len(split_keys) - 1, 0))
+        is_split = inside & (split_keys[pos] == k) if len(split_keys) else np.zeros(len(k), bool)
+        done.append(tuple(x[~is_split] for x in (c, L, i, a, s)))
+        if np.any(is_split):
+            c, L, i, a, s = (x[is_split] for x in (c, L, i, a, s))
+            for off in _corners(dim):  # the 2^(dim-1) children of this cell on side (a, s)
+                keep = off[a] == s
+                todo.append((c[keep], L[keep] + 1, (2 * i + off)[keep], a[keep], s[keep]))
+    c, L, i, a, s = (np.concatenate(x) for x in zip(*done))
+    # canonical face: axis, lattice lower corner on the finest level, level
+    scale = 2 ** (top - L)
+    start = i * scale[:, None]
+    start[np.arange(len(a)), a] += s * scale
+    key = np.column_stack([a, L, start])
+    faces, first, inc_seg = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inc_seg = inc_seg.ravel()
+    fine = h0 / 2.0**top
+    seg_start = lower + start[first] * fine
+    extent = (scale[first][:, None] * fine[None, :]) * (1 - unit[a[first]])
+    seg_end = seg_start + extent
+    normal = unit[a].astype(float) * (2 * s - 1)[:, None]
+    order = np.argsort(c, kind="stable")
+    h = h0[None, :] / (2.0**lv)[:, None]
+    return SmoothingCells(lower + (idx + 0.5) * h, np.prod(h, axis=1), seg_start, seg_end, c[order],
+                          inc_seg[order], normal[order], lv, idx[:, 0], idx[:, 1], h,
+                          idx[:, 2] if dim == 3 else None)
