@@ -1,10 +1,14 @@
-"""Node-convergence study of the punch force of cases/indentation.toml.
+"""Node-convergence study of the punch force of cases/indentation.toml (or another
+indentation case, e.g. cases/indentation_3d.toml).
 
 Runs the case at refinement levels k on NP ranks and writes a CSV: nodes, k, nu,
 force_N, iterations, wall_s.  Graded tensor grids ("graded", "jittered", "grid"):
 (20k+1) x (32k+1) nodes and background cells 11k x 21k, the paper's 11 x 21 at
-k = 1.  Quadtree nodes: the spacing field h0 + slope d divided by k (about k^2
-times the nodes; the smoothing and volumetric cells follow the spacing).
+k = 1.  Quadtree / octree nodes: the spacing field h0 + slope d (and its cap h_max)
+divided by k (about k^2 / k^3 times the nodes; the smoothing and volumetric cells
+follow the spacing); k may be fractional there.  The force is the contact set's
+reaction along the vertical axis, of the full body when the case has a
+symmetry_factor (reaction_full_contact).
 
     .venv/bin/python postprocess/indentation_convergence.py --levels 1 2 4 9 --np 2 \
         --out postprocess/results/indentation_convergence.csv
@@ -32,7 +36,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--case", default=os.path.join(ROOT, "cases", "indentation.toml"))
-    ap.add_argument("--levels", type=int, nargs="+", default=[1, 2, 4, 9])
+    ap.add_argument("--levels", type=float, nargs="+", default=[1, 2, 4, 9])
     ap.add_argument("--nu", type=float, nargs="+", default=[0.4999])
     ap.add_argument("--np", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(ROOT, "postprocess", "results", "indentation_convergence.csv"))
@@ -50,9 +54,12 @@ def main():
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
     for nu in args.nu:
         for k in args.levels:
-            if base["nodes"]["generator"] == "quadtree":
+            if base["nodes"]["generator"] in ("quadtree", "octree"):
                 refine = {"nodes.h0": base["nodes"]["h0"] / k, "nodes.slope": base["nodes"]["slope"] / k}
+                if "h_max" in base["nodes"]:
+                    refine["nodes.h_max"] = base["nodes"]["h_max"] / k
             else:
+                k = int(k)
                 refine = {"nodes.n": [20 * k + 1, 32 * k + 1], "quadrature.cells": [11 * k, 21 * k]}
             with tempfile.TemporaryDirectory() as d:
                 data = variant(base, **refine, **{"material.nu": nu, "output.vtk": False, "output.directory": d})
@@ -68,7 +75,8 @@ def main():
                     continue
                 with h5py.File(os.path.join(d, f"{data['name']}.h5")) as h5:
                     a = h5["results"].attrs
-                    row = {"nodes": int(a["n_nodes"]), "k": k, "nu": nu, "force_N": -float(a["reaction_contact"][1]),
+                    reaction = a["reaction_full_contact"] if "reaction_full_contact" in a else a["reaction_contact"]
+                    row = {"nodes": int(a["n_nodes"]), "k": k, "nu": nu, "force_N": -float(reaction[-1]),
                            "iterations": int(a["iterations"]), "wall_s": round(wall, 1), "run": label}
             rows.append(row)
             print(row, flush=True)

@@ -151,6 +151,10 @@ def run(case, output_dir=None, log=None, measure=False):
     results = _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp,
                        reactions, u, sigma_solver, cells)
     results.update(timings=timings, **performance)
+    factor = case.output.symmetry_factor
+    if factor != 1.0:  # a symmetric part of the body: its reactions scaled to the whole body
+        results["symmetry_factor"] = factor
+        results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
     results["peak_rss_mb"] = metrics.peak_rss_mb()

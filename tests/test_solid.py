@@ -118,7 +118,7 @@ def test_bent_bar_converges(tmp_path):
 
 
 def test_3d_one_and_two_ranks_agree(tmp_path):
-    path = write_case(tmp_path, variant(BAR, **{"output.vtk": True}))
+    path = write_case(tmp_path, variant(BAR, **{"output.vtk": True, "output.mirror": ["front", "bottom"]}))
     out = {}
     for n in (1, 2):
         proc = run_cli(path, n, ["--output", str(tmp_path / f"o{n}")])
@@ -128,7 +128,9 @@ def test_3d_one_and_two_ranks_agree(tmp_path):
     assert u1.shape[1] == 3
     assert np.max(np.abs(u1 - u2)) < 1e-8 * np.max(np.abs(u1))
     assert abs(a1["error_displacement"] - a2["error_displacement"]) < 1e-8
-    assert (tmp_path / "o2" / "bar3d.vtu").exists()
+    vtu = (tmp_path / "o2" / "bar3d.vtu").read_text()
+    full = (tmp_path / "o2" / "bar3d_full.vtu").read_text()  # the bar reflected across two planes: 4 copies
+    assert f'NumberOfPoints="{len(u1)}"' in vtu and f'NumberOfPoints="{4 * len(u1)}"' in full
 
 
 def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
@@ -149,6 +151,70 @@ def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
     assert stiff["iterations"] < 120
     locked = run(0.4999, {"type": "displacement"})
     assert locked["error_displacement"] > 10 * stiff["error_displacement"]
+
+
+def _punch_3d(L=50.0, h0=1.0, slope=0.15, h_max=5.0):
+    """The frictionless flat punch (a = 5 mm, 10 mm, nu = 0.3) on a quarter box L x L x L
+    (the full box 2L x 2L x L), bonded base, symmetry planes x = 0 and y = 0."""
+    arc = [[5.0 * np.cos(t), 5.0 * np.sin(t), L] for t in np.linspace(0.0, np.pi / 2, 9)]
+    return {
+        "name": "punch3d", "model": "solid",
+        "geometry": {"type": "box", "x": [0.0, L], "y": [0.0, L], "z": [0.0, L]},
+        "nodes": {"generator": "octree", "h0": h0, "slope": slope, "h_max": h_max, "focus": arc},
+        "material": {"E": 6.96e-3, "nu": 0.3},
+        "rpim": {"support": "nearest", "n_support": 16},
+        "quadrature": {"cells": [10, 10, 10], "scheme": "consistent_gauss", "order": 2, "refine_to": 1.0},
+        "sets": {"bottom": {"side": "bottom"}, "sx": {"side": "left"}, "sy": {"side": "front"},
+                 "contact": {"z": L, "r_max": 5.0}},
+        "displacement": [{"set": "bottom", "ux": 0.0, "uy": 0.0, "uz": 0.0}, {"set": "sx", "ux": 0.0},
+                         {"set": "sy", "uy": 0.0}, {"set": "contact", "uz": -10.0}],
+        "solver": {"rtol": 1e-8},
+        "output": {"vtk": False, "symmetry_factor": 4.0},
+    }
+
+
+def test_3d_flat_punch_matches_the_axisymmetric_cylinder(tmp_path):
+    """The 3D code against the axisymmetric one on the same indentation: the flat punch
+    of tests/test_flat_punch.py on a square block (half-width L = 50 = 10 a, depth
+    50) against the cylinder R = L, H = L (cases/flat_punch.toml resized).  The square
+    contains the circle, so the block is slightly stiffer; measured: 3D 0.8120 N
+    (4,723 nodes) / 0.8231 N (19,905 nodes, h0 = 0.5, slope 0.1, h_max 2.5), against
+    0.8168 N for the R = 50 cylinder and 0.8315 N for the equal-area R = 56.4 one
+    (3,388-3,672-node 2D runs); CG + GAMG 29 / 28 iterations.  Sneddon's half-space
+    0.7648 N lies below both by the finite-size allowance of tests/test_flat_punch.py
+    (+6.8% at L = 50)."""
+    from helpers import load_toml
+
+    res = run_in_process(write_case(tmp_path, _punch_3d()), tmp_path / "o3")
+    force_3d = -res["reactions_full"]["contact"][2]
+    axi = variant(load_toml("flat_punch.toml"), **{
+        "geometry.x": [0.0, 50.0], "geometry.y": [0.0, 50.0], "sets.contact.y": 50.0,
+        "nodes.focus": [[5.0, 50.0]], "output.vtk": False})
+    force_axi = -run_in_process(write_case(tmp_path, axi, "axi.toml"), tmp_path / "o2")["reactions"]["contact"][1]
+    print("3D flat punch", force_3d, "axisymmetric", force_axi, "iterations", res["iterations"])
+    assert abs(force_3d - force_axi) < 0.03 * force_axi  # measured -0.6%
+    assert res["iterations"] < 60  # measured 29 (28 at 4x the nodes)
+
+
+def test_the_3d_block_case_runs_and_reports_the_full_block(tmp_path):
+    """cases/indentation_3d.toml (the quarter block, nu = 0.4999, mixed) on 2 ranks:
+    the full block's force (4 x the quarter's) is printed and stored, the whole block
+    is written as a VTU.  The force is a regression value of this coarse node set
+    (measured 0.8606 N, 126 FGMRES iterations): not a converged one (README "3D solids")."""
+    import os
+
+    from helpers import CASES
+
+    proc = run_cli(os.path.join(CASES, "indentation_3d.toml"), 2, ["--output", str(tmp_path)])
+    assert proc.returncode == 0, proc.stderr
+    assert "reaction forces of the full body (4 x the model's, N)" in proc.stdout
+    _, attrs = read_results(tmp_path / "indentation_3d.h5")
+    assert np.allclose(attrs["reaction_full_contact"], 4.0 * attrs["reaction_contact"])
+    force = -attrs["reaction_full_contact"][2]
+    print("3D block force", force, attrs["iterations"])
+    assert abs(force - 0.8606) < 0.01 * 0.8606
+    assert attrs["iterations"] < 200
+    assert (tmp_path / "indentation_3d_full.vtu").exists()
 
 
 @pytest.mark.parametrize("change,message", [

@@ -104,7 +104,8 @@ class NodeSetRule:
     """Nodes satisfying every given condition (conditions left as None are ignored).
 
     side: one box side, or 'boundary' for all of them; x, y, z: coordinate equal to a
-    value (within tolerance); x_min/x_max/...: bounds (inclusive, within tolerance).
+    value (within tolerance); x_min/x_max/...: bounds (inclusive, within tolerance);
+    r_max (3D): distance from the z axis (x = y = 0), sqrt(x^2 + y^2), at most r_max.
     """
 
     side: str = None
@@ -118,6 +119,7 @@ class NodeSetRule:
     z: float = None
     z_min: float = None
     z_max: float = None
+    r_max: float = None
 
 
 def select_nodes(nodes, rule, box):
@@ -141,4 +143,6 @@ def select_nodes(nodes, rule, box):
             keep &= nodes[:, axis] >= lo - tol
         if hi is not None:
             keep &= nodes[:, axis] <= hi + tol
+    if rule.r_max is not None:
+        keep &= np.hypot(nodes[:, 0], nodes[:, 1]) <= rule.r_max + tol
     return np.flatnonzero(keep).astype(np.int64)

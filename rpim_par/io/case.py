@@ -289,7 +289,7 @@ def _quadrature(r, dim=2):
 def _node_set(r, geometry):
     side = r.get("side", str, None, choices=sides(geometry.dim) + ("boundary",))
     axes = "xyz"[:geometry.dim]
-    keys = [a + s for s in ("", "_min", "_max") for a in axes]
+    keys = [a + s for s in ("", "_min", "_max") for a in axes] + (["r_max"] if geometry.dim == 3 else [])
     vals = {k: r.get(k, float, None) for k in keys + ["tolerance"]}
     r.done()
     if side is None and all(v is None for k, v in vals.items() if k != "tolerance"):
@@ -383,6 +383,13 @@ def _output(r, name, dim=2):
         vtk=r.get("vtk", bool, True),
         hdf5=r.get("hdf5", bool, True),
         probes=r.get("probes", ("list", ("list", float, dim), None), ()),
+        symmetry_factor=r.get("symmetry_factor", float, 1.0),
+        mirror=r.get("mirror", ("list", str, None), ()) if dim == 3 else (),
     )
     r.done()
+    for side in spec.mirror:
+        if side not in sides(dim):
+            r.fail(f"[output] mirror entries must be sides {sides(dim)} (got {side!r})")
+    if spec.symmetry_factor <= 0:
+        r.fail(f"[output] symmetry_factor must be > 0 (got {spec.symmetry_factor})")
     return spec

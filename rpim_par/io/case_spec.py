@@ -133,6 +133,8 @@ class OutputSpec:
     vtk: bool = True
     hdf5: bool = True
     probes: tuple = ()
+    symmetry_factor: float = 1.0  # the full body's reactions = this x the model's (e.g. 4 for a quarter)
+    mirror: tuple = ()  # 3D: sides that are symmetry planes; <name>_full.vtu holds the body reflected across them
 
 
 @dataclass(frozen=True)

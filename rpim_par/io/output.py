@@ -5,6 +5,8 @@
 axisymmetric models also get, so that the full section is seen as in the paper:
 <dir>/<name>_mirror.vtu  the section mirrored about the axis (r -> -r, u_r -> -u_r)
 <dir>/<name>.pvd         a collection of both, for one load in ParaView
+3D models with [output] mirror (symmetry planes, e.g. a quarter block) also get:
+<dir>/<name>_full.vtu    the whole body: the model reflected across every listed plane
 finite-strain runs (results["steps"]) also write every load step:
 <dir>/<name>_step<k>.vtu (and _step<k>_mirror.vtu), and the .pvd is their time series
 (timestep = the load factor t); <name>.vtu holds the last step.
@@ -73,7 +75,45 @@ def _write_vtk_files(case, results, directory):
         pvd = os.path.join(directory, f"{case.name}.pvd")
         _atomic(pvd, lambda p: write_pvd(p, entries))
         written.append(pvd)
+    if case.output.mirror:
+        full = os.path.join(directory, f"{case.name}_full.vtu")
+        _atomic(full, lambda p: write_reflected_vtk(p, case, results, triangles))
+        written.append(full)
     return written
+
+
+def reflections(case, fields, names):
+    """The model's point fields reflected across every combination of the symmetry
+    planes [output] mirror: [(coordinates, displacement, stress)], the model first.
+    A reflection across a plane normal to axis a negates x_a - plane, u_a and every
+    stress component with exactly one index a (names: Voigt names, e.g. 'xz')."""
+    parts = [(fields["coordinates"], fields["displacement"], fields["stress"])]
+    for side in case.output.mirror:
+        axis, value = case.geometry.side_coordinate(side)
+        letter = "xyz"[axis]
+        flip = np.array([-1.0 if n.count(letter) == 1 else 1.0 for n in names])
+        sign = np.ones(case.geometry.dim)
+        sign[axis] = -1.0
+        for x, u, s in list(parts):
+            y = x.copy()
+            y[:, axis] = 2.0 * value - y[:, axis]
+            parts.append((y, u * sign, s * flip))
+    return parts
+
+
+def write_reflected_vtk(path, case, results, simplices):
+    """The whole body of a symmetric model (reflections) in one .vtu: each copy with
+    the model's simplices (a reflection keeps them valid), the point fields, and
+    `part` (0 = the model)."""
+    f = results["fields"]
+    parts = reflections(case, f, results["stress_components"])
+    n = len(f["coordinates"])
+    cells = np.concatenate([simplices + k * n for k in range(len(parts))])
+    data = {"displacement": np.concatenate([p[1] for p in parts]), "stress": np.concatenate([p[2] for p in parts]),
+            "von_mises": np.tile(f["von_mises"], len(parts)),
+            "part": np.repeat(np.arange(len(parts), dtype=np.int64), n)}
+    vtk.write_vtu(path, np.concatenate([p[0] for p in parts]), data, cells=cells,
+                  components={"stress": results["stress_components"]})
 
 
 def write_pvd(path, entries):
@@ -137,6 +177,10 @@ def write_hdf5(path, case, results):
             a[key] = str(results[key])
         for name, vec in results["reactions"].items():
             a[f"reaction_{name}"] = np.asarray(vec, dtype=float)
+        if "reactions_full" in results:  # a symmetric part: reaction_full_<set> = symmetry_factor x reaction_<set>
+            a["symmetry_factor"] = float(results["symmetry_factor"])
+            for name, vec in results["reactions_full"].items():
+                a[f"reaction_full_{name}"] = np.asarray(vec, dtype=float)
         for name, seconds in results["timings"].items():
             a[f"time_{name}"] = float(seconds)
         for key in ("error_displacement", "error_stress"):

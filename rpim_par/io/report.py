@@ -28,6 +28,10 @@ def summary(results):
     lines.append("reaction forces (N):")
     for name, r in results["reactions"].items():
         lines.append(f"  {name:<20s} " + "   ".join(f"R{a} = {v: .6e}" for a, v in zip("xyz", r)))
+    if "reactions_full" in results:
+        lines.append(f"reaction forces of the full body ({results['symmetry_factor']:g} x the model's, N):")
+        for name, r in results["reactions_full"].items():
+            lines.append(f"  {name:<20s} " + "   ".join(f"R{a} = {v: .6e}" for a, v in zip("xyz", r)))
     if "error_displacement" in results:
         lines.append(f"relative nodal error vs exact: displacement {results['error_displacement']:.3e}, "
                      f"stress {results['error_stress']:.3e}")
