@@ -44,7 +44,7 @@ def _operator(monkeypatch, kernel, disc, cells, chosen, edge_order, **kw):
     functions, which differ from the numpy ones by far more than round-off."""
     monkeypatch.setenv("RPIM_PAR_KERNEL", "numba")
     if kernel == "numpy":
-        monkeypatch.setattr(strain_operators, "use_kernels", lambda ndof: False)
+        monkeypatch.setattr(strain_operators, "use_kernels", lambda ndof, dim=2: False)
     else:
         monkeypatch.setattr(strain_operators, "use_kernels", rowsum.use_kernels)
     return smoothed_strain_operator(disc, cells, chosen, edge_order, **kw)

@@ -246,3 +246,22 @@ def test_2d_case_rejects_3d_keys(tmp_path):
     data["output"] = {"directory": str(tmp_path / "out")}
     proc = run_cli(write_case(tmp_path, data))
     assert proc.returncode == 2 and "[sets.clamped] side must be one of" in proc.stderr, proc.stderr
+
+
+def test_octree_node_count_estimate():
+    """core.memory counts an octree's nodes from its leaves (the corners are not made):
+    within 0.9-1.35x of the generated count (measured 1.01 / 1.21 at 1,622 / 10,174
+    nodes; 1.32 at 71,403), and a 3D grid as nx ny nz."""
+    from rpim_par.core import memory, octree
+    from rpim_par.core.geometry import Box
+    from rpim_par.io.case_spec import NodesSpec
+
+    box = Box((0.0, 0.0, 0.0), (40.0, 35.0, 80.0))
+    arc = [[5.0 * np.cos(t), 5.0 * np.sin(t), 80.0] for t in np.linspace(0.0, np.pi / 2, 9)]
+    for c in (1.0, 0.5):
+        spec = NodesSpec("octree", h0=(2.0 * c, 2.0 * c), slope=0.3 * c, focus=arc, h_max=5.0 * c)
+        made = len(octree.graded_nodes(box, 2.0 * c, 0.3 * c, arc, 5.0 * c))
+        ratio = memory.node_count(spec, box) / made
+        print("octree estimate", made, ratio)
+        assert 0.9 < ratio < 1.35
+    assert memory.node_count(NodesSpec("grid", n=(3, 4, 5)), box) == 60

@@ -9,6 +9,8 @@ cases/scaling/indentation_1000k.toml, 8-node supports, 2 ranks): 999,767 nodes,
 nonzero (matrix, GAMG hierarchy, assembly buffers and Python all in) and 8.3 kB per
 node.  On the 697-node cantilever (radius supports of about 41 nodes) the model
 gives about 800 nonzeros per node against 577 measured: an over-estimate, as it should be.
+3D couples more nodes per support node (COUPLING_3D, measured on the octree block),
+and an octree's nodes are counted from its leaves (OCTREE_NODES_PER_LEAF).
 """
 
 import math
@@ -17,10 +19,18 @@ import os
 import numpy as np
 
 from .kinematics import kinematics
+from .octree import graded_leaves
 
 GIB = 2.0**30
 BYTES_PER_NONZERO = 7.75 * GIB / 157e6  # bytes per matrix nonzero, whole run (~53)
 COUPLING = 157e6 / (2**2 * 999_767 * 8)  # coupled nodes per support node (~4.9; measured in 2D)
+# 3D: cases/indentation_3d.toml refined to 10,174 nodes (h0 1 mm, consistent Gauss,
+# nearest 16): 14.0 M nonzeros displacement-only, 25.2 M with the mixed formulation's
+# condensed volumetric terms; the larger one, per node, dim^2 and support node
+COUPLING_3D = 25.2e6 / (3**2 * 10_174 * 16)  # ~17.2
+# nodes of octree.graded_nodes per leaf cell: 1.43 / 1.20 / 1.10 at 1,622 / 10,174 /
+# 71,403 nodes (the block family), 1.33 / 1.19 at 4,723 / 19,905 (the punch box)
+OCTREE_NODES_PER_LEAF = 1.45
 RADIUS_NODES = 6.5  # nodes per support of the 'radius' rule, per alpha_s^2 (see support_size)
 QUADTREE_NODES = 2.2  # nodes of nodes.quadtree per unit of the integral of dA / h^2 (_quadtree_nodes)
 DIRECTIONS = 720  # polar directions of that integral
@@ -37,7 +47,7 @@ def estimate(case):
 def run_bytes(nodes, support, dim=2):
     """Estimated peak memory (bytes, all ranks together) of a run on `nodes` nodes
     with `support` nodes per support."""
-    return BYTES_PER_NONZERO * nodes * dim**2 * COUPLING * support
+    return BYTES_PER_NONZERO * nodes * dim**2 * (COUPLING if dim == 2 else COUPLING_3D) * support
 
 
 def support_size(rpim):
@@ -55,10 +65,13 @@ def machine_bytes():
 
 
 def node_count(spec, rect):
-    """Nodes (float) the generator of the NodesSpec `spec` makes on the Rectangle
-    `rect`, from its parameters alone; None for a node file."""
+    """Nodes (float) the generator of the NodesSpec `spec` makes on the box `rect`,
+    from its parameters alone (an octree: from its leaf cells); None for a node file."""
     if spec.generator in ("grid", "jittered", "graded"):
-        return float(spec.n[0]) * float(spec.n[1])
+        return float(math.prod(spec.n))
+    if spec.generator == "octree":
+        leaves = graded_leaves(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
+        return OCTREE_NODES_PER_LEAF * sum(len(lo) for lo, _ in leaves)
     if spec.generator == "expanding":
         sides = (("left", "right"), ("bottom", "top"))
         lengths = (rect.x1 - rect.x0, rect.y1 - rect.y0)

@@ -19,11 +19,9 @@ def _corners(dim):
     return np.array(list(itertools.product((0, 1), repeat=dim)), dtype=np.int64)
 
 
-def graded_nodes(box, h0, slope, focus, h_max=None):
-    """Corners of the cells of a dyadic tree refined until each cell is no larger than
-    h(x) = h0 + slope * (distance from x to the nearest focus point), capped at h_max
-    (core.nodes.quadtree in any dimension: cells stay nearly cubic, so the node set is
-    locally isotropic however strong the grading).  Returns (N, dim)."""
+def graded_leaves(box, h0, slope, focus, h_max=None):
+    """The leaf cells of the tree of graded_nodes: [(lower corners (m, dim), sizes (dim,))]
+    per level."""
     focus = np.atleast_2d(np.asarray(focus, dtype=float))
     lengths = box.lengths
     dim = len(lengths)
@@ -44,7 +42,18 @@ def graded_nodes(box, h0, slope, focus, h_max=None):
         leaves.append((lo[~split], size.copy()))
         size = 0.5 * size
         lo = (lo[split][:, None, :] + offsets[None, :, :] * size).reshape(-1, dim)
-    pts = np.concatenate([(c[:, None, :] + offsets[None, :, :] * s).reshape(-1, dim) for c, s in leaves if len(c)])
+    return leaves
+
+
+def graded_nodes(box, h0, slope, focus, h_max=None):
+    """Corners of the cells of a dyadic tree refined until each cell is no larger than
+    h(x) = h0 + slope * (distance from x to the nearest focus point), capped at h_max
+    (core.nodes.quadtree in any dimension: cells stay nearly cubic, so the node set is
+    locally isotropic however strong the grading).  Returns (N, dim)."""
+    dim = box.dim
+    offsets = _corners(dim)
+    pts = np.concatenate([(c[:, None, :] + offsets[None, :, :] * s).reshape(-1, dim)
+                          for c, s in graded_leaves(box, h0, slope, focus, h_max) if len(c)])
     key = np.round((pts - np.asarray(box.lower)) / (1e-9 * box.size)).astype(np.int64)
     _, first = np.unique(key, axis=0, return_index=True)
     return pts[np.sort(first)]
