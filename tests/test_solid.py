@@ -2,7 +2,8 @@
 consistent Gauss points, pure bending of a bar against its exact solution with a
 convergence rate, 1 vs 2 ranks, and the case-file checks of 3D keys.
 
-Measured (jittered nodes, linear basis, MQ a_c 2, q 1.03, nearest 20 nodes):
+Measured (jittered nodes, linear basis, MQ a_c 2, q 1.03; patch tests nearest 20 nodes,
+the bar the 3D default, nearest 16):
   patch test, 7 x 4 x 5 nodes, tractions on all six faces, 6 DOFs fixed:
     smoothed (2x2x2 sub-cells, 2x2 face points) 3.2e-13 / 6.3e-13 (displacement / stress),
     consistent Gauss 2x2x2                       4.7e-13 / 8.6e-13,
@@ -49,7 +50,7 @@ BAR = {
     "geometry": {"type": "box", "x": [0.0, 4.0], "y": [-0.5, 0.5], "z": [-0.5, 0.5]},
     "nodes": {"generator": "jittered", "n": [13, 4, 4], "jitter": 0.2, "seed": 1},
     "material": {"E": 1000.0, "nu": 0.3},
-    "rpim": {"support": "nearest", "n_support": 20},
+    "rpim": {},  # the 3D default: nearest 16
     "quadrature": {"cells": [12, 3, 3], "scheme": "consistent_gauss", "order": 2, "subcells": 1},
     "sets": {"clamped": {"side": "left"}},
     "exact": {"type": "bending", "curvature": 0.01},
@@ -100,7 +101,7 @@ def test_3d_plain_gauss_misses_the_patch_test(tmp_path):
 
 def test_bent_bar_converges(tmp_path):
     """Pure bending (a quadratic field) on refined jittered nodes: error falls at a
-    rate >= 1.5 in h (measured 1.7 from 13x4x4 to 25x7x7 nodes); tip deflection
+    rate >= 1.5 in h (measured 1.61 from 13x4x4 to 25x7x7 nodes); tip deflection
     k L^2 / 2 = 0.08 and a moment-only clamped end (zero net force)."""
     errors = []
     for k in (3, 6):
@@ -113,7 +114,7 @@ def test_bent_bar_converges(tmp_path):
         assert np.all(np.abs(res["reactions"]["clamped"]) < 1e-6)
     rate = np.log2(errors[0] / errors[1])
     print("bent bar rate", rate)
-    assert errors[1] < 3e-3  # measured 2.4e-3
+    assert errors[1] < 1.5e-3  # measured 1.06e-3
     assert rate > 1.5
 
 
@@ -136,9 +137,8 @@ def test_3d_one_and_two_ranks_agree(tmp_path):
 def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
     """Nu sweep on the bent bar (13 x 4 x 4 nodes): the projected formulation, solved
     mixed (FGMRES + fieldsplit), keeps its error flat up to nu = 0.49999 and its
-    iterations bounded; the displacement-only one locks.  Measured: mixed 1.62e-2 /
-    8.17e-3 / 8.16e-3 (39 / 60 / 60 iterations) at nu = 0.3 / 0.4999 / 0.49999;
-    displacement-only 7.8e-3 at 0.3 and 0.155 at 0.4999 (stress error 110)."""
+    iterations bounded; the displacement-only one locks.  Measured: mixed 1.18e-2 at
+    nu = 0.3, 4.96e-3 at 0.49999 (58 iterations); displacement-only 0.165 at 0.4999."""
     def run(nu, formulation):
         data = variant(BAR, **{"material.nu": nu, "formulation": formulation})
         return run_in_process(write_case(tmp_path, data, f"b{nu}{formulation['type']}.toml"), tmp_path / "o")
@@ -150,6 +150,7 @@ def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
     assert stiff["error_stress"] < 1.1 * base["error_stress"]
     assert stiff["iterations"] < 120
     locked = run(0.4999, {"type": "displacement"})
+    print("3D locking, displacement-only at 0.4999", locked["error_displacement"])
     assert locked["error_displacement"] > 10 * stiff["error_displacement"]
 
 

@@ -47,7 +47,7 @@ def load_case(path):
         top.fail(f"[geometry] x is the radius r in an axisymmetric model and must be >= 0 (got x = [{geometry.x0}, {geometry.x1}])")
     nodes = _nodes(Reader(fname, "nodes", top.get("nodes", dict)), base, dim)
     material = _material(Reader(fname, "material", top.get("material", dict)))
-    rpim = _rpim(Reader(fname, "rpim", top.get("rpim", dict, {})))
+    rpim = _rpim(Reader(fname, "rpim", top.get("rpim", dict, {})), dim)
     quadrature = _quadrature(Reader(fname, "quadrature", top.get("quadrature", dict)), dim)
     sets = {}
     for set_name, table in top.get("sets", dict, {}).items():
@@ -240,15 +240,24 @@ def _nonlinear(r):
     return spec
 
 
-def _rpim(r):
+# 3D support defaults, measured on the bent bar (tests/test_solid.py, 25 x 7 x 7 jittered
+# nodes, consistent Gauss, one rank): displacement error / matrix nonzeros / seconds:
+# nearest 12: 2.8e-3 / 1.25 M / 3.9; 16: 1.06e-3 / 1.56 M / 4.6; 20: 2.4e-3 / 1.87 M / 5.5;
+# 27: 2.3e-3 / 2.26 M / 5.6; radius alpha_s 1.5: 1.2e-3 / 3.39 M / 8.9; 2.0: 3.4e-3 / 5.36 M
+# / 19.9 (the 2D default, radius 2.5, would hold ~180 nodes per 3D support).  Nearest 16
+# also converges most steadily: 3.2e-3, 1.06e-3, 3.7e-4 at 13x4x4, 25x7x7, 49x13x13.
+SUPPORT_DEFAULTS = {2: ("radius", 9), 3: ("nearest", 16)}
+
+
+def _rpim(r, dim=2):
     basis = r.get("basis", str, "multiquadric", choices=("multiquadric", "gaussian", "thin_plate_spline"))
     defaults = {**rbf.DEFAULTS["multiquadric"], **rbf.DEFAULTS["thin_plate_spline"], **rbf.DEFAULTS[basis]}
     alpha_c = r.get("alpha_c", float, defaults["alpha_c"])
     q = r.get("q", float, defaults["q"])
     eta = r.get("eta", float, defaults["eta"])
     poly = r.get("polynomial", str, "linear", choices=tuple(polynomial.TERMS))
-    support = r.get("support", str, "radius", choices=("nearest", "radius"))
-    n_support = r.get("n_support", int, 9)
+    support = r.get("support", str, SUPPORT_DEFAULTS[dim][0], choices=("nearest", "radius"))
+    n_support = r.get("n_support", int, SUPPORT_DEFAULTS[dim][1])
     alpha_s = r.get("alpha_s", float, 2.5)
     r.done()
     if alpha_c < 0 or (basis == "gaussian" and alpha_c == 0):
