@@ -266,3 +266,34 @@ def test_octree_node_count_estimate():
         print("octree estimate", made, ratio)
         assert 0.9 < ratio < 1.35
     assert memory.node_count(NodesSpec("grid", n=(3, 4, 5)), box) == 60
+
+
+def test_tree_cells_equal_the_2d_quadtree_and_meet_the_divergence_identity():
+    """core.octree.build_tree_cells in 2D makes the cells of the quadtree of
+    core.smoothing (same centres, same edge pieces); in 3D, refined toward a corner,
+    every cell's face rule integrates n and x n exactly (sum w n = 0, sum w x n^T / V
+    = I: the divergence identity behind the patch test), and each face piece belongs
+    to one cell (boundary) or two."""
+    from rpim_par.core import octree, smoothing
+    from rpim_par.core.geometry import Box, Rectangle
+
+    def target(x):
+        return 0.05 + 0.5 * np.linalg.norm(x, axis=1)
+
+    rect = Rectangle(0.0, 2.0, 0.0, 1.0)
+    tree, quad = octree.build_tree_cells(rect, (4, 2), 1, target), smoothing.build_cells(rect, (4, 2), 1, target)
+    a, b = np.lexsort(quad.centres.T), np.lexsort(tree.centres.T)
+    assert tree.ncells == quad.ncells == 29 and len(tree.seg_start) == len(quad.seg_start)
+    assert np.allclose(quad.centres[a], tree.centres[b]) and np.allclose(quad.areas[a], tree.areas[b])
+    cells = octree.build_tree_cells(Box((0.0, 0.0, 0.0), (2.0, 1.0, 1.0)), (2, 1, 1), 1, target)
+    assert len(np.unique(cells.level)) > 2  # refined over several levels
+    p, w = smoothing.segment_points(cells, np.arange(len(cells.seg_start)), 2)
+    W, P, N, c = w[cells.inc_seg], p[cells.inc_seg], cells.inc_normal, cells.inc_cell
+    flux = np.zeros((cells.ncells, 3))
+    np.add.at(flux, c, W.sum(1)[:, None] * N)
+    moment = np.zeros((cells.ncells, 3, 3))
+    np.add.at(moment, c, np.einsum("ig,iga,ib->iab", W, P, N))
+    assert np.abs(flux).max() < 1e-14
+    assert np.abs(moment / cells.areas[:, None, None] - np.eye(3)).max() < 1e-12
+    assert set(np.bincount(cells.inc_seg)) == {1, 2}
+    assert np.isclose(cells.areas.sum(), 2.0)

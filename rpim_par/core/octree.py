@@ -89,22 +89,12 @@ def _leaves(n, h0, lower, target):
     return tuple(np.concatenate(x) for x in zip(*leaves)), split
 
 
-def build_tree_cells(box, cells, subcells=1, target=None):
-    """Smoothing cells (core.smoothing.SmoothingCells) of a box in any dimension:
-    background `cells`, each split into subcells^dim, then (with target(points) ->
-    sizes) split again while a cell's largest side exceeds target(centre).  Faces
-    (2D: edges) are cut where the cell across is finer, so that neighbours share every
-    face piece and its Gauss points (the patch test holds across levels)."""
-    n = np.asarray(cells, dtype=np.int64) * subcells
-    dim = len(n)
-    h0 = box.lengths / n
-    lower = np.asarray(box.lower, dtype=float)
-    (lv, idx), split = _leaves(n, h0, lower, target)
-    top = int(lv.max()) if len(lv) else 0
-    width = int(n.max()) * 2 ** (top + 1) + 2
-    split_keys = np.sort(np.concatenate([_key(L, i, width) for L, i in split]))
-    ncells = len(lv)
-    # face pieces (cell, level, index, axis, side), split while the cell across is split
+def _face_pieces(lv, idx, n, split_keys, width):
+    """(cell, level, index, axis, side) of every face piece of the leaves (level lv,
+    index idx): each of a leaf's 2 dim faces, cut into the faces of its virtual
+    children on that side while the same-level cell across is split (split_keys:
+    sorted _key of the split cells)."""
+    ncells, dim = idx.shape
     unit = np.eye(dim, dtype=np.int64)
     todo = [(np.repeat(np.arange(ncells), 2 * dim), np.repeat(lv, 2 * dim), np.repeat(idx, 2 * dim, axis=0),
              np.tile(np.repeat(np.arange(dim), 2), ncells), np.tile(np.tile([0, 1], dim), ncells))]
@@ -122,13 +112,31 @@ def build_tree_cells(box, cells, subcells=1, target=None):
             for off in _corners(dim):  # the 2^(dim-1) children of this cell on side (a, s)
                 keep = off[a] == s
                 todo.append((c[keep], L[keep] + 1, (2 * i + off)[keep], a[keep], s[keep]))
-    c, L, i, a, s = (np.concatenate(x) for x in zip(*done))
+    return tuple(np.concatenate(x) for x in zip(*done))
+
+
+def build_tree_cells(box, cells, subcells=1, target=None):
+    """Smoothing cells (core.smoothing.SmoothingCells) of a box in any dimension:
+    background `cells`, each split into subcells^dim, then (with target(points) ->
+    sizes) split again while a cell's largest side exceeds target(centre).  Faces
+    (2D: edges) are cut where the cell across is finer, so that neighbours share every
+    face piece and its Gauss points (the patch test holds across levels)."""
+    n = np.asarray(cells, dtype=np.int64) * subcells
+    dim = len(n)
+    h0 = box.lengths / n
+    lower = np.asarray(box.lower, dtype=float)
+    (lv, idx), split = _leaves(n, h0, lower, target)
+    top = int(lv.max()) if len(lv) else 0
+    width = int(n.max()) * 2 ** (top + 1) + 2
+    split_keys = np.sort(np.concatenate([_key(L, i, width) for L, i in split]))
+    c, L, i, a, s = _face_pieces(lv, idx, n, split_keys, width)
+    unit = np.eye(dim, dtype=np.int64)
     # canonical face: axis, lattice lower corner on the finest level, level
     scale = 2 ** (top - L)
     start = i * scale[:, None]
     start[np.arange(len(a)), a] += s * scale
     key = np.column_stack([a, L, start])
-    faces, first, inc_seg = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    _, first, inc_seg = np.unique(key, axis=0, return_index=True, return_inverse=True)
     inc_seg = inc_seg.ravel()
     fine = h0 / 2.0**top
     seg_start = lower + start[first] * fine
