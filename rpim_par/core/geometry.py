@@ -29,29 +29,13 @@ class Box:
     def dim(self):
         return len(self.lower)
 
-    @property
-    def x0(self):
-        return self.lower[0]
-
-    @property
-    def x1(self):
-        return self.upper[0]
-
-    @property
-    def y0(self):
-        return self.lower[1]
-
-    @property
-    def y1(self):
-        return self.upper[1]
-
-    @property
-    def z0(self):
-        return self.lower[2]
-
-    @property
-    def z1(self):
-        return self.upper[2]
+    # the bounds by name (2D code reads best with them); z0, z1 in 3D only
+    x0 = property(lambda self: self.lower[0])
+    x1 = property(lambda self: self.upper[0])
+    y0 = property(lambda self: self.lower[1])
+    y1 = property(lambda self: self.upper[1])
+    z0 = property(lambda self: self.lower[2])
+    z1 = property(lambda self: self.upper[2])
 
     @property
     def lengths(self):

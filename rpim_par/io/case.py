@@ -6,33 +6,19 @@ The full list of keys, with defaults, is in README.md ("Case file reference").
 """
 
 import os
-import tomllib
 
 from ..core import polynomial, rbf, volumetric
 from ..core.geometry import SIDES, Box, NodeSetRule, sides
-from ..errors import CaseError
 from .case_spec import (Case, ContactSpec, DisplacementBC, ExactSpec, FormulationSpec, MaterialSpec,  # noqa: F401
                         NodesSpec,
                         NonlinearSpec, OutputSpec, QuadratureSpec, RpimSpec, SolverSpec, TractionBC)
-from .toml_reader import Reader, pair
+from .toml_reader import Reader, pair, read_toml
 
-
-def _read_toml(fname):
-    """The TOML document of the case file fname (a dict)."""
-    if not os.path.isfile(fname):
-        raise CaseError(f"{fname}: case file not found")
-    try:
-        with open(fname, "rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as e:
-        raise CaseError(f"{fname}: not valid TOML ({e})") from None
-    except OSError as e:
-        raise CaseError(f"{fname}: cannot be read ({e.strerror})") from None
 
 def load_case(path):
     """Read and validate the case file `path`; raises CaseError."""
     fname = os.fspath(path)
-    data = _read_toml(fname)
+    data = read_toml(fname)
     top = Reader(fname, "", data)
     base = os.path.dirname(os.path.abspath(fname))
 
@@ -172,9 +158,7 @@ def _nodes(r, base, dim=2):
             r.fail("[nodes] expanding needs h0 > 0, fine >= 0 and growth >= 1")
         if not 0.0 <= jitter < 0.5:
             r.fail(f"[nodes] jitter must be in [0, 0.5) (got {jitter})")
-        for side in toward:
-            if side not in SIDES:
-                r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
+        _check_sides(r, toward)
         return NodesSpec(gen, h0=h0, fine=fine, growth=growth, toward=toward, jitter=jitter, seed=seed)
     n = r.get("n", ("list", int, dim))
     if min(n) < 2:
@@ -194,11 +178,16 @@ def _nodes(r, base, dim=2):
             r.fail(f"[nodes] jitter must be in [0, 0.5) (got {jitter})")
         if min(ratio) <= 0:
             r.fail(f"[nodes] ratio must be > 0 (got {list(ratio)})")
-        for side in toward:
-            if side not in SIDES:
-                r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
+        _check_sides(r, toward)
     r.done()
     return NodesSpec(gen, n=n, jitter=jitter, seed=seed, ratio=ratio, toward=toward)
+
+
+def _check_sides(r, toward):
+    """[nodes] toward must list 2D sides."""
+    for side in toward:
+        if side not in SIDES:
+            r.fail(f"[nodes] toward entries must be sides {SIDES} (got {side!r})")
 
 
 def _material(r):
@@ -240,12 +229,8 @@ def _nonlinear(r):
     return spec
 
 
-# 3D support defaults, measured on the bent bar (tests/test_solid.py, 25 x 7 x 7 jittered
-# nodes, consistent Gauss, one rank): displacement error / matrix nonzeros / seconds:
-# nearest 12: 2.8e-3 / 1.25 M / 3.9; 16: 1.06e-3 / 1.56 M / 4.6; 20: 2.4e-3 / 1.87 M / 5.5;
-# 27: 2.3e-3 / 2.26 M / 5.6; radius alpha_s 1.5: 1.2e-3 / 3.39 M / 8.9; 2.0: 3.4e-3 / 5.36 M
-# / 19.9 (the 2D default, radius 2.5, would hold ~180 nodes per 3D support).  Nearest 16
-# also converges most steadily: 3.2e-3, 1.06e-3, 3.7e-4 at 13x4x4, 25x7x7, 49x13x13.
+# support rule and size by dimension; 3D: the best error per second of the bent-bar
+# sweep (README "3D solids"; 2D's radius 2.5 would hold ~180 nodes per 3D support)
 SUPPORT_DEFAULTS = {2: ("radius", 9), 3: ("nearest", 16)}
 
 
@@ -308,20 +293,19 @@ def _node_set(r, geometry):
     return NodeSetRule(side=side, **vals)
 
 
+# exact solutions of one parameter: type -> (its key, the model it is valid for)
+ONE_PARAMETER_EXACT = {"lame": ("pressure", "axisymmetric"), "bending": ("curvature", "solid")}
+
+
 def _exact(r, model):
     kind = r.get("type", str, choices=("timoshenko", "linear", "lame", "bending"))
-    if kind == "bending":
-        curvature = r.get("curvature", float)
+    if kind in ONE_PARAMETER_EXACT:  # lame (pressure), bending (curvature): one model each
+        key, needs = ONE_PARAMETER_EXACT[kind]
+        value = r.get(key, float)
         r.done()
-        if model != "solid":
-            r.fail("[exact] type 'bending' (pure bending of a 3D bar) needs model = \"solid\"")
-        return ExactSpec(kind, curvature=curvature)
-    if kind == "lame":
-        pressure = r.get("pressure", float)
-        r.done()
-        if model != "axisymmetric":
-            r.fail("[exact] type 'lame' needs model = \"axisymmetric\"")
-        return ExactSpec(kind, pressure=pressure)
+        if model != needs:
+            r.fail(f"[exact] type '{kind}' needs model = \"{needs}\"")
+        return ExactSpec(kind, **{key: value})
     if kind == "timoshenko":
         if model in ("axisymmetric", "solid"):
             r.fail("[exact] type 'timoshenko' needs a plane model")

@@ -2,10 +2,25 @@
 sentence naming the file and the key."""
 
 import math
+import os
+import tomllib
 
 from ..errors import CaseError
 
 REQUIRED = object()
+
+
+def read_toml(fname):
+    """The TOML document of the case file fname (a dict)."""
+    if not os.path.isfile(fname):
+        raise CaseError(f"{fname}: case file not found")
+    try:
+        with open(fname, "rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{fname}: not valid TOML ({e})") from None
+    except OSError as e:
+        raise CaseError(f"{fname}: cannot be read ({e.strerror})") from None
 
 
 class Reader:
