@@ -1,7 +1,8 @@
 """Result files of a run (written on rank 0 only, each atomically: temporary name, then rename).
 
 <dir>/<name>.h5   HDF5 in the layout of docs/architecture.md ("HDF5 result layout")
-<dir>/<name>.vtu  the same point fields for ParaView / pyvista
+<dir>/<name>.vtu  the same point fields for ParaView / pyvista (io.vtk: 3D through
+                  pyvista, on hexahedra for grid and octree nodes, io.vtk_cells)
 axisymmetric models also get, so that the full section is seen as in the paper:
 <dir>/<name>_mirror.vtu  the section mirrored about the axis (r -> -r, u_r -> -u_r)
 <dir>/<name>.pvd         a collection of both, for one load in ParaView
@@ -17,11 +18,14 @@ import os
 import numpy as np
 
 from ..errors import CaseError
-from . import vtk
+from . import vtk, vtk_cells
 
 
 def _atomic(path, writer):
-    tmp = f"{path}.tmp{os.getpid()}"
+    """writer(tmp), then tmp renamed to `path`; tmp keeps the extension (pyvista picks
+    its writer from it)."""
+    root, ext = os.path.splitext(path)
+    tmp = f"{root}.tmp{os.getpid()}{ext}"
     try:
         writer(tmp)
         os.replace(tmp, path)
@@ -51,8 +55,10 @@ def write(case, results, output_dir=None):
 
 
 def _write_vtk_files(case, results, directory):
-    """The .vtu files (and for axisymmetry the mirrors and the .pvd); per load step too."""
-    triangles = vtk.triangulate(results["fields"]["coordinates"])  # once, for every file
+    """The .vtu files (and for axisymmetry the mirrors and the .pvd); per load step too.
+    Cells: 2D the Delaunay triangles, 3D io.vtk_cells.body_cells (hexahedra or tetrahedra)."""
+    coords = results["fields"]["coordinates"]
+    cells = vtk_cells.body_cells(case, coords) if coords.shape[1] == 3 else vtk.triangulate(coords)  # once
     axisymmetric = case.model == "axisymmetric"
     series = [(0.0, "", results)]
     if results.get("steps"):
@@ -61,12 +67,12 @@ def _write_vtk_files(case, results, directory):
     written, entries = [], []
     for t, tag, res in series:
         path = os.path.join(directory, f"{case.name}{tag}.vtu")
-        _atomic(path, lambda p: write_vtk(p, res, triangles))
+        _atomic(path, lambda p: write_vtk(p, res, cells))
         written.append(path)
         parts = [os.path.basename(path)]
         if axisymmetric:
             mirror = os.path.join(directory, f"{case.name}{tag}_mirror.vtu")
-            _atomic(mirror, lambda p: write_vtk(p, res, triangles, mirror=True))
+            _atomic(mirror, lambda p: write_vtk(p, res, cells, mirror=True))
             written.append(mirror)
             parts.append(os.path.basename(mirror))
         if t is not None:
@@ -77,7 +83,7 @@ def _write_vtk_files(case, results, directory):
         written.append(pvd)
     if case.output.mirror:
         full = os.path.join(directory, f"{case.name}_full.vtu")
-        _atomic(full, lambda p: write_reflected_vtk(p, case, results, triangles))
+        _atomic(full, lambda p: write_reflected_vtk(p, case, results, cells))
         written.append(full)
     return written
 
@@ -101,14 +107,17 @@ def reflections(case, fields, names):
     return parts
 
 
-def write_reflected_vtk(path, case, results, simplices):
+def write_reflected_vtk(path, case, results, cells):
     """The whole body of a symmetric model (reflections) in one .vtu: each copy with
-    the model's simplices (a reflection keeps them valid), the point fields, and
-    `part` (0 = the model)."""
+    the model's cells (ncells, 4 or 8), reordered in the copies reflected an odd number
+    of times so that they stay positively oriented, the point fields, and `part`
+    (0 = the model)."""
     f = results["fields"]
     parts = reflections(case, f, results["stress_components"])
     n = len(f["coordinates"])
-    cells = np.concatenate([simplices + k * n for k in range(len(parts))])
+    # copy k is reflected across the planes of the set bits of k (see reflections)
+    cells = np.concatenate([(vtk_cells.reflected(cells) if bin(k).count("1") % 2 else cells) + k * n
+                            for k in range(len(parts))])
     data = {"displacement": np.concatenate([p[1] for p in parts]), "stress": np.concatenate([p[2] for p in parts]),
             "von_mises": np.tile(f["von_mises"], len(parts)),
             "part": np.repeat(np.arange(len(parts), dtype=np.int64), n)}
@@ -124,9 +133,10 @@ def write_pvd(path, entries):
                 f"{parts}  </Collection>\n</VTKFile>\n")
 
 
-def write_vtk(path, results, triangles, mirror=False):
-    """Point fields on the node triangulation `triangles` (ntri, 3); mirror=True
-    reflects x (= r) and u_x (the triangles stay valid: reflection keeps them)."""
+def write_vtk(path, results, cells, mirror=False):
+    """Point fields on the `cells` of the nodes (2D: triangles (ntri, 3); 3D: see
+    _write_vtk_files); mirror=True (axisymmetric) reflects x (= r) and u_x (the
+    triangles stay valid: reflection keeps them)."""
     f = results["fields"]
     coords, disp, stress = f["coordinates"], f["displacement"], f["stress"]
     if mirror:
@@ -139,7 +149,7 @@ def write_vtk(path, results, triangles, mirror=False):
         member = np.zeros(len(f["coordinates"]), dtype=np.uint8)
         member[ids] = 1
         data[f"set_{name}"] = member
-    vtk.write_vtu(path, coords, data, cells=triangles, components={"stress": results["stress_components"]})
+    vtk.write_vtu(path, coords, data, cells=cells, components={"stress": results["stress_components"]})
 
 
 def write_hdf5(path, case, results):
