@@ -158,6 +158,7 @@ def run(case, output_dir=None, log=None, measure=False):
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
     results["peak_rss_mb"] = metrics.peak_rss_mb()
+    results["peak_after_stage_mb"] = metrics.peak_after_stage_mb()
     system.destroy()
     return results
 

@@ -61,7 +61,7 @@ def run_in_process(case_path, output_dir):
 
     init()
     case = load_case(case_path)
-    solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed")
+    solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed", dim=case.geometry.dim)
     return driver.run(case, output_dir=str(output_dir))
 
 

@@ -109,6 +109,28 @@ def test_memory_estimate_of_the_cases():
             assert 0.9 < need / (7.75 * memory.GIB) < 1.1, need / memory.GIB
 
 
+def test_memory_estimate_of_the_3d_cases():
+    """The 10^6-DOF 3D case is estimated near its measured 361,793 nodes and 19.82 GiB
+    (README, "3D solids") and accepted; the octree node count from the leaves is an
+    over-estimate of 0-15% of the generator's (measured 2.6% and 6.8% here)."""
+    from rpim_par.__main__ import check_memory
+    from rpim_par.core import memory, octree
+    from rpim_par.io.case import load_case
+
+    big = load_case(os.path.join(CASES, "scaling_3d", "punch3d_1000k.toml"))
+    check_memory(big)
+    nodes, need = memory.estimate(big)
+    assert 0.95 < nodes / 361_793 < 1.05, nodes  # 1.011
+    assert 0.95 < need / (19.82 * memory.GIB) < 1.1, need / memory.GIB  # 1.01
+    for name in ("scaling_3d/punch3d_0014k.toml", "indentation_3d.toml"):
+        case = load_case(os.path.join(CASES, name))
+        s = case.nodes
+        actual = len(octree.graded_nodes(case.geometry, s.h0[0], s.slope, s.focus, s.h_max))
+        ratio = memory.node_count(s, case.geometry) / actual
+        print(name, actual, ratio)
+        assert 1.0 <= ratio < 1.15, (name, ratio)
+
+
 def test_node_count_estimates_against_the_generators():
     from rpim_par.core import memory
     from rpim_par.core import nodes as gen

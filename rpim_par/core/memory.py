@@ -9,8 +9,10 @@ cases/scaling/indentation_1000k.toml, 8-node supports, 2 ranks): 999,767 nodes,
 nonzero (matrix, GAMG hierarchy, assembly buffers and Python all in) and 8.3 kB per
 node.  On the 697-node cantilever (radius supports of about 41 nodes) the model
 gives about 800 nonzeros per node against 577 measured: an over-estimate, as it should be.
-3D couples more nodes per support node (COUPLING_3D, measured on the octree block),
-and an octree's nodes are counted from its leaves (OCTREE_NODES_PER_LEAF).
+3D couples more nodes per support node (COUPLING_3D, measured on the octree block;
+COUPLING_3D_DISPLACEMENT without volumetric cells) and has its own bytes per
+nonzero (BYTES_PER_NONZERO_3D, from the 10^6-DOF 3D run), and an octree's nodes are
+counted from its leaves (OCTREE_SURFACE_NODES).
 """
 
 import math
@@ -28,9 +30,18 @@ COUPLING = 157e6 / (2**2 * 999_767 * 8)  # coupled nodes per support node (~4.9;
 # nearest 16): 14.0 M nonzeros displacement-only, 25.2 M with the mixed formulation's
 # condensed volumetric terms; the larger one, per node, dim^2 and support node
 COUPLING_3D = 25.2e6 / (3**2 * 10_174 * 16)  # ~17.2
-# nodes of octree.graded_nodes per leaf cell: 1.43 / 1.20 / 1.10 at 1,622 / 10,174 /
-# 71,403 nodes (the block family), 1.33 / 1.19 at 4,723 / 19,905 (the punch box)
-OCTREE_NODES_PER_LEAF = 1.45
+# displacement-only: cases/scaling_3d/punch3d_1000k.toml (2 ranks, consistent Gauss,
+# nearest 16): 361,793 nodes, 763.6 M nonzeros, 19.82 GiB peak over both ranks: ~28
+# bytes per nonzero all in (the matrix's 12, the assembly's row pieces and CSR
+# copies, GAMG, Python and numba), coupling ~14.7 (10.4 at 27,901 nodes)
+COUPLING_3D_DISPLACEMENT = 763.6e6 / (3**2 * 361_793 * 16)
+BYTES_PER_NONZERO_3D = 19.82 * GIB / 763.6e6
+# nodes of octree.graded_nodes per leaf cell: 1 + (the corners on the surface of the
+# leaves' union) ~ 1 + OCTREE_SURFACE_NODES / leaves^(1/3).  Measured (leaves, nodes):
+# the block family (1,134, 1,622), (8,456, 10,174), (65,009, 71,403), the 3D scaling
+# family (132, 273), (594, 968), (3,562, 4,723), (23,855, 27,901), (338,906, 361,793):
+# the constant 3.95-5.44; the largest taken (an over-estimate of 0-12%)
+OCTREE_SURFACE_NODES = 5.5
 RADIUS_NODES = 6.5  # nodes per support of the 'radius' rule, per alpha_s^2 (see support_size)
 QUADTREE_NODES = 2.2  # nodes of nodes.quadtree per unit of the integral of dA / h^2 (_quadtree_nodes)
 DIRECTIONS = 720  # polar directions of that integral
@@ -41,13 +52,18 @@ def estimate(case):
     nodes = node_count(case.nodes, case.geometry)
     if nodes is None:
         return None
-    return nodes, run_bytes(nodes, support_size(case.rpim), kinematics(case.model).dim)
+    volumetric = case.formulation.type != "displacement"
+    return nodes, run_bytes(nodes, support_size(case.rpim), kinematics(case.model).dim, volumetric)
 
 
-def run_bytes(nodes, support, dim=2):
+def run_bytes(nodes, support, dim=2, volumetric=True):
     """Estimated peak memory (bytes, all ranks together) of a run on `nodes` nodes
-    with `support` nodes per support."""
-    return BYTES_PER_NONZERO * nodes * dim**2 * (COUPLING if dim == 2 else COUPLING_3D) * support
+    with `support` nodes per support; volumetric: with the projected formulation's
+    volumetric cells (3D: they couple more nodes)."""
+    if dim == 2:
+        return BYTES_PER_NONZERO * nodes * dim**2 * COUPLING * support
+    coupling = COUPLING_3D if volumetric else COUPLING_3D_DISPLACEMENT
+    return BYTES_PER_NONZERO_3D * nodes * dim**2 * coupling * support
 
 
 def support_size(rpim):
@@ -71,7 +87,8 @@ def node_count(spec, rect):
         return float(math.prod(spec.n))
     if spec.generator == "octree":
         leaves = graded_leaves(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
-        return OCTREE_NODES_PER_LEAF * sum(len(lo) for lo, _ in leaves)
+        n_leaves = sum(len(lo) for lo, _ in leaves)
+        return n_leaves * (1.0 + OCTREE_SURFACE_NODES / n_leaves ** (1.0 / 3.0))
     if spec.generator == "expanding":
         sides = (("left", "right"), ("bottom", "top"))
         lengths = (rect.x1 - rect.x0, rect.y1 - rect.y0)

@@ -36,6 +36,8 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
+from . import allocator
+
 # Hot loops index with unsigned integers (U): numba handles negative signed
 # indices, a compare per access that also keeps LLVM from vectorising (measured: an
 # axpy of 24 doubles at a computed offset, 22 ns signed, 7 ns unsigned).
@@ -50,6 +52,9 @@ BITMAP_WORDS_PER_GROUP = 4
 # a third of the kernel's time), kept ones do not; larger ones (a one-off product,
 # e.g. the volumetric rows of all cells) are not kept.
 SCRATCH_KEEP_BYTES = 64 << 20
+# csr_from_pieces hands the placed pieces' memory back this many times on the way
+# (core/allocator.py), so that they and the CSR rows are not resident at once
+RELEASES = 8
 
 # index of the lowest set bit of a 64-bit word w: _BIT_INDEX[(w & -w) * _DE_BRUIJN >> 58]
 _DE_BRUIJN = np.uint64(0x03F79D71B4CB0A89)
@@ -612,14 +617,21 @@ def csr_from_pieces(pieces, shape, counts=None):
     cols_out = np.empty(total, dtype=index_type)
     vals_out = np.empty(total)
     fill = indptr[:-1].copy()
+    release_every = max(1, len(pieces) // RELEASES)
+    placed = 0
     while pieces:
         rows, cols, vals = pieces.pop(0)
         _scatter_rows(rows, cols, vals, fill, cols_out, vals_out)
         del rows, cols, vals
+        placed += 1
+        if placed % release_every == 0:  # the placed pieces' memory back to the system
+            allocator.release_free_heap()
     del fill
     out_ptr = np.empty(nrows + 1, dtype=np.int64)
     _sum_rows(indptr, cols_out, vals_out, out_ptr)
     nnz = int(out_ptr[-1])
+    allocator.release_tail(cols_out, nnz)  # the duplicates' room: not needed any more
+    allocator.release_tail(vals_out, nnz)
     m = sp.csr_matrix((vals_out[:nnz], cols_out[:nnz], out_ptr.astype(index_type)), shape=shape, copy=False)
     m.has_sorted_indices = True
     m.has_canonical_format = True

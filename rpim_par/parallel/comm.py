@@ -6,6 +6,7 @@ makes failures collective: if any rank raises, every rank raises the same error
 when it leaves the stage, so no rank is left waiting in a later collective call.
 """
 
+import resource
 import traceback
 
 from mpi4py import MPI
@@ -71,8 +72,17 @@ def event(name):
     return _EVENTS[name]
 
 
+PEAK_AFTER_STAGE = {}  # {stage name: this rank's peak resident memory (MB) when it ended}
+
+
+def peak_rss_mb():
+    """This rank's peak resident set size so far (MB; Linux reports kB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 class Stage:
-    """Context manager: `with Stage("assembly", timings):` (collective)."""
+    """Context manager: `with Stage("assembly", timings):` (collective).  Also notes
+    this rank's peak memory at its end in PEAK_AFTER_STAGE (where the peak grows)."""
 
     def __init__(self, name, timings):
         self.name, self.timings = name, timings
@@ -87,6 +97,7 @@ class Stage:
     def __exit__(self, exc_type, exc, tb):
         self._log.pop()
         elapsed = MPI.Wtime() - self._t0
+        PEAK_AFTER_STAGE[self.name] = peak_rss_mb()
         agree(exc)
         self.timings[self.name] = self.timings.get(self.name, 0.0) + max_over_ranks(elapsed)
         return False

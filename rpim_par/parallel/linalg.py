@@ -5,6 +5,8 @@ solver nodes ranges[r]:ranges[r+1]; the block size is dim."""
 import numpy as np
 from mpi4py import MPI
 
+from ..core import allocator
+
 from .comm import COMM, event
 from .options import PREFIX
 from .petsc import init
@@ -36,8 +38,11 @@ def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
     """MPIAIJ matrix (block size bsize = dim), exactly preallocated, from this rank's
     core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
     sums its rows into CSR, and PETSc takes the CSR arrays directly (no COO sort,
-    no off-process stash; peak memory about two copies of the local rows)."""
-    return matrix_from_csr(owned_csr(owned, dof_ranges), n_dofs, bsize)
+    no off-process stash; peak memory about two copies of the local rows).  The
+    freed rows' memory goes back to the system (core/allocator.py)."""
+    A = matrix_from_csr(owned_csr(owned, dof_ranges), n_dofs, bsize)
+    allocator.release_free_heap()
+    return A
 
 
 def owned_csr(owned, dof_ranges):
@@ -45,6 +50,7 @@ def owned_csr(owned, dof_ranges):
     ranks computed for them received (collective)."""
     with event("RPIM ghost exchange"):
         received = exchange_ghosts(owned.ghosts(), dof_ranges)
+    allocator.release_free_heap()  # the chunks' freed work arrays
     with event("RPIM sum rows"):
         return owned.owned_csr(extra=received)
 
@@ -56,8 +62,8 @@ def matrix_from_csr(csr, n_global, bsize):
     n_owned = csr.shape[0]
     with event("RPIM MatCreate CSR"):
         A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize,
-                                  csr=(csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
-                                       csr.data), comm=COMM)
+                                  csr=(csr.indptr.astype(PETSc.IntType, copy=False),
+                                       csr.indices.astype(PETSc.IntType, copy=False), csr.data), comm=COMM)
     A.setOptionsPrefix(PREFIX)
     A.assemble()
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)

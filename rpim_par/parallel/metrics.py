@@ -5,26 +5,33 @@
   it must move);
 - a model of the bytes one CG + GAMG iteration must move: the operator and the
   transfer operators of every level touched by the V-cycle, and the vectors the
-  smoothers stream.  Divided by a measured memory bandwidth it gives the lower
-  bound of the solve time (postprocess/scaling.py compares the two).
+  smoothers stream (an SOR sweep is symmetric: two passes over the matrix).
+  Divided by a measured memory bandwidth it gives the lower bound of the solve
+  time (postprocess/scaling.py compares the two).
 
 Bytes of a MatMult y = A x on an AIJ matrix with nnz nonzeros and n rows:
 8 nnz (values) + 4 nnz (column indices) + 4 n (row starts) + 8 n (y) + 8 n (x,
 read once at best) = 12 nnz + 20 n.
 """
 
-import resource
-
 import numpy as np
 
+from . import comm
 from .comm import COMM
 from .petsc import init
 
 
 def peak_rss_mb():
     """Peak resident set size of every rank (list, MB), on every rank."""
-    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux
-    return COMM.allgather(kb / 1024.0)
+    return COMM.allgather(comm.peak_rss_mb())
+
+
+def peak_after_stage_mb():
+    """{stage: [peak resident memory of every rank when the stage ended (MB)]}, in
+    the order the stages ran (collective): the stage where a rank's peak grows is
+    the one that needed the memory."""
+    per_rank = COMM.allgather(dict(comm.PEAK_AFTER_STAGE))
+    return {name: [r.get(name, 0.0) for r in per_rank] for name in per_rank[0]}
 
 
 def _sizes(M):
@@ -61,8 +68,8 @@ def matvec_throughput(A, repeats=10):
 def solve_model(ksp):
     """Bytes one Krylov iteration moves with a (G)AMG V-cycle: the outer MatMult and
     4 vector streams of the Krylov method, and on every level but the coarsest
-    (smoother iterations down + up) x (MatMult + 4 vector streams: Chebyshev update
-    and Jacobi scaling) + 1 residual MatMult + restriction and interpolation; the
+    (smoother iterations down + up) x (MatMult, two for a symmetric SOR sweep, + 4
+    vector streams: Chebyshev update and Jacobi scaling) + 1 residual MatMult + restriction and interpolation; the
     coarsest level counts one MatMult.  Returns {'bytes_per_iteration', 'levels':
     [{'rows', 'nonzeros'}, ... finest first]}; for another preconditioner the outer
     part only."""
@@ -85,7 +92,10 @@ def solve_model(ksp):
             total += matmult_bytes(n_l, nnz_l)
             continue
         its = smoother.getTolerances()[3]
-        total += (2 * its + 1) * matmult_bytes(n_l, nnz_l) + 2 * its * 4 * 8 * n_l
+        sweep = matmult_bytes(n_l, nnz_l)
+        if smoother.getPC().getType() == PETSc.PC.Type.SOR:  # symmetric: forward and back
+            sweep *= 2
+        total += 2 * its * sweep + matmult_bytes(n_l, nnz_l) + 2 * its * 4 * 8 * n_l
         P = pc.getMGInterpolation(level)
         p_rows, p_nnz = _sizes(P)
         total += 2 * matmult_bytes(p_rows, p_nnz)

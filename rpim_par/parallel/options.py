@@ -19,6 +19,32 @@ GAMG_DEFAULTS = {
     "mg_levels_ksp_chebyshev_esteig": "0,0.1,0,1.2",
 }
 
+# 3D: unsmoothed aggregation (the tentative prolongator, no smoothing step).  A 3D
+# RPIM row couples ~170-250 nodes (500-700 nonzeros); smoothing the prolongator
+# multiplies that by A once more, and the Galerkin products then made coarse levels
+# almost dense (punch3d_0086k: 5,292 rows of 1,035 nonzeros, 1,242 of 1,199) and
+# took 60% of the run.  Measured (benchmarks/gamg_options_3d.sh,
+# cases/scaling_3d/punch3d_0086k.toml, 83,703 DOFs, 2 ranks, the quieter of two
+# interleaved runs each): smoothed aggregation 28 iterations, set-up 18.6 s + solve
+# 12.6 s, peak 1,111 MB per rank; unsmoothed 47 iterations, 3.8 s + 17.6 s, 1,008 MB
+# (coarse levels of 189 and 111 nonzeros per row); unsmoothed with 4 Chebyshev
+# sweeps 38 iterations, 3.5 s + 23.2 s.  One local symmetric SOR sweep instead of
+# Chebyshev/Jacobi: 34 iterations, 2.8 s + 12.9 s at 83,703 DOFs (Chebyshev in the
+# same series 47, 4.0 s + 20.1 s), but at 1,085,379 DOFs (punch3d_1000k) 47
+# iterations and 241.8 s of solve against Chebyshev's 63 and 193.9 s: the sweep is
+# not vectorised and costs ~10 MatMults per iteration there, so Chebyshev stays.
+# 2D keeps smoothed aggregation (unsmoothed: 71 against 30 iterations, solve 7.7 s
+# against 1.4 s on the 45k-node indentation).  The 3D mixed solve keeps the 2D
+# settings on its displacement block: cases/indentation_3d.toml at 10,174 nodes, 139
+# FGMRES iterations, solve 65.0 s smoothed; 170, 59.8 s unsmoothed (a tie here).
+GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0}
+
+
+def gamg_defaults(dim):
+    """The GAMG defaults of a problem in `dim` dimensions (2 or 3)."""
+    return GAMG_DEFAULTS_3D if dim == 3 else GAMG_DEFAULTS
+
+
 # The mixed u-p system of the projected formulation (parallel/mixed.py): FGMRES +
 # PCFIELDSPLIT Schur, upper block-triangular factorisation, one GAMG V-cycle on the
 # displacement block (Chebyshev/Jacobi, 3 sweeps per level, the single-field GAMG

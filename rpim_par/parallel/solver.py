@@ -11,7 +11,7 @@ import re
 
 from .. import errors
 from .comm import COMM
-from .options import GAMG_DEFAULTS, MIXED_DEFAULTS, PREFIX
+from .options import MIXED_DEFAULTS, PREFIX, gamg_defaults
 from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
@@ -20,10 +20,11 @@ SPEC_OPTIONS = {"ksp_type": "ksp_type", "pc_type": "pc_type", "ksp_rtol": "rtol"
 _from_case = {}  # option names this module wrote (a later case may replace them) -> where from
 
 
-def configure_options(spec, mixed=False, source="the case file"):
+def configure_options(spec, mixed=False, source="the case file", dim=2):
     """Write the case file's solver settings into the PETSc options database,
     without overriding anything given on the command line.  For the mixed system
-    (parallel/mixed.py) the fieldsplit defaults replace ksp_type and pc_type.
+    (parallel/mixed.py) the fieldsplit defaults replace ksp_type and pc_type; the
+    GAMG defaults depend on the dimension `dim` (parallel/options.py).
     `source` (the case file's name) is quoted when PETSc refuses one of them; a
     KSP or PC type PETSc does not have is refused here already (check_types)."""
     PETSc = init()
@@ -33,7 +34,7 @@ def configure_options(spec, mixed=False, source="the case file"):
             opts[PREFIX + name] = value
     given = opts.getAll()
     case_opts = {name: (getattr(spec, field), f"[solver] {field}") for name, field in SPEC_OPTIONS.items()}
-    defaults = MIXED_DEFAULTS if mixed else GAMG_DEFAULTS if spec.pc_type == "gamg" else {}
+    defaults = MIXED_DEFAULTS if mixed else gamg_defaults(dim) if spec.pc_type == "gamg" else {}
     case_opts.update({k: (v, f"the default {k} (parallel/options.py)") for k, v in defaults.items()})
     case_opts.update({k: (v, f"[solver] petsc_options {k}") for k, v in spec.petsc_options.items()})
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
