@@ -10,7 +10,8 @@ then runs on every rank count, `mpiexec -n R python -m rpim_par CASE --quiet --m
 keeping the fastest of --repeat K; a failed run is kept with its exit code and stderr tail
 and left out of plots and targets. DIR (--out, default postprocess/results/scaling) gets
 runs.json (the metrics of every run), runs.csv, bandwidth.json, four plots and targets.md
-(each target: measured value, pass/fail, the run it came from). Every number is measured:
+(each target: measured value, pass/fail, the run it came from; a family of 3D cases gets
+the 3D targets of issue #10). Every number is measured:
 run the study on an otherwise idle machine, and one solver run at a time (as it does).
 
   stage_times.png       time of each stage (max over ranks) against the DOFs, log-log, at the
@@ -319,6 +320,35 @@ def targets(runs, bandwidth):
     return rows
 
 
+def solid_targets(runs, bandwidth):
+    """Rows of the 3D targets (issue #10): the first run of 10^6 DOFs or more (else the
+    largest) end to end under 300 s and 20 GiB over all ranks, with its nonzeros per
+    row, iterations, memory per rank and stage times as figures."""
+    rows = []
+    row = lambda *cells: rows.append(verdict(*cells))  # noqa: E731
+    R, at_r = at_most_ranks(runs)
+    if not at_r:
+        return [("any successful run", "none", "n/a", "")]
+    big = next((r for r in at_r if r["n_dofs"] >= 1_000_000), at_r[-1])
+    row("(3D) 10^6 DOFs end to end <= 300 s", f"{big['wall_seconds']:.1f} s ({big['n_dofs']:,} DOFs)",
+        big["wall_seconds"] <= 300 if big["n_dofs"] >= 1_000_000 else None, label(big))
+    gib = sum(big["peak_rss_mb"]) / 1024 if big.get("peak_rss_mb") else None
+    row("(3D) 10^6 DOFs, peak memory summed over ranks <= 20 GiB", "n/a" if gib is None else
+        f"{gib:.2f} GiB ({' / '.join(f'{m:,.0f}' for m in big['peak_rss_mb'])} MB per rank)",
+        None if gib is None or big["n_dofs"] < 1_000_000 else gib <= 20, label(big))
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in big.get("timings", {}).items() if v >= 0.5)
+    row("(3D) figures of that run", f"{big['nonzeros'] / big['n_dofs']:.0f} nonzeros per row, {big['iterations']} "
+        f"CG + GAMG iterations; {stages}", None, label(big))
+    ratio = solve_bound_ratio(big, bandwidth)
+    row("(3D) solve time / bandwidth bound", "n/a" if ratio is None else f"{ratio:.2f}x", None, label(big))
+    return rows
+
+
+def is_solid(run):
+    """Whether the run is of a 3D model (3 DOFs per node)."""
+    return run.get("n_dofs") == 3 * run.get("n_nodes", 0)
+
+
 def formulation(run):
     """The run's [formulation] type (runs before issue #12 did not record it: displacement)."""
     return run.get("formulation", "displacement")
@@ -433,7 +463,12 @@ def main():
     plot_strong(out("strong_scaling.png"), sel)
     plot_weak(out("weak_scaling.png"), sel)
     plot_matvec(out("matvec_bandwidth.png"), sel, bandwidth)
-    rows = mixed_targets(sel, runs) if args.formulation == "projected" else targets(sel, bandwidth)
+    if args.formulation == "projected":
+        rows = mixed_targets(sel, runs)
+    elif sel and all(is_solid(r) for r in ok(sel)):
+        rows = solid_targets(sel, bandwidth)
+    else:
+        rows = targets(sel, bandwidth)
     write_targets(out("targets.md"), rows, runs, bandwidth)
     print(f"wrote {args.out}: runs.csv, 4 plots, targets.md (from runs.json, bandwidth.json)")
 

@@ -26,7 +26,7 @@ class _Accumulator:
     and the volumetric rows per group (core.volumetric)."""
 
     def __init__(self, ndof, tangent, rows, vol=None, ngroups=0, condense=None, dim=2):
-        self.ndof, self.vol, self.ngroups = ndof, vol, ngroups
+        self.ndof, self.vol, self.ngroups, self.dim = ndof, vol, ngroups, dim
         self.tangent = tangent if vol is None else vol.D_points
         self.owned = OwnedRows(rows[0], rows[1], ndof, dim)
         # cell bulk modulus whose volumetric energy is condensed into the matrix (default: all)
@@ -61,10 +61,37 @@ class _Accumulator:
         if self.condense > 0:  # add b^T kappa_c W^-1 b; the rest goes into the mixed system
             used = self.weights > 0
             scale = np.where(used, self.condense / np.where(used, self.weights, 1.0), 0.0)
-            # one product over all cells: in slices of 8,000 cells its duplicates stay unsummed
-            # (measured, 50,002 nodes, 2 ranks: peak RSS 529 MB per rank against 460 MB at once)
-            self.owned.add_product(rows, scale, np.ones((1, 1)))
+            budget = VOLUMETRIC_PRODUCT_BUDGET if self.dim == 3 else np.inf
+            for a, b in product_slices(rows.indptr, budget):
+                self.owned.add_product(rows[a:b], scale[a:b], np.ones((1, 1)))
         return self.owned, rows[:, :self.ndof].tocsr(), self.weights
+
+
+# In 3D the condensed volumetric product b^T kappa_c W^-1 b over all cells is formed
+# in slices of cells whose products hold at most this many entries before their
+# duplicates are summed (the sum of the squared row lengths).  In 2D one product at
+# once keeps its duplicates out of the pieces (50,002 nodes, 2 ranks: peak 460 MB per
+# rank against 529 MB in slices of 8,000 cells), but a 3D cell's row is 10x longer
+# and the work arrays of one product grew with the whole rank: the 3D block
+# (cases/indentation_3d.toml at 10,174 nodes, 2 ranks, rank 0) peaked at 1,270 MB at
+# once (564 MB before that product), 997 MB in slices of this budget.
+VOLUMETRIC_PRODUCT_BUDGET = 8_000_000
+
+
+def product_slices(indptr, budget):
+    """[(first row, end row)] of consecutive slices of a CSR matrix (row starts
+    `indptr`) whose products B^T B have at most `budget` entries before summing
+    (a row longer than that is a slice of its own)."""
+    cost = np.cumsum(np.diff(indptr).astype(np.float64) ** 2)
+    bounds, start, base = [], 0, 0.0
+    n = len(cost)
+    while start < n:
+        end = int(np.searchsorted(cost, base + budget, side="right"))
+        end = max(end, start + 1)
+        bounds.append((start, end))
+        base = cost[end - 1]
+        start = end
+    return bounds
 
 
 def stiffness_rows(disc, chunks, tangent, rows, vol=None, groups=None, ngroups=0, condense=None,
