@@ -3,6 +3,7 @@
 2).  Either way one sentence on stderr, the same exit code on every rank, no traceback,
 no PETSc "Option left" listing, no hang, no output written."""
 
+import dataclasses
 import glob
 import os
 import re
@@ -111,12 +112,20 @@ def test_memory_estimate_of_the_cases():
 
 def test_memory_estimate_of_the_3d_cases():
     """The 10^6-DOF 3D case is estimated near its measured 361,793 nodes and 19.82 GiB
-    (README, "3D solids") and accepted; the octree node count from the leaves is an
+    (README, "3D solids") and accepted, the 3D block refined to 136,071 nodes near its
+    23.26 GiB; the octree node count from the leaves is an
     over-estimate of 0-15% of the generator's (measured 2.6% and 6.8% here)."""
     from rpim_par.__main__ import check_memory
     from rpim_par.core import memory, octree
     from rpim_par.io.case import load_case
 
+    block = load_case(os.path.join(CASES, "indentation_3d.toml"))  # refined 5x: 136,071 nodes, 23.26 GiB
+    s = block.nodes
+    finer = dataclasses.replace(s, h0=tuple(h / 5 for h in s.h0), slope=s.slope / 5, h_max=s.h_max / 5)
+    nodes, need = memory.estimate(dataclasses.replace(block, nodes=finer))
+    print("block / 5", nodes, need / memory.GIB)
+    assert 0.95 < nodes / 136_071 < 1.1, nodes
+    assert 0.95 < need / (23.26 * memory.GIB) < 1.15, need / memory.GIB
     big = load_case(os.path.join(CASES, "scaling_3d", "punch3d_1000k.toml"))
     check_memory(big)
     nodes, need = memory.estimate(big)
