@@ -108,7 +108,7 @@ def check_memory(case):
     have = memory.machine_bytes()
     if need > have:
         raise CaseError(f"{case.path}: [nodes] about {nodes:.1e} nodes need an estimated "
-                        f"{need / memory.GIB:,.0f} GiB, more than this machine's {have / memory.GIB:.0f} GiB")
+                        f"{need / memory.GIB:,.1f} GiB, more than this machine's {have / memory.GIB:.1f} GiB")
 
 
 def prepare(case_path):

@@ -27,9 +27,10 @@ SOLVER_BAD = {
 
 TOO_BIG = {
     "grid": ({"nodes.n": [100000, 100000]},
-             r"\[nodes\] about 1\.0e\+10 nodes need an estimated [\d,]+ GiB, more than this machine's \d+ GiB"),
+             r"\[nodes\] about 1\.0e\+10 nodes need an estimated [\d,]+\.\d GiB, more than this machine's "
+             r"\d+\.\d GiB"),
     "quadtree": ({"nodes": {"generator": "quadtree", "h0": 1e-4, "slope": 0.0, "focus": [[0.0, 0.0]]}},
-                 r"\[nodes\] about [\d.]+e\+\d+ nodes need an estimated [\d,]+ GiB, more than this machine's"),
+                 r"\[nodes\] about [\d.]+e\+\d+ nodes need an estimated [\d,]+\.\d GiB, more than this machine's"),
 }
 
 
