@@ -26,16 +26,13 @@ from .octree import graded_leaves
 GIB = 2.0**30
 BYTES_PER_NONZERO = 7.75 * GIB / 157e6  # bytes per matrix nonzero, whole run (~53)
 COUPLING = 157e6 / (2**2 * 999_767 * 8)  # coupled nodes per support node (~4.9; measured in 2D)
-# 3D: cases/indentation_3d.toml refined to 10,174 nodes (h0 1 mm, consistent Gauss,
-# nearest 16): 14.0 M nonzeros displacement-only, 25.2 M with the mixed formulation's
-# condensed volumetric terms; the larger one, per node, dim^2 and support node
-COUPLING_3D = 25.2e6 / (3**2 * 10_174 * 16)  # ~17.2
-# ... and it grows with the octree's depth: the block at 136,071 nodes (h0, slope, h_max
-# of cases/indentation_3d.toml over 5; 2 ranks, projected + mixed) has 1,165 nonzeros
-# per DOF row, coupling ~24.3, and peaked at 23.26 GiB over both ranks, ~52 bytes per
+# 3D with volumetric cells (projected formulation): the coupling grows with the
+# octree's depth, 17.2 at 10,174 nodes of cases/indentation_3d.toml refined (25.2 M
+# nonzeros), 24.3 at 136,071 (h0, slope, h_max over 5; 1,165 nonzeros per DOF row);
+# that run (2 ranks, mixed) peaked at 23.26 GiB over both ranks, ~52 bytes per
 # nonzero (FGMRES's 200 Krylov vectors and fieldsplit's copy of the displacement
 # block come on top of the matrix): the figures of the estimate with volumetric cells
-COUPLING_3D = max(COUPLING_3D, 1165 * 3 / (3**2 * 16))
+COUPLING_3D = 1165 * 3 / (3**2 * 16)
 BYTES_PER_NONZERO_3D_VOLUMETRIC = 23.26 * GIB / (1165 * 3 * 136_071)
 # displacement-only: cases/scaling_3d/punch3d_1000k.toml (2 ranks, consistent Gauss,
 # nearest 16): 361,793 nodes, 763.6 M nonzeros, 19.82 GiB peak over both ranks: ~28
