@@ -65,46 +65,13 @@ def local_rows(layout, dev, rows_b, weights, kappa):
     bt = sp.csr_matrix((np.concatenate([b.data[mine], got[2]]),
                         (np.concatenate([bt_rows[mine], got[0]]) - layout.start,
                          np.concatenate([bt_cols[mine], got[1]]))), shape=(layout.n_u, layout.n_total))
+    top = sp.csr_matrix((dev.data, layout.u_index(dev.indices.astype(np.int64)), dev.indptr),
+                        shape=(layout.n_u, layout.n_total)) + bt  # u_index keeps the column order
     cells = np.arange(layout.n_p)
     bottom = sp.csr_matrix((np.concatenate([b.data, -weights / kappa]),
                             (np.concatenate([b.row, cells]), np.concatenate([b_cols, layout.p_index(cells)]))),
                            shape=(layout.n_p, layout.n_total))
-    return stacked_rows(layout, dev, bt, bottom)
-
-
-# stacked_rows renumbers the displacement block in slices of this many entries (its
-# index temporaries: 16 bytes per entry)
-STACK_SLICE = 1 << 23
-
-
-def stacked_rows(layout, dev, bt, bottom):
-    """CSR (n_u + n_p, n_total), sorted columns: the rows of dev (single-field columns,
-    renumbered by layout.u_index) with those of bt (the b^T entries, pressure columns:
-    disjoint from dev's), then the rows of bottom.  The output is allocated once, the
-    large displacement block is copied into it slice by slice, so the peak is dev and
-    the output, 24 bytes per entry (scipy's sum and vstack with int64 indices held
-    about 60)."""
-    n_u, n_total = layout.n_u, layout.n_total
-    index_type = np.int32 if n_total < 2**31 and dev.nnz + bt.nnz + bottom.nnz < 2**31 else np.int64
-    dev_counts, bt_counts = np.diff(dev.indptr), np.diff(bt.indptr)
-    indptr = np.concatenate([[0], np.cumsum(dev_counts + bt_counts)])
-    indptr = np.concatenate([indptr, indptr[-1] + bottom.indptr[1:]]).astype(np.int64)
-    indices, data = np.empty(indptr[-1], dtype=index_type), np.empty(indptr[-1])
-    a = 0
-    while a < n_u:  # dev's entries first in each row
-        z = max(a + 1, int(np.searchsorted(dev.indptr, dev.indptr[a] + STACK_SLICE, side="right")) - 1)
-        z = min(z, n_u)
-        lo, hi = int(dev.indptr[a]), int(dev.indptr[z])
-        row = np.repeat(np.arange(a, z), dev_counts[a:z])
-        pos = indptr[row] + (np.arange(lo, hi) - dev.indptr[row])
-        indices[pos] = layout.u_index(dev.indices[lo:hi].astype(np.int64))
-        data[pos] = dev.data[lo:hi]
-        a = z
-    row = np.repeat(np.arange(n_u), bt_counts)  # then bt's
-    pos = indptr[row] + dev_counts[row] + (np.arange(bt.nnz) - bt.indptr[row])
-    indices[pos], data[pos] = bt.indices, bt.data
-    indices[indptr[n_u]:], data[indptr[n_u]:] = bottom.indices, bottom.data
-    out = sp.csr_matrix((data, indices, indptr.astype(index_type)), shape=(n_u + layout.n_p, n_total), copy=False)
+    out = sp.vstack([top, bottom], format="csr")
     out.sort_indices()
     return out
 
