@@ -157,8 +157,7 @@ def run(case, output_dir=None, log=None, measure=False):
         results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
-    results["peak_rss_mb"] = metrics.peak_rss_mb()
-    results["peak_after_stage_mb"] = metrics.peak_after_stage_mb()
+    results.update(peak_rss_mb=metrics.peak_rss_mb(), peak_after_stage_mb=metrics.peak_after_stage_mb())
     system.destroy()
     return results
 
