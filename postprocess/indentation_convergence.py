@@ -2,7 +2,8 @@
 indentation case, e.g. cases/indentation_3d.toml).
 
 Runs the case at refinement levels k on NP ranks and writes a CSV: nodes, k, nu,
-force_N, iterations, wall_s.  Graded tensor grids ("graded", "jittered", "grid"):
+force_N, iterations, wall_s, and from the run's --metrics the matrix nonzeros, the
+solve's seconds (set-up included) and each rank's peak memory (MiB).  Graded tensor grids ("graded", "jittered", "grid"):
 (20k+1) x (32k+1) nodes and background cells 11k x 21k, the paper's 11 x 21 at
 k = 1.  Quadtree / octree nodes: the spacing field h0 + slope d (and its cap h_max)
 divided by k (about k^2 / k^3 times the nodes; the smoothing and volumetric cells
@@ -19,6 +20,7 @@ symmetry_factor (reaction_full_contact).
 
 import argparse
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -67,8 +69,9 @@ def main():
                 with open(path, "w") as f:
                     f.write(dumps(data))
                 t0 = time.time()
-                proc = subprocess.run([mpiexec, "-n", str(args.np), sys.executable, "-m", "rpim_par", path, "--quiet"],
-                                      capture_output=True, text=True)
+                metrics_path = os.path.join(d, "metrics.json")
+                proc = subprocess.run([mpiexec, "-n", str(args.np), sys.executable, "-m", "rpim_par", path, "--quiet",
+                                       "--metrics", metrics_path], capture_output=True, text=True)
                 wall = time.time() - t0
                 if proc.returncode:
                     print(f"k = {k}, nu = {nu}: failed: {proc.stderr.strip()}", flush=True)
@@ -78,10 +81,15 @@ def main():
                     reaction = a["reaction_full_contact"] if "reaction_full_contact" in a else a["reaction_contact"]
                     row = {"nodes": int(a["n_nodes"]), "k": k, "nu": nu, "force_N": -float(reaction[-1]),
                            "iterations": int(a["iterations"]), "wall_s": round(wall, 1), "run": label}
+                with open(metrics_path) as f:
+                    m = json.load(f)
+                row.update(nonzeros=m["nonzeros"], solve_s=round(m["timings"]["solver_setup"] + m["timings"]["solve"], 1),
+                           peak_rank_mb="/".join(str(round(x)) for x in m["peak_rss_mb"]))
             rows.append(row)
             print(row, flush=True)
     with open(args.out, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["nodes", "k", "nu", "force_N", "iterations", "wall_s", "run"])
+        w = csv.DictWriter(f, fieldnames=["nodes", "k", "nu", "force_N", "iterations", "wall_s", "nonzeros", "solve_s",
+                                          "peak_rank_mb", "run"])
         w.writeheader()
         w.writerows(rows)
     print(f"wrote {args.out}")

@@ -41,11 +41,13 @@ def discretisation(case, problem, nranks):
     return Discretisation(problem.nodes, part.order, problem.kin, basis, rp.polynomial, find, tree), part
 
 
-def linear_system(problem, part, rank, groups):
-    """The solve step: the mixed u-p system or the displacement-only one."""
+def linear_system(problem, part, rank, groups, formulation):
+    """The solve step: the mixed u-p system (the case's `formulation`) or the
+    displacement-only one."""
     dof_ranges = problem.dim * part.ranges
     if problem.mixed:
-        return MixedSystem(problem.dim, dof_ranges, rank, problem.vol, problem.law.shear_modulus, len(groups))
+        return MixedSystem(problem.dim, dof_ranges, rank, problem.vol, problem.law.shear_modulus, len(groups),
+                           formulation.condensed_bulk)
     return DisplacementSystem(problem.dim, dof_ranges, rank)
 
 
@@ -116,7 +118,7 @@ def run(case, output_dir=None, log=None, measure=False):
         disc, part = discretisation(case, problem, nranks)
         owned = part.owned_nodes(rank)
         integration, groups, n_units = rank_integration(case, pts, disc.tree, part, rank, problem.vol is not None)
-        system = linear_system(problem, part, rank, groups)
+        system = linear_system(problem, part, rank, groups, case.formulation)
     if problem.finite_strain:
         return finite_strain_run.run(case, problem, disc, part, integration, groups, system, timings, say, output_dir,
                                      owned_constraints(problem, part, rank),

@@ -138,9 +138,9 @@ def test_plane_strain_cantilever_at_nu_04999(tmp_path):
 def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path, lame):
     """The same discrete solution as the condensed form, solved as a saddle-point
     system with PCFIELDSPLIT on 2 ranks.  Measured FGMRES iterations (21 x 11 nodes,
-    rtol 1e-12), the default block-triangular preconditioner (one GAMG V-cycle): 47, 96,
-    96 at nu = 0.3, 0.4999, 0.49999 (the nested inner GMRES used before: 10, 12, 12);
-    the condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
+    rtol 1e-12), the default block-triangular preconditioner (one GAMG V-cycle): 50, 108,
+    109 at nu = 0.3, 0.4999, 0.49999 (47, 96, 96 with condensed_bulk = 2; the nested
+    inner GMRES used before: 10, 12, 12); the condensed form with CG + GAMG: 73, 120, 1090, no convergence in 2000."""
     from helpers import read_results, run_cli
 
     import h5py

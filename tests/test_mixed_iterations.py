@@ -34,8 +34,9 @@ def test_outer_iterations_stay_bounded_as_nu_tends_to_one_half(tmp_path):
     print("outer iterations by nu:", its, "forces:", {nu: -m["reactions"]["contact"][1] for nu, m in runs.items()})
     assert all(m["converged_reason"] == "CONVERGED_RTOL" and m["n_nodes"] == 12505 for m in runs.values())
     assert all(m["ksp_type"] == "fgmres" and m["pc_type"] == "fieldsplit" for m in runs.values())
-    # measured 10, 37, 37 (the nested inner GMRES used before: 8 outer, ~50 inner each;
-    # a diagonal Schur factorisation: 67; two Chebyshev sweeps per level: 47)
+    # measured 12, 38, 38 (10, 37, 37 with [formulation] condensed_bulk = 2; the nested
+    # inner GMRES used before: 8 outer, ~50 inner each; a diagonal Schur factorisation:
+    # 67; two Chebyshev sweeps per level: 47)
     assert its[0.3] <= 15
     assert its[0.4999] <= 45
     assert its[0.49999] <= its[0.4999] + 3

@@ -29,6 +29,10 @@ import scipy.sparse as sp
 
 # Bulk modulus kept at every integration point, in shear moduli (split() says why 4).
 POINT_BULK = 4.0
+# The mixed solve's share of the cell bulk modulus condensed into its displacement
+# block, in shear moduli, at most half the cell bulk modulus ([formulation]
+# condensed_bulk; parallel.mixed.bulk_split says why 0).
+CONDENSED_BULK = 0.0
 
 
 @dataclass(frozen=True)

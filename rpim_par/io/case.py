@@ -84,9 +84,12 @@ def _formulation(fr, quadrature, model):  # noqa: C901
     frefine = fr.get("refine_to", float, None) if ftype == "projected" else None
     fsolve = fr.get("solve", str, "condensed", choices=("condensed", "mixed")) if ftype == "projected" else "condensed"
     fpoint = fr.get("point_bulk", float, volumetric.POINT_BULK) if ftype == "projected" else volumetric.POINT_BULK
+    fcondensed = (fr.get("condensed_bulk", float, volumetric.CONDENSED_BULK) if fsolve == "mixed"
+                  else volumetric.CONDENSED_BULK)
     fr.done()
-    if fpoint < 0:
-        fr.fail(f"[formulation] point_bulk must be >= 0 (got {fpoint})")
+    for key, value in (("point_bulk", fpoint), ("condensed_bulk", fcondensed)):
+        if value < 0:
+            fr.fail(f"[formulation] {key} must be >= 0 (got {value})")
     if frefine is not None:
         if fcells is not None:
             fr.fail("[formulation] give either cells or refine_to, not both")
@@ -95,7 +98,7 @@ def _formulation(fr, quadrature, model):  # noqa: C901
                     "no larger than it (the smoothing cells must refine the volumetric ones)")
     if fcells is not None and min(fcells) < 1:
         fr.fail(f"[formulation] cells must be >= 1 in each direction (got {list(fcells)})")
-    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve, fpoint)
+    formulation = FormulationSpec(ftype, fcells or quadrature.cells, frefine, fsolve, fpoint, fcondensed)
     if formulation.type == "projected" and model == "plane_stress":
         fr.fail("[formulation] type = \"projected\" needs model = \"plane_strain\" or \"axisymmetric\" "
                 "(plane stress has no incompressibility constraint)")

@@ -114,6 +114,7 @@ class FormulationSpec:
     refine_to: float = None  # projected, smoothed with refine_to: quadtree volumetric cells
     solve: str = "condensed"  # projected: "condensed" (SPD, u only) or "mixed" (u and cell pressures)
     point_bulk: float = volumetric.POINT_BULK  # projected: bulk modulus kept at the points, in shear moduli
+    condensed_bulk: float = volumetric.CONDENSED_BULK  # mixed: cell bulk modulus condensed into the u block (shear moduli)
 
 
 @dataclass(frozen=True)

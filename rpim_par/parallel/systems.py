@@ -109,12 +109,13 @@ class DisplacementSystem:
 class MixedSystem(DisplacementSystem):
     """The mixed u-p system (parallel/mixed.py) of the projected formulation: law's
     shear modulus mu, the split vol (core.volumetric.VolumetricSplit), n_groups
-    volumetric cells on this rank."""
+    volumetric cells on this rank; condensed: the cell bulk modulus condensed into the
+    displacement block, in shear moduli (mixed.bulk_split)."""
 
-    def __init__(self, dim, dof_ranges, rank, vol, mu, n_groups):
+    def __init__(self, dim, dof_ranges, rank, vol, mu, n_groups, condensed):
         super().__init__(dim, dof_ranges, rank)
         self.vol, self.mu = vol, mu
-        self.k1, self.k2 = mixed.bulk_split(vol.kappa_cells, mu)
+        self.k1, self.k2 = mixed.bulk_split(vol.kappa_cells, mu, condensed)
         self.layout = mixed.MixedLayout(self.lo, self.hi - self.lo, n_groups, dim)
         self.schur = self.is_u = self.is_p = None
         self.weights = None
