@@ -34,6 +34,8 @@ BAD = {
     "unknown set": ({"displacement": [{"set": "wall", "exact": True}]}, r"set 'wall' is not a node set"),
     "bad choice": ({"model": "plane_stres"}, r"model must be one of"),
     "bad list length": ({"nodes.n": [41]}, r"\[nodes\] n must have 2 entries"),
+    "condensed bulk negative": ({"model": "plane_strain", "formulation": {"type": "projected", "solve": "mixed",
+                                 "condensed_bulk": -1.0}}, r"\[formulation\] condensed_bulk must be >= 0"),
 }
 
 

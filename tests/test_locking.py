@@ -146,26 +146,29 @@ def test_mixed_solve_iterations_stay_bounded_as_nu_approaches_one_half(tmp_path,
     import h5py
 
     its, diffs, p_diffs = [], [], []
-    for nu in MIXED_NUS:
+    # the default split, and at nu = 0.4999 also 2 shear moduli of the cell bulk modulus
+    # condensed into the displacement block: the same discrete solution either way
+    for nu, condensed in [(nu, 0.0) for nu in MIXED_NUS] + [(0.4999, 2.0)]:
         data = variant(load_toml("lame.toml"), **{
-            "material.nu": nu, "formulation": {"type": "projected", "solve": "mixed", "cells": [10, 5]},
-            "output.vtk": False, "output.directory": str(tmp_path / f"m{nu}"),
+            "material.nu": nu, "output.vtk": False, "output.directory": str(tmp_path / f"m{nu}_{condensed}"),
+            "formulation": {"type": "projected", "solve": "mixed", "cells": [10, 5], "condensed_bulk": condensed},
         })
-        proc = run_cli(write_case(tmp_path, data, f"m{nu}.toml"), 2, ["--quiet"])
+        proc = run_cli(write_case(tmp_path, data, f"m{nu}_{condensed}.toml"), 2, ["--quiet"])
         assert proc.returncode == 0, proc.stderr
-        u, attrs = read_results(tmp_path / f"m{nu}" / "lame.h5")
+        u, attrs = read_results(tmp_path / f"m{nu}_{condensed}" / "lame.h5")
         its.append(int(attrs["iterations"]))
         ref = lame["projected", (21, 11), nu]  # condensed, LU, the same discretisation
-        condensed = ref["fields"]["displacement"]
-        diffs.append(float(np.linalg.norm(u - condensed) / np.linalg.norm(condensed)))
-        with h5py.File(tmp_path / f"m{nu}" / "lame.h5") as f:  # cell pressures, matched by centre
+        u_ref = ref["fields"]["displacement"]
+        diffs.append(float(np.linalg.norm(u - u_ref) / np.linalg.norm(u_ref)))
+        with h5py.File(tmp_path / f"m{nu}_{condensed}" / "lame.h5") as f:  # cell pressures, matched by centre
             p_mixed = _by_centre(np.array(f["cells/centres"]), np.array(f["cells/pressure"]))
         p_cond = _by_centre(ref["cell_centres"], ref["cell_pressure"])
         p_diffs.append(float(np.linalg.norm(p_mixed - p_cond) / np.linalg.norm(p_cond)))
     print("mixed iterations", its, "relative difference to the condensed LU solution", diffs,
           "pressure", p_diffs)
-    assert its[-1] - its[1] <= 5 and max(its) <= 110  # a plateau toward nu = 0.5
-    # the same discrete solution as the condensed form: measured 6e-14, 3.1e-11, 3.0e-10
+    assert its[2] - its[1] <= 5 and max(its) <= 110  # a plateau toward nu = 0.5
+    # the same discrete solution as the condensed form: measured 1.5e-12, 5.9e-12, 2.6e-10
+    # (condensed_bulk 2: 5.4e-12)
     # (outer rtol 1e-10; the difference grows with the bulk modulus)
     assert max(diffs) < 1e-9
-    assert max(p_diffs) < 2e-9  # measured 8.8e-13, 7.7e-11, 6.7e-10
+    assert max(p_diffs) < 2e-9  # measured 1.6e-11, 7.1e-11, 7.0e-10 (condensed_bulk 2: 7.0e-11)
