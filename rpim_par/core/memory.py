@@ -26,14 +26,20 @@ from .octree import graded_leaves
 GIB = 2.0**30
 BYTES_PER_NONZERO = 7.75 * GIB / 157e6  # bytes per matrix nonzero, whole run (~53)
 COUPLING = 157e6 / (2**2 * 999_767 * 8)  # coupled nodes per support node (~4.9; measured in 2D)
-# 3D with volumetric cells (projected formulation): the coupling grows with the
-# octree's depth, 17.2 at 10,174 nodes of cases/indentation_3d.toml refined (25.2 M
-# nonzeros), 24.3 at 136,071 (h0, slope, h_max over 5; 1,165 nonzeros per DOF row);
-# that run (2 ranks, mixed) peaked at 23.26 GiB over both ranks, ~52 bytes per
-# nonzero (FGMRES's 200 Krylov vectors and fieldsplit's copy of the displacement
-# block come on top of the matrix): the figures of the estimate with volumetric cells
-COUPLING_3D = 1165 * 3 / (3**2 * 16)
-BYTES_PER_NONZERO_3D_VOLUMETRIC = 23.26 * GIB / (1165 * 3 * 136_071)
+# 3D, projected formulation, condensed solve: b^T W^-1 b couples every node of a
+# volumetric cell's supports with every other, a coupling that grows with the octree's
+# depth: 17.2 at 10,174 nodes of cases/indentation_3d.toml refined (25.2 M nonzeros),
+# 24.3 at 136,071 (h0, slope, h_max over 5; 1,165 nonzeros per DOF row), measured with
+# the mixed solve when it condensed 2 shear moduli of the cell bulk modulus (the same
+# sparsity); that run (2 ranks) peaked at 23.26 GiB over both ranks, ~52 bytes per
+# nonzero, an upper bound for the condensed solve (no fieldsplit copy, no FGMRES)
+COUPLING_3D_CONDENSED = 1165 * 3 / (3**2 * 16)
+BYTES_PER_NONZERO_3D_CONDENSED = 23.26 * GIB / (1165 * 3 * 136_071)
+# 3D mixed solve (parallel/mixed.py, nothing condensed): the block at 71,403 nodes
+# (over 4), 107.9 M nonzeros, peak 2,785 + 2,867 MiB (~55 bytes per nonzero: the
+# matrix, fieldsplit's copy of its displacement block, FGMRES's 200 Krylov vectors)
+COUPLING_3D_MIXED = 107.87e6 / (3**2 * 71_403 * 16)
+BYTES_PER_NONZERO_3D_MIXED = (2_785 + 2_867) * 2**20 / 107.87e6
 # displacement-only: cases/scaling_3d/punch3d_1000k.toml (2 ranks, consistent Gauss,
 # nearest 16): 361,793 nodes, 763.6 M nonzeros, 19.82 GiB peak over both ranks: ~28
 # bytes per nonzero all in (the matrix's 12, the assembly's row pieces and CSR
@@ -56,18 +62,21 @@ def estimate(case):
     nodes = node_count(case.nodes, case.geometry)
     if nodes is None:
         return None
-    volumetric = case.formulation.type != "displacement"
-    return nodes, run_bytes(nodes, support_size(case.rpim), kinematics(case.model).dim, volumetric)
+    f = case.formulation
+    solve = "displacement" if f.type == "displacement" else f.solve
+    return nodes, run_bytes(nodes, support_size(case.rpim), kinematics(case.model).dim, solve)
 
 
-def run_bytes(nodes, support, dim=2, volumetric=True):
+def run_bytes(nodes, support, dim=2, solve="displacement"):
     """Estimated peak memory (bytes, all ranks together) of a run on `nodes` nodes
-    with `support` nodes per support; volumetric: with the projected formulation's
-    volumetric cells (3D: they couple more nodes)."""
+    with `support` nodes per support; solve: 'displacement', or the projected
+    formulation's 'condensed' (3D: its volumetric cells couple more nodes) or 'mixed'."""
     if dim == 2:
         return BYTES_PER_NONZERO * nodes * dim**2 * COUPLING * support
-    if volumetric:
-        return BYTES_PER_NONZERO_3D_VOLUMETRIC * nodes * dim**2 * COUPLING_3D * support
+    if solve == "condensed":
+        return BYTES_PER_NONZERO_3D_CONDENSED * nodes * dim**2 * COUPLING_3D_CONDENSED * support
+    if solve == "mixed":
+        return BYTES_PER_NONZERO_3D_MIXED * nodes * dim**2 * COUPLING_3D_MIXED * support
     return BYTES_PER_NONZERO_3D * nodes * dim**2 * COUPLING_3D_DISPLACEMENT * support
 
 
