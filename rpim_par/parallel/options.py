@@ -34,12 +34,13 @@ GAMG_DEFAULTS = {
 # iterations and 241.8 s of solve against Chebyshev's 63 and 193.9 s: the sweep is
 # not vectorised and costs ~10 MatMults per iteration there, so Chebyshev stays.
 # 2D keeps smoothed aggregation (unsmoothed: 71 against 30 iterations, solve 7.7 s
-# against 1.4 s on the 45k-node indentation).  The 3D mixed solve uses it on its
-# displacement block too (mixed_defaults): cases/indentation_3d.toml at 31,509 nodes
-# (h0, slope, h_max over 3; 2 ranks), smoothed 71 FGMRES iterations, set-up + solve
-# 69.7 s, peak 1,844 / 1,797 MB per rank (the GAMG hierarchy adds 330 MB to the
-# assembly's peak); unsmoothed 106, 65.2 s, 1,490 / 1,522 MB.  (With the condensed
-# volumetric term of parallel/mixed.py, 10,174 nodes: 139, 65.0 s against 170, 59.8 s.)
+# against 1.4 s on the 45k-node indentation).  The 3D mixed solve keeps the 2D
+# settings (smoothed aggregation) on its displacement block: cases/indentation_3d.toml
+# (2 ranks) at 31,509 nodes (h0, slope, h_max over 3) 71 FGMRES iterations, set-up +
+# solve 69.7 s, peak 1,844 / 1,797 MB per rank smoothed; 106, 65.2 s, 1,490 / 1,522 MB
+# unsmoothed; at 71,403 nodes (over 4) 67, 202.6 s, 2,785 / 2,867 MB smoothed; 119,
+# 235.0 s, 2,388 / 2,446 MB unsmoothed: fewer iterations, which stay bounded under
+# refinement, for ~17% more memory.
 GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0}
 
 
@@ -63,12 +64,6 @@ def gamg_defaults(dim):
 # also accepts an inner Krylov solve from the command line.  Classical Gram-Schmidt
 # refined when needed: without, the Lame case (231 nodes, nu = 0.4999, rtol 1e-12)
 # loses orthogonality at a residual of 1e-11 and takes 216 iterations, with it 96.
-def mixed_defaults(dim):
-    """The fieldsplit defaults of the mixed system in `dim` dimensions: MIXED_DEFAULTS
-    with the GAMG settings of that dimension on the displacement block."""
-    return {**MIXED_DEFAULTS, **{"fieldsplit_u_" + k: v for k, v in gamg_defaults(dim).items()}}
-
-
 MIXED_DEFAULTS = {
     "ksp_type": "fgmres",
     "ksp_gmres_restart": 200,
