@@ -44,6 +44,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "postprocess", "results", "indentation_convergence.csv"))
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--label", help="the 'run' column (default: the case file and --set items)")
+    ap.add_argument("--skip-memory-check", action="store_true", help="passed on to every run")
     args = ap.parse_args()
     with open(args.case, "rb") as f:
         base = tomllib.load(f)
@@ -71,7 +72,8 @@ def main():
                 t0 = time.time()
                 metrics_path = os.path.join(d, "metrics.json")
                 proc = subprocess.run([mpiexec, "-n", str(args.np), sys.executable, "-m", "rpim_par", path, "--quiet",
-                                       "--metrics", metrics_path], capture_output=True, text=True)
+                                       "--metrics", metrics_path] + ["--skip-memory-check"] * args.skip_memory_check,
+                                      capture_output=True, text=True)
                 wall = time.time() - t0
                 if proc.returncode:
                     print(f"k = {k}, nu = {nu}: failed: {proc.stderr.strip()}", flush=True)

@@ -1,4 +1,4 @@
-"""Command line: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE] [PETSc options]
+"""Command line: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE] [--skip-memory-check] [PETSc options]
 
 Exit codes (the same on every rank): 0 success, 1 internal error (a bug: traceback
 shown), 2 invalid case file (or one too large for this machine's memory), 3 numerical
@@ -13,7 +13,8 @@ import time
 
 _T0 = time.perf_counter()
 
-USAGE = """usage: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE] [PETSc options]
+USAGE = """usage: python -m rpim_par CASE.toml [--output DIR] [--quiet] [--metrics FILE]
+                 [--skip-memory-check] [PETSc options]
        mpiexec -n 2 python -m rpim_par CASE.toml [...]
 
 Runs one RPIM elasticity case (see README.md for the case file format).
@@ -24,6 +25,9 @@ Runs one RPIM elasticity case (see README.md for the case file format).
   --metrics FILE write the run's figures as JSON (sizes, time per stage, KSP
                  iterations, peak memory per rank, MatMult throughput, bytes
                  per solver iteration): what postprocess/scaling.py reads
+  --skip-memory-check
+                 run a case even if its estimated memory (core/memory.py, for
+                 the default solver settings) exceeds this machine's
   -h, --help     show this help
 
 Any other option goes to PETSc; the solver objects use the prefix 'rpim_'
@@ -48,9 +52,11 @@ def _option_value(argv, i, name):
 
 
 def parse(argv):
-    """(case_path, output_dir, quiet, metrics_file, petsc_args) from argv, or raises SystemExit."""
+    """(case_path, output_dir, quiet, metrics_file, memory_check, petsc_args) from argv,
+    or raises SystemExit."""
     case = output = metrics = None
     quiet = False
+    memory_check = True
     petsc = []
     i = 0
     while i < len(argv):
@@ -70,6 +76,8 @@ def parse(argv):
             continue
         if a == "--quiet":
             quiet = True
+        elif a == "--skip-memory-check":
+            memory_check = False
         elif case is None and not a.startswith("-") and (i == 0 or a.endswith(".toml")):
             case = a
         else:
@@ -78,7 +86,7 @@ def parse(argv):
     if case is None:
         print("error: no case file given\n" + USAGE, file=sys.stderr)
         raise SystemExit(2)
-    return case, output, quiet, metrics, petsc
+    return case, output, quiet, metrics, memory_check, petsc
 
 
 def write_metrics(path, results):
@@ -108,19 +116,22 @@ def check_memory(case):
     have = memory.machine_bytes()
     if need > have:
         raise CaseError(f"{case.path}: [nodes] about {nodes:.1e} nodes need an estimated "
-                        f"{need / memory.GIB:,.1f} GiB, more than this machine's {have / memory.GIB:.1f} GiB")
+                        f"{need / memory.GIB:,.1f} GiB, more than this machine's {have / memory.GIB:.1f} GiB "
+                        "(--skip-memory-check runs it anyway)")
 
 
-def prepare(case_path):
-    """The validated case, its memory checked and its [solver] table written to the PETSc
-    options; collective: any failure is raised on every rank (comm.agree)."""
+def prepare(case_path, memory_check=True):
+    """The validated case, its memory checked (unless not memory_check) and its [solver]
+    table written to the PETSc options; collective: any failure is raised on every rank
+    (comm.agree)."""
     from .io.case import load_case
     from .parallel import comm, solver
 
     case = failure = None
     try:
         case = load_case(case_path)
-        check_memory(case)
+        if memory_check:
+            check_memory(case)
         solver.configure_options(case.solver, mixed=case.formulation.solve == "mixed", source=case.path,
                                  dim=case.geometry.dim)
     except Exception as e:  # noqa: BLE001  (made collective just below)
@@ -131,7 +142,7 @@ def prepare(case_path):
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    case_path, output, quiet, metrics_path, petsc_args = parse(argv)
+    case_path, output, quiet, metrics_path, memory_check, petsc_args = parse(argv)
 
     from .errors import RpimError
     from .io import report
@@ -144,7 +155,7 @@ def main(argv=None):
     try:
         from . import driver
 
-        case = prepare(case_path)
+        case = prepare(case_path, memory_check)
         log = None if quiet else report.progress
         results = driver.run(case, output_dir=output, log=log, measure=metrics_path is not None)
         if is_root and not quiet:

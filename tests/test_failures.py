@@ -28,7 +28,7 @@ SOLVER_BAD = {
 TOO_BIG = {
     "grid": ({"nodes.n": [100000, 100000]},
              r"\[nodes\] about 1\.0e\+10 nodes need an estimated [\d,]+\.\d GiB, more than this machine's "
-             r"\d+\.\d GiB"),
+             r"\d+\.\d GiB \(--skip-memory-check runs it anyway\)$"),
     "quadtree": ({"nodes": {"generator": "quadtree", "h0": 1e-4, "slope": 0.0, "focus": [[0.0, 0.0]]}},
                  r"\[nodes\] about [\d.]+e\+\d+ nodes need an estimated [\d,]+\.\d GiB, more than this machine's"),
 }
@@ -91,6 +91,20 @@ def test_case_too_big_for_memory(tmp_path, name, ranks):
     _check(proc, 2, r"^error: \S*case\.toml: " + pattern, tmp_path)
 
 
+def test_skip_memory_check_lets_a_case_past_the_estimate(tmp_path):
+    """--skip-memory-check: the estimate is not checked (it holds for the default solver
+    settings; other settings can need less, e.g. the 231,354-node 3D block with
+    unsmoothed aggregation, README "3D solids")."""
+    from rpim_par.__main__ import parse, prepare
+    from rpim_par.errors import CaseError
+
+    path = str(_case(tmp_path, **TOO_BIG["grid"][0]))
+    assert parse([path, "--skip-memory-check"])[4] is False and parse([path])[4] is True
+    assert prepare(path, memory_check=False).nodes.n == (100000, 100000)
+    with pytest.raises(CaseError, match="more than this machine"):
+        prepare(path)
+
+
 def test_memory_estimate_of_the_cases():
     """No case of cases/ is refused; the 10^6-node scaling case is estimated near its
     measured 999,767 nodes and 7.75 GiB (README, "Scaling study"), the others under
@@ -113,20 +127,25 @@ def test_memory_estimate_of_the_cases():
 
 def test_memory_estimate_of_the_3d_cases():
     """The 10^6-DOF 3D case is estimated near its measured 361,793 nodes and 19.82 GiB
-    (README, "3D solids") and accepted, the 3D block refined to 136,071 nodes near its
-    23.26 GiB; the octree node count from the leaves is an
+    (README, "3D solids") and accepted; the 3D block refined to 136,071 nodes above its
+    12.49 GiB (mixed solve; the coupling of the finest level is taken), refined to
+    231,354 nodes above the 2 x 11.9 GB at which that run was killed with the default
+    solver settings; the octree node count from the leaves is an
     over-estimate of 0-15% of the generator's (measured 2.6% and 6.8% here)."""
     from rpim_par.__main__ import check_memory
     from rpim_par.core import memory, octree
     from rpim_par.io.case import load_case
 
-    block = load_case(os.path.join(CASES, "indentation_3d.toml"))  # refined 5x: 136,071 nodes, 23.26 GiB
+    block = load_case(os.path.join(CASES, "indentation_3d.toml"))
     s = block.nodes
-    finer = dataclasses.replace(s, h0=tuple(h / 5 for h in s.h0), slope=s.slope / 5, h_max=s.h_max / 5)
-    nodes, need = memory.estimate(dataclasses.replace(block, nodes=finer))
-    print("block / 5", nodes, need / memory.GIB)
-    assert 0.95 < nodes / 136_071 < 1.1, nodes
-    assert 0.95 < need / (23.26 * memory.GIB) < 1.15, need / memory.GIB
+    refined = {}
+    for k in (5, 6):
+        finer = dataclasses.replace(s, h0=tuple(h / k for h in s.h0), slope=s.slope / k, h_max=s.h_max / k)
+        refined[k] = memory.estimate(dataclasses.replace(block, nodes=finer))
+    print("block / 5, / 6", refined)
+    assert 0.95 < refined[5][0] / 136_071 < 1.1 and 0.95 < refined[6][0] / 231_354 < 1.1
+    assert 1.0 < refined[5][1] / ((6_361 + 6_424) * 2**20) < 1.35  # measured 1.26
+    assert refined[6][1] > 2 * 11.9e9
     big = load_case(os.path.join(CASES, "scaling_3d", "punch3d_1000k.toml"))
     check_memory(big)
     nodes, need = memory.estimate(big)

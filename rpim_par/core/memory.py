@@ -35,11 +35,17 @@ COUPLING = 157e6 / (2**2 * 999_767 * 8)  # coupled nodes per support node (~4.9;
 # nonzero, an upper bound for the condensed solve (no fieldsplit copy, no FGMRES)
 COUPLING_3D_CONDENSED = 1165 * 3 / (3**2 * 16)
 BYTES_PER_NONZERO_3D_CONDENSED = 23.26 * GIB / (1165 * 3 * 136_071)
-# 3D mixed solve (parallel/mixed.py, nothing condensed): the block at 71,403 nodes
-# (over 4), 107.9 M nonzeros, peak 2,785 + 2,867 MiB (~55 bytes per nonzero: the
-# matrix, fieldsplit's copy of its displacement block, FGMRES's 200 Krylov vectors)
-COUPLING_3D_MIXED = 107.87e6 / (3**2 * 71_403 * 16)
-BYTES_PER_NONZERO_3D_MIXED = (2_785 + 2_867) * 2**20 / 107.87e6
+# 3D mixed solve (parallel/mixed.py, nothing condensed), cases/indentation_3d.toml
+# refined: the coupling grows with the octree's depth (504 nonzeros per DOF row at
+# 71,403 nodes, 696 at 136,071, 853 at 231,354: the largest is taken); the bytes per
+# nonzero of the default solver settings from the 136,071-node run, 284.0 M nonzeros,
+# peak 6,361 + 6,424 MiB (~47 bytes: the assembly's row pieces and CSR rows, the
+# matrix, fieldsplit's copy of its displacement block and the smoothed-aggregation
+# hierarchy on it, FGMRES's 200 Krylov vectors).  The 231,354-node run did not fit with
+# them (killed at 11.9 GB per rank; estimated 26.6 GiB) and took 19.45 GiB with
+# unsmoothed aggregation on the displacement block (~35 bytes per nonzero)
+COUPLING_3D_MIXED = 853 * 3 / (3**2 * 16)
+BYTES_PER_NONZERO_3D_MIXED = (6_361 + 6_424) * 2**20 / 284.0e6
 # displacement-only: cases/scaling_3d/punch3d_1000k.toml (2 ranks, consistent Gauss,
 # nearest 16): 361,793 nodes, 763.6 M nonzeros, 19.82 GiB peak over both ranks: ~28
 # bytes per nonzero all in (the matrix's 12, the assembly's row pieces and CSR
