@@ -33,6 +33,10 @@ GAMG_DEFAULTS = {
 # same series 47, 4.0 s + 20.1 s), but at 1,085,379 DOFs (punch3d_1000k) 47
 # iterations and 241.8 s of solve against Chebyshev's 63 and 193.9 s: the sweep is
 # not vectorised and costs ~10 MatMults per iteration there, so Chebyshev stays.
+# Also ties at 83,703 DOFs (the quieter of two runs, the default in the same series
+# 47 iterations, 3.00 s + 15.26 s): no aggressive coarsening of the first level, 45,
+# 3.35 s + 15.54 s (a first coarse level of 20,592 rows against 5,292); one Chebyshev
+# sweep per level, 67, 2.93 s + 14.64 s.
 # 2D keeps smoothed aggregation (unsmoothed: 71 against 30 iterations, solve 7.7 s
 # against 1.4 s on the 45k-node indentation).  The 3D mixed solve keeps the 2D
 # settings (smoothed aggregation) on its displacement block: cases/indentation_3d.toml
