@@ -98,8 +98,10 @@ def _merged_rows(layout, dev, bt, bottom):
     once into its final arrays: dev's columns renumbered (u_index keeps their order),
     bt's pressure columns (sorted, canonical CSR, n_u rows) inserted where they belong
     in each row, then the pressure rows `bottom` (canonical CSR).  Scipy's sum and
-    vstack would hold three copies of the displacement block at once; this holds dev
-    and the result (the 3D block at 10,174 nodes: see README "3D solids")."""
+    vstack held three copies of the displacement block at once; this holds dev and the
+    result (cases/indentation_3d.toml at 10,174 nodes, condensed_bulk 2, 2 ranks: rank
+    0's peak after the assembly 1,001 MB with scipy, 977 MB merged; the same force to
+    5e-12)."""
     n_u = layout.n_u
     counts = np.concatenate([np.diff(dev.indptr) + np.diff(bt.indptr), np.diff(bottom.indptr)])
     indptr = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)])
