@@ -36,7 +36,9 @@ GAMG_DEFAULTS = {
 # Also ties at 83,703 DOFs (the quieter of two runs, the default in the same series
 # 47 iterations, 3.00 s + 15.26 s): no aggressive coarsening of the first level, 45,
 # 3.35 s + 15.54 s (a first coarse level of 20,592 rows against 5,292); one Chebyshev
-# sweep per level, 67, 2.93 s + 14.64 s.
+# sweep per level, 67, 2.93 s + 14.64 s.  The threshold (the faster of two runs each,
+# set-up + solve): 0.05 47 iterations 20.9 s; 0.01 53, 24.3 s; 0.1 54-55, 22.3 s; 0.2
+# 83-84, 42.2 s.
 # 2D keeps smoothed aggregation (unsmoothed: 71 against 30 iterations, solve 7.7 s
 # against 1.4 s on the 45k-node indentation).  The 3D mixed solve keeps the 2D
 # settings (smoothed aggregation) on its displacement block: cases/indentation_3d.toml
