@@ -4,8 +4,8 @@ indentation case, e.g. cases/indentation_3d.toml).
 Runs the case at refinement levels k on NP ranks and writes a CSV: nodes, k, nu,
 force_N, iterations, wall_s, and from the run's --metrics the matrix nonzeros, the
 solve's seconds (set-up included) and each rank's peak memory (MiB).  Graded tensor
-grids ("graded", "jittered", "grid"): (20k+1) x (32k+1) nodes and background cells 11k x 21k, the paper's 11 x 21 at
-k = 1.  Quadtree / octree nodes: the spacing field h0 + slope d (and its cap h_max)
+grids ("graded", "jittered", "grid"): (20k+1) x (32k+1) nodes and background cells
+11k x 21k, the paper's 11 x 21 at k = 1.  Quadtree / octree nodes: the spacing field h0 + slope d (and its cap h_max)
 divided by k (about k^2 / k^3 times the nodes; the smoothing and volumetric cells
 follow the spacing); k may be fractional there.  The force is the contact set's
 reaction along the vertical axis, of the full body when the case has a
