@@ -45,10 +45,11 @@ def linear_system(problem, part, rank, groups, formulation):
     """The solve step: the mixed u-p system (the case's `formulation`) or the
     displacement-only one."""
     dof_ranges = problem.dim * part.ranges
+    symmetric = not problem.finite_strain  # a linear law's matrices are symmetric by construction
     if problem.mixed:
         return MixedSystem(problem.dim, dof_ranges, rank, problem.vol, problem.law.shear_modulus, len(groups),
-                           formulation.condensed_bulk)
-    return DisplacementSystem(problem.dim, dof_ranges, rank)
+                           formulation.condensed_bulk, symmetric)
+    return DisplacementSystem(problem.dim, dof_ranges, rank, symmetric)
 
 
 def owned_constraints(problem, part, rank):

@@ -180,7 +180,7 @@ def test_tangent_is_the_derivative_of_the_residual():
     pattern.data[:] = 1.0
     at_zero = finite_strain.tangent_and_residual(disc, chunks, law, np.zeros(disc.ndof), (0, disc.ndof), **args)[0]
     K0 = at_zero.owned_csr()
-    assert K0.nnz < K_full.nnz  # measured 11,624 and 12,016: scipy drops exact zeros
+    assert K0.count_nonzero() < K_full.count_nonzero()  # measured 11,548 and 12,016: exact zeros at u = 0
     for m in (K0, K_full):  # every entry of m is in the pattern (what MatSetValuesCSR refills)
         outside = (abs(m) > 0).astype(float) - (abs(m) > 0).multiply(pattern > 0).astype(float)
         assert m.nnz > 0 and outside.count_nonzero() == 0

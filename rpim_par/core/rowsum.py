@@ -41,6 +41,15 @@ KERNEL_MIN_DOFS_WARM = 40_000
 # any power of two gives the same entries). Measured on a chunk of indentation_0050k
 # (4,096 cells): groups of 1 column 32.6 ms, 2 (nodes) 13.8 ms, 4 17.4 ms (scipy 35.9 ms).
 COLUMN_GROUP = 2
+# Dimensions whose products are padded to whole node blocks (core/block_kernel.py:
+# GAMG then builds its graph block by block).  Measured, 2 ranks: 2D
+# scaling/indentation_0200k +2.2% nonzeros (31.17 -> 31.84 M), GAMG set-up 5.9 ->
+# 4.5 s, whole run 20.6 -> 18.1 s, the same force to 1e-13.  Not in 3D: the octree
+# lattices' exact zeros are 8.8% of the padded matrix at punch3d_1000k (763.6 ->
+# 830.9 M nonzeros); the set-up fell from 66 to 40 s (MatCreateGraph 37 -> 4.6 s),
+# but the ranks' peak rose to 10.8 + 11.2 GB (over the 20 GiB target) and at that
+# memory the machine's MatMult took 1.59 s instead of 0.6-0.8 s.
+WHOLE_BLOCK_DIMS = (2,)
 
 
 def distinct(values, workspace):
@@ -131,13 +140,30 @@ def scipy_product(b, weights, D, ndof, workspace=None):
     return rows[real].astype(np.int64), cols_k[real].astype(np.int64), k.data[real]
 
 
+def whole_node_blocks(rows, cols, vals, block, ndof):
+    """COO (rows, cols, vals) and an explicit zero at every entry < ndof of each node
+    block (block x block, DOF = block node + component) that holds one of them: the
+    numpy reference of core.block_kernel.pad_node_blocks (unsorted, with duplicates,
+    which OwnedRows sums)."""
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    n_nodes = -(-ndof // block)
+    pairs = np.unique((rows // block) * n_nodes + cols // block)
+    comp = np.arange(block)
+    r = np.broadcast_to((pairs // n_nodes)[:, None, None] * block + comp[None, :, None], (len(pairs), block, block))
+    c = np.broadcast_to((pairs % n_nodes)[:, None, None] * block + comp[None, None, :], (len(pairs), block, block))
+    keep = (r < ndof) & (c < ndof)
+    return (np.concatenate([rows, r[keep]]), np.concatenate([cols, c[keep]]),
+            np.concatenate([np.asarray(vals, dtype=float), np.zeros(int(keep.sum()))]))
+
+
 class OwnedRows:
     """Accumulates COO contributions for the DOF rows [lo, hi) of this rank;
     `kernels` (use_kernels(ndof, dim)): split and sum them, and form the products of
-    add_product, with core.product_kernel."""
+    add_product, with core.product_kernel.  In 2D the products are padded to whole
+    node blocks of dim DOFs (core.block_kernel, WHOLE_BLOCK_DIMS)."""
 
     def __init__(self, lo, hi, ndof, dim=2):
-        self.lo, self.hi, self.ndof = lo, hi, ndof
+        self.lo, self.hi, self.ndof, self.dim = lo, hi, ndof, dim
         self.workspace = np.empty(ndof + 1, dtype=np.int64)  # for compressed_product
         self.kernels = use_kernels(ndof, dim)
         self._own = []
@@ -168,7 +194,11 @@ class OwnedRows:
 
     def add_product(self, b, weights, D):
         """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
-        self.add(*compressed_product(b, weights, D, self.ndof, self.workspace, self.kernels))
+        coo = compressed_product(b, weights, D, self.ndof, self.workspace, self.kernels)
+        if self.dim in WHOLE_BLOCK_DIMS:
+            pad = kernel_choice.load("block_kernel").pad_node_blocks if self.kernels else whole_node_blocks
+            coo = pad(*coo, self.dim, self.ndof)
+        self.add(*coo)
 
     def ghosts(self):
         """(rows, cols, vals) of the contributions to rows of other ranks."""

@@ -70,6 +70,14 @@ def matrix_from_csr(csr, n_global, bsize):
     return A
 
 
+def mark_symmetric(A, symmetric):
+    """Tell PETSc that A is symmetric, and stays so through refills (if `symmetric`)."""
+    if symmetric:
+        PETSc = init()
+        A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        A.setOption(PETSc.Mat.Option.SYMMETRY_ETERNAL, True)
+
+
 def refill_matrix(A, owned, dof_ranges):
     """Replace the values of A (made by create_matrix_from_rows) by this rank's new
     core.rowsum.OwnedRows of the same sparsity (or a subset of it)."""

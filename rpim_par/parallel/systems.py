@@ -22,10 +22,12 @@ from .comm import allgather
 
 
 class DisplacementSystem:
-    """K u = f on the solver DOFs dim * [lo, hi) of this rank (block size dim)."""
+    """K u = f on the solver DOFs dim * [lo, hi) of this rank (block size dim);
+    symmetric: the matrix is symmetric by construction (told to PETSc, whose GAMG
+    then does not symmetrise its graph; a linear law's, not a finite-strain tangent)."""
 
-    def __init__(self, dim, dof_ranges, rank):
-        self.dim, self.dof_ranges = dim, np.asarray(dof_ranges)
+    def __init__(self, dim, dof_ranges, rank, symmetric=False):
+        self.dim, self.dof_ranges, self.symmetric = dim, np.asarray(dof_ranges), symmetric
         self.lo, self.hi = int(self.dof_ranges[rank]), int(self.dof_ranges[rank + 1])
         self.n_dofs = int(self.dof_ranges[-1])
         self.A = self.b = self.x = self.K_c = self.ksp = self.near = None
@@ -43,6 +45,7 @@ class DisplacementSystem:
         """Create the matrix from core.rowsum.OwnedRows, or refill its values."""
         if self.A is None:
             self.A = linalg.create_matrix_from_rows(owned_rows, self.n_dofs, self.dof_ranges, self.dim)
+            linalg.mark_symmetric(self.A, self.symmetric)
         else:
             linalg.refill_matrix(self.A, owned_rows, self.dof_ranges)
         return linalg.matrix_info(self.A)
@@ -112,8 +115,8 @@ class MixedSystem(DisplacementSystem):
     volumetric cells on this rank; condensed: the cell bulk modulus condensed into the
     displacement block, in shear moduli (mixed.bulk_split)."""
 
-    def __init__(self, dim, dof_ranges, rank, vol, mu, n_groups, condensed):
-        super().__init__(dim, dof_ranges, rank)
+    def __init__(self, dim, dof_ranges, rank, vol, mu, n_groups, condensed, symmetric=False):
+        super().__init__(dim, dof_ranges, rank, symmetric)
         self.vol, self.mu = vol, mu
         self.k1, self.k2 = mixed.bulk_split(vol.kappa_cells, mu, condensed)
         self.layout = mixed.MixedLayout(self.lo, self.hi - self.lo, n_groups, dim)
@@ -135,6 +138,7 @@ class MixedSystem(DisplacementSystem):
         del dev
         if self.A is None:
             self.A = linalg.matrix_from_csr(csr, self.layout.n_total, bsize=1)
+            linalg.mark_symmetric(self.A, self.symmetric)  # fieldsplit passes it to the u block
         else:
             linalg.refill_from_csr(self.A, csr)
         self.weights = vol_weights
