@@ -66,11 +66,12 @@ def matvec_throughput(A, repeats=10):
 
 
 def solve_model(ksp):
-    """Bytes one Krylov iteration moves with a (G)AMG V-cycle: the outer MatMult and
+    """Bytes one Krylov iteration moves with a (G)AMG cycle: the outer MatMult and
     4 vector streams of the Krylov method, and on every level but the coarsest
     (smoother iterations down + up) x (MatMult, two for a symmetric SOR sweep, + 4
     vector streams: Chebyshev update and Jacobi scaling) + 1 residual MatMult + restriction and interpolation; the
-    coarsest level counts one MatMult.  Returns {'bytes_per_iteration', 'levels':
+    coarsest level counts one MatMult.  A V-cycle visits each level once, a W-cycle
+    the k-th below the finest 2**k times.  Returns {'bytes_per_iteration', 'levels':
     [{'rows', 'nonzeros'}, ... finest first]}; for another preconditioner the outer
     part only."""
     PETSc = init()
@@ -82,21 +83,23 @@ def solve_model(ksp):
     if pc.getType() not in (PETSc.PC.Type.GAMG, PETSc.PC.Type.MG):
         return {"bytes_per_iteration": int(total), "levels": levels}
     n_levels = pc.getMGLevels()
+    w_cycle = PETSc.Options().getString((ksp.getOptionsPrefix() or "") + "pc_mg_cycle_type", "v").lower() == "w"
     levels = []
     for level in range(n_levels - 1, -1, -1):  # PETSc numbers the coarsest 0
         smoother = pc.getMGSmoother(level)
         op = smoother.getOperators()[0]
         n_l, nnz_l = _sizes(op)
         levels.append({"rows": n_l, "nonzeros": nnz_l})
+        visits = 2 ** (n_levels - 1 - level) if w_cycle else 1
         if level == 0:
-            total += matmult_bytes(n_l, nnz_l)
+            total += visits * matmult_bytes(n_l, nnz_l)
             continue
         its = smoother.getTolerances()[3]
         sweep = matmult_bytes(n_l, nnz_l)
         if smoother.getPC().getType() == PETSc.PC.Type.SOR:  # symmetric: forward and back
             sweep *= 2
-        total += 2 * its * sweep + matmult_bytes(n_l, nnz_l) + 2 * its * 4 * 8 * n_l
+        total += visits * (2 * its * sweep + matmult_bytes(n_l, nnz_l) + 2 * its * 4 * 8 * n_l)
         P = pc.getMGInterpolation(level)
         p_rows, p_nnz = _sizes(P)
-        total += 2 * matmult_bytes(p_rows, p_nnz)
+        total += visits * 2 * matmult_bytes(p_rows, p_nnz)
     return {"bytes_per_iteration": int(total), "levels": levels}

@@ -47,7 +47,18 @@ GAMG_DEFAULTS = {
 # unsmoothed; at 71,403 nodes (over 4) 67, 202.6 s, 2,785 / 2,867 MB smoothed; 119,
 # 235.0 s, 2,388 / 2,446 MB unsmoothed: fewer iterations, which stay bounded under
 # refinement, for ~17% more memory.
-GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0}
+# W-cycles in 3D: the unsmoothed hierarchy's coarse corrections are weak, and a
+# second visit of each coarse level costs little next to the fine level (the first
+# coarse level of punch3d_1000k has 1.9% of its nonzeros).  Measured, 2 ranks, CG to
+# rtol 1e-8 (interleaved runs; seconds vary +-30% here): punch3d_0240k V 49
+# iterations, solve 32.9 / 39.3 / 50.6 s; W 33, 25.6 / 26.3 / 29.0 s, the same
+# force to 1e-8; punch3d_1000k V 63, 262 s; W 37, 177 s (matvec 0.60 s in both
+# states), set-up unchanged.  Also at punch3d_0240k: W with one Chebyshev sweep 48
+# iterations, 25.3 s (a tie); V with one sweep 66, 38.9 s; the matrix marked SPD
+# (CG eigenvalue estimates) 49, 36.9 s; no squared graph for the aggressive level
+# 53, 45.5 s; W with pc_gamg_coarse_eq_limit 2000 / 5000 (4 / 3 levels instead of 8)
+# 33 iterations, 29.6 / 28.2 s: ties.
+GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0, "pc_mg_cycle_type": "w"}
 
 
 def gamg_defaults(dim):
