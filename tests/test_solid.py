@@ -181,8 +181,8 @@ def test_3d_flat_punch_matches_the_axisymmetric_cylinder(tmp_path):
     contains the circle, so the block is slightly stiffer; measured: 3D 0.8120 N
     (4,723 nodes) / 0.8231 N (19,905 nodes, h0 = 0.5, slope 0.1, h_max 2.5), against
     0.8168 N for the R = 50 cylinder and 0.8315 N for the equal-area R = 56.4 one
-    (3,388-3,672-node 2D runs); CG + GAMG 39 iterations (28-29 with smoothed
-    aggregation).  Sneddon's half-space 0.7648 N lies below both by the finite-size
+    (3,388-3,672-node 2D runs); CG + GAMG 34 iterations (W-cycles; 39 with V-cycles,
+    28-29 with smoothed aggregation).  Sneddon's half-space 0.7648 N lies below both by the finite-size
     allowance of tests/test_flat_punch.py (+6.8% at L = 50)."""
     from helpers import load_toml
 
@@ -194,7 +194,7 @@ def test_3d_flat_punch_matches_the_axisymmetric_cylinder(tmp_path):
     force_axi = -run_in_process(write_case(tmp_path, axi, "axi.toml"), tmp_path / "o2")["reactions"]["contact"][1]
     print("3D flat punch", force_3d, "axisymmetric", force_axi, "iterations", res["iterations"])
     assert abs(force_3d - force_axi) < 0.03 * force_axi  # measured -0.6%
-    assert res["iterations"] < 60  # measured 39 (unsmoothed aggregation; 29 smoothed)
+    assert res["iterations"] < 50  # measured 34 (unsmoothed aggregation, W-cycles; 39 with V)
 
 
 def test_the_3d_block_case_runs_and_reports_the_full_block(tmp_path):
