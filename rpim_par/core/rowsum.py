@@ -44,7 +44,9 @@ COLUMN_GROUP = 2
 # Dimensions whose products are padded to whole node blocks (core/block_kernel.py:
 # GAMG then builds its graph block by block).  Measured, 2 ranks: 2D
 # scaling/indentation_0200k +2.2% nonzeros (31.17 -> 31.84 M), GAMG set-up 5.9 ->
-# 4.5 s, whole run 20.6 -> 18.1 s, the same force to 1e-13.  Not in 3D: the octree
+# 4.5 s, whole run 20.6 -> 18.1 s, the same force to 1e-13; indentation_1000k 156.1 ->
+# 159.6 M nonzeros, set-up 54.9 -> 46.4 s and 48.5 -> 32.6 s in two pairs of runs,
+# the same 28 iterations, the same peak (~4.1 GB per rank).  Not in 3D: the octree
 # lattices' exact zeros are 8.8% of the padded matrix at punch3d_1000k (763.6 ->
 # 830.9 M nonzeros); the set-up fell from 66 to 40 s (MatCreateGraph 37 -> 4.6 s),
 # but the ranks' peak rose to 10.8 + 11.2 GB (over the 20 GiB target) and at that
