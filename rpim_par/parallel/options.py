@@ -46,7 +46,9 @@ GAMG_DEFAULTS = {
 # solve 69.7 s, peak 1,844 / 1,797 MB per rank smoothed; 106, 65.2 s, 1,490 / 1,522 MB
 # unsmoothed; at 71,403 nodes (over 4) 67, 202.6 s, 2,785 / 2,867 MB smoothed; 119,
 # 235.0 s, 2,388 / 2,446 MB unsmoothed: fewer iterations, which stay bounded under
-# refinement, for ~17% more memory.
+# refinement, for ~17% more memory.  W-cycles on that block do not pay (10,174
+# nodes: 164 against 173 iterations, solve 42.1 against 40.3 s): the outer
+# iterations come from the Schur-complement approximation, not from this block.
 # W-cycles in 3D: the unsmoothed hierarchy's coarse corrections are weak, and a
 # second visit of each coarse level costs little next to the fine level (the first
 # coarse level of punch3d_1000k has 1.9% of its nonzeros).  Measured, 2 ranks, CG to
