@@ -178,4 +178,8 @@ def test_owned_rows_sum_equals_the_global_sum():
     acc.add(rows[150:], cols[150:], vals[150:])
     g = acc.ghosts()
     assert np.all((g[0] < 3) | (g[0] >= 7))
+    outside = full.copy()
+    outside[3:7] = 0.0
+    np.testing.assert_allclose(sp.coo_matrix((g[2], (g[0], g[1])), shape=(10, 10)).toarray(), outside, atol=1e-14)
+    assert len(acc.ghosts()[0]) == 0  # handed over once
     np.testing.assert_allclose(acc.owned_csr().toarray(), full[3:7], atol=1e-14)

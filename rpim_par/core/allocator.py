@@ -47,14 +47,22 @@ def release_tail(array, start):
     inside that range only): their contents are lost, the array's size is unchanged.
     For a buffer allocated larger than needed (an upper bound) and filled to `start`.
     True if the system did; False without madvise."""
+    return release_range(array, start, len(array))
+
+
+def release_range(array, start, end):
+    """Drop the memory pages of array[start:end] (a 1-D C-contiguous array; the whole
+    pages inside that range only): their contents read as zeros afterwards, the array's
+    size is unchanged.  For the part of a buffer already consumed.  True if the system
+    did; False without madvise."""
     libc = _libc()
     madvise = getattr(libc, "madvise", None) if libc else None
     if madvise is None or not array.flags.c_contiguous:
         return False
     page = mmap.PAGESIZE
-    begin = array.ctypes.data + start * array.itemsize
-    end = array.ctypes.data + array.nbytes
-    first, last = -(-begin // page) * page, end // page * page
+    begin = array.ctypes.data + int(start) * array.itemsize
+    stop = array.ctypes.data + int(end) * array.itemsize
+    first, last = -(-begin // page) * page, stop // page * page
     if last <= first:
         return True
     madvise.argtypes = (ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int)

@@ -54,7 +54,7 @@ BITMAP_WORDS_PER_GROUP = 4
 SCRATCH_KEEP_BYTES = 64 << 20
 # csr_from_pieces hands the placed pieces' memory back this many times on the way
 # (core/allocator.py), so that they and the CSR rows are not resident at once
-RELEASES = 8
+RELEASES = 32
 
 # index of the lowest set bit of a 64-bit word w: _BIT_INDEX[(w & -w) * _DE_BRUIJN >> 58]
 _DE_BRUIJN = np.uint64(0x03F79D71B4CB0A89)

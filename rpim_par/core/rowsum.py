@@ -20,7 +20,7 @@ import sys
 import numpy as np
 import scipy.sparse as sp
 
-from . import kernel_choice
+from . import allocator, kernel_choice
 
 # 'numba' (the compiled kernels) or 'numpy' (the code here): core.kernel_choice
 KERNEL_VARIABLE = kernel_choice.VARIABLE
@@ -158,6 +158,12 @@ def whole_node_blocks(rows, cols, vals, block, ndof):
             np.concatenate([np.asarray(vals, dtype=float), np.zeros(int(keep.sum()))]))
 
 
+def ghost_index_type(ndof):
+    """The integer type of the global DOF numbers of ghost contributions: int32 while
+    they fit (half the bytes to keep and to send), else int64."""
+    return np.int32 if ndof < 2**31 else np.int64
+
+
 class OwnedRows:
     """Accumulates COO contributions for the DOF rows [lo, hi) of this rank;
     `kernels` (use_kernels(ndof, dim)): split and sum them, and form the products of
@@ -187,12 +193,11 @@ class OwnedRows:
                 return
             self._own.append(tuple(a[:n_own].copy() for a in own))
         mine = (rows >= self.lo) & (rows < self.hi)
-        if self.kernels:
-            self._ghost.append((rows[~mine], cols[~mine], vals[~mine]))
-            return
-        self._own.append(((rows[mine] - self.lo).astype(np.int32), cols[mine].astype(np.int32), vals[mine]))
+        if not self.kernels:
+            self._own.append(((rows[mine] - self.lo).astype(np.int32), cols[mine].astype(np.int32), vals[mine]))
         if not np.all(mine):
-            self._ghost.append((rows[~mine], cols[~mine], vals[~mine]))
+            index = ghost_index_type(self.ndof)
+            self._ghost.append((rows[~mine].astype(index), cols[~mine].astype(index), vals[~mine]))
 
     def add_product(self, b, weights, D):
         """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
@@ -203,8 +208,22 @@ class OwnedRows:
         self.add(*coo)
 
     def ghosts(self):
-        """(rows, cols, vals) of the contributions to rows of other ranks."""
-        return _concat(self._ghost)
+        """(rows, cols, vals) of the contributions to rows of other ranks, global DOF
+        numbers of ghost_index_type(ndof); the pieces are freed as they are copied and
+        their memory handed back (core/allocator.py)."""
+        index = ghost_index_type(self.ndof)
+        total = sum(len(part[0]) for part in self._ghost)
+        out = np.empty(total, dtype=index), np.empty(total, dtype=index), np.empty(total)
+        start = 0
+        while self._ghost:
+            part = self._ghost.pop(0)
+            n = len(part[0])
+            for target, values in zip(out, part):
+                target[start:start + n] = values
+            start += n
+            del part
+        allocator.release_free_heap()  # the copied pieces' memory
+        return out
 
     def owned_csr(self, extra=None):
         """CSR (hi - lo, ndof) of the owned rows, duplicates summed, columns sorted;
@@ -212,7 +231,7 @@ class OwnedRows:
         Frees the pieces."""
         if extra is not None and len(extra[0]):
             r, c, v = extra
-            self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32), v))
+            self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32, copy=False), v))
             if self.kernels and self._counts is not None:
                 _kernel_module().count_rows(self._own[-1][0], self._counts)
         if self.kernels:

@@ -12,24 +12,33 @@ from .options import PREFIX
 from .petsc import init
 
 
+MPI_TYPES = {np.int32: MPI.INT32_T, np.int64: MPI.INT64_T, np.float64: MPI.DOUBLE}
+
+
 def exchange_ghosts(ghosts, dof_ranges):
     """Send each ghost triplet (rows, cols, vals) to the rank owning its row (DOF
     offsets dof_ranges (nranks + 1,)); returns the triplets received for this
-    rank's rows.  Only partition-interface rows travel."""
-    rows, cols, vals = (np.asarray(a, dtype=t) for a, t in zip(ghosts, (np.int64, np.int64, np.float64)))
+    rank's rows, with the index type of the rows sent.  Only partition-interface rows
+    travel; triplets already in the order of their owners are sent without a copy."""
+    rows, cols, vals = ghosts
+    vals = np.asarray(vals, dtype=np.float64)
     dest = np.searchsorted(dof_ranges, rows, side="right") - 1
-    sort = np.argsort(dest, kind="stable")
-    rows, cols, vals, dest = rows[sort], cols[sort], vals[sort], dest[sort]
+    if np.any(dest[1:] < dest[:-1]):
+        sort = np.argsort(dest, kind="stable")
+        rows, cols, vals, dest = rows[sort], cols[sort], vals[sort], dest[sort]
+        del sort
     send_counts = np.bincount(dest, minlength=COMM.size).astype(np.int64)
+    del dest
     recv_counts = np.empty_like(send_counts)
     COMM.Alltoall(send_counts, recv_counts)
     send_displ = np.concatenate([[0], np.cumsum(send_counts)[:-1]])
     recv_displ = np.concatenate([[0], np.cumsum(recv_counts)[:-1]])
     out = []
-    for arr, mpi_type in ((rows, MPI.INT64_T), (cols, MPI.INT64_T), (vals, MPI.DOUBLE)):
+    for arr in (rows, cols, vals):
+        arr = np.ascontiguousarray(arr)
+        mpi_type = MPI_TYPES[arr.dtype.type]
         got = np.empty(int(recv_counts.sum()), dtype=arr.dtype)
-        COMM.Alltoallv([np.ascontiguousarray(arr), send_counts, send_displ, mpi_type],
-                       [got, recv_counts, recv_displ, mpi_type])
+        COMM.Alltoallv([arr, send_counts, send_displ, mpi_type], [got, recv_counts, recv_displ, mpi_type])
         out.append(got)
     return tuple(out)
 
@@ -49,25 +58,73 @@ def owned_csr(owned, dof_ranges):
     """CSR of this rank's rows of a core.rowsum.OwnedRows, the contributions other
     ranks computed for them received (collective)."""
     with event("RPIM ghost exchange"):
-        received = exchange_ghosts(owned.ghosts(), dof_ranges)
-    allocator.release_free_heap()  # the chunks' freed work arrays
+        ghosts = owned.ghosts()
+        received = exchange_ghosts(ghosts, dof_ranges)
+        del ghosts
+    allocator.release_free_heap()  # the chunks' freed work arrays and the ghosts sent
     with event("RPIM sum rows"):
         return owned.owned_csr(extra=received)
 
 
 def matrix_from_csr(csr, n_global, bsize):
     """MPIAIJ matrix of this rank's rows csr (n_owned, n_global), sorted columns,
-    exactly preallocated; a later nonzero outside the pattern is an error."""
+    exactly preallocated; a later nonzero outside the pattern is an error.  Consumes
+    csr: PETSc takes its rows in slices of ROWS_PER_SLICE_ENTRIES entries, and the
+    memory of each slice taken is dropped (its entries read as zeros afterwards), so
+    that the rows and PETSc's copy of them are not both resident."""
     PETSc = init()
     n_owned = csr.shape[0]
+    lo = COMM.exscan(n_owned) or 0
+    indptr = np.asarray(csr.indptr, dtype=np.int64)
     with event("RPIM MatCreate CSR"):
         A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize,
-                                  csr=(csr.indptr.astype(PETSc.IntType, copy=False),
-                                       csr.indices.astype(PETSc.IntType, copy=False), csr.data), comm=COMM)
+                                  nnz=tuple(n.astype(PETSc.IntType) for n in diagonal_counts(indptr, csr.indices, lo, lo + n_owned)),
+                                  comm=COMM)
+        A.setOption(PETSc.Mat.Option.NO_OFF_PROC_ENTRIES, True)
+        cols = csr.indices.astype(PETSc.IntType, copy=False)
+        for first, end in row_slices(indptr, ROWS_PER_SLICE_ENTRIES):
+            a, b = indptr[first], indptr[end]
+            A.setValuesIJV((indptr[first:end + 1] - a).astype(PETSc.IntType), cols[a:b], csr.data[a:b],
+                           addv=PETSc.InsertMode.INSERT_VALUES,
+                           rowmap=np.arange(lo + first, lo + end, dtype=PETSc.IntType))
+            allocator.release_range(cols, a, b)
+            allocator.release_range(csr.data, a, b)
+        A.assemble()
     A.setOptionsPrefix(PREFIX)
-    A.assemble()
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
     return A
+
+
+# Entries handed to PETSc at once by matrix_from_csr (12 bytes each with 32-bit
+# indices: ~100 MB of the rows resident beside PETSc's copy at a time).
+ROWS_PER_SLICE_ENTRIES = 8_000_000
+
+
+def row_slices(indptr, entries):
+    """[(first row, end row)] of consecutive rows of a CSR matrix (row starts `indptr`)
+    holding about `entries` entries each (a longer row is a slice of its own)."""
+    n = len(indptr) - 1
+    bounds, start = [], 0
+    while start < n:
+        end = int(np.searchsorted(indptr, indptr[start] + entries, side="right")) - 1
+        end = min(max(end, start + 1), n)
+        bounds.append((start, end))
+        start = end
+    return bounds
+
+
+def diagonal_counts(indptr, cols, lo, hi):
+    """(entries of each row in the columns [lo, hi), entries outside), as int arrays
+    (nrows,): the MPIAIJ preallocation of rows with columns `cols`."""
+    n = len(indptr) - 1
+    inside = np.zeros(n, dtype=np.int64)
+    for first, end in row_slices(indptr, ROWS_PER_SLICE_ENTRIES):
+        a, b = indptr[first], indptr[end]
+        c = cols[a:b]
+        running = np.concatenate([[0], np.cumsum((c >= lo) & (c < hi))])
+        inside[first:end] = running[indptr[first + 1:end + 1] - a] - running[indptr[first:end] - a]
+    total = np.diff(indptr)
+    return inside, total - inside
 
 
 def mark_symmetric(A, symmetric):
