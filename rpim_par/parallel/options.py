@@ -46,9 +46,17 @@ GAMG_DEFAULTS = {
 # solve 69.7 s, peak 1,844 / 1,797 MB per rank smoothed; 106, 65.2 s, 1,490 / 1,522 MB
 # unsmoothed; at 71,403 nodes (over 4) 67, 202.6 s, 2,785 / 2,867 MB smoothed; 119,
 # 235.0 s, 2,388 / 2,446 MB unsmoothed: fewer iterations, which stay bounded under
-# refinement, for ~17% more memory.  W-cycles on that block do not pay (10,174
-# nodes: 164 against 173 iterations, solve 42.1 against 40.3 s): the outer
-# iterations come from the Schur-complement approximation, not from this block.
+# refinement, for ~17% more memory.  That was with V-cycles and the old assembly;
+# remeasured on 2026-12-20 (the same case, levels of
+# postprocess/indentation_convergence.py) the 3D defaults of the single-field solve
+# (unsmoothed aggregation, W-cycles) win on this block too: at 71,403 nodes 85
+# FGMRES iterations, solve 38.7 s, wall 64.1 s, peak 2,453 / 2,355 MB per rank,
+# against smoothed V-cycles' 67, 47.7 s, 72.7 s, 2,763 / 2,704 MB; and they fit where
+# smoothed aggregation does not (231,354 nodes: 102 iterations, 277 s, 8,957 / 8,980
+# MB; smoothed was killed at 12.2 GB on one rank).  Over the six levels (1,622 ->
+# 231,354 nodes) 481 / 140 / 88 / 85 / 88 / 102 iterations, against smoothed
+# V-cycles' 464 / 173 / 71 / 67 / 66 / -.  So the 3D mixed solve uses
+# gamg_defaults(3) on its displacement block (mixed_defaults).
 # W-cycles in 3D: the unsmoothed hierarchy's coarse corrections are weak, and a
 # second visit of each coarse level costs little next to the fine level (the first
 # coarse level of punch3d_1000k has 1.9% of its nonzeros).  Measured, 2 ranks, CG to
@@ -69,9 +77,10 @@ def gamg_defaults(dim):
 
 
 # The mixed u-p system of the projected formulation (parallel/mixed.py): FGMRES +
-# PCFIELDSPLIT Schur, upper block-triangular factorisation, one GAMG V-cycle on the
+# PCFIELDSPLIT Schur, upper block-triangular factorisation, one GAMG cycle on the
 # displacement block (Chebyshev/Jacobi, 3 sweeps per level, the single-field GAMG
-# settings, the rigid-body modes, block size dim), Jacobi on the scaled pressure mass
+# settings of the dimension: a V-cycle in 2D, W in 3D; the rigid-body modes, block
+# size dim), Jacobi on the scaled pressure mass
 # approximating the Schur complement (mixed.schur_preconditioner).  Measured by
 # benchmarks/mixed_preconditioners.py (2 ranks, nu = 0.4999 indentation family, rtol
 # 1e-8; benchmarks/results/mixed_preconditioners.csv, README "Scaling study"): 50,002
@@ -83,19 +92,23 @@ def gamg_defaults(dim):
 # also accepts an inner Krylov solve from the command line.  Classical Gram-Schmidt
 # refined when needed: without, the Lame case (231 nodes, nu = 0.4999, rtol 1e-12)
 # loses orthogonality at a residual of 1e-11 and takes 216 iterations, with it 96.
-MIXED_DEFAULTS = {
-    "ksp_type": "fgmres",
-    "ksp_gmres_restart": 200,
-    "ksp_orthogonalization_cgs_refinement_type": "refine_ifneeded",
-    "pc_type": "fieldsplit",
-    "pc_fieldsplit_type": "schur",
-    "pc_fieldsplit_schur_fact_type": "upper",
-    "fieldsplit_u_ksp_type": "preonly",
-    "fieldsplit_u_pc_type": "gamg",
-    **{"fieldsplit_u_" + k: v for k, v in GAMG_DEFAULTS.items()},
-    "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
-    "fieldsplit_u_mg_levels_ksp_max_it": 3,
-    "fieldsplit_u_mg_levels_pc_type": "jacobi",
-    "fieldsplit_p_ksp_type": "preonly",
-    "fieldsplit_p_pc_type": "jacobi",
-}
+def mixed_defaults(dim):
+    """The fieldsplit defaults of the mixed u-p solve in `dim` dimensions: the
+    displacement block takes gamg_defaults(dim)."""
+    return {
+        "ksp_type": "fgmres",
+        "ksp_gmres_restart": 200,
+        "ksp_orthogonalization_cgs_refinement_type": "refine_ifneeded",
+        "pc_type": "fieldsplit",
+        "pc_fieldsplit_type": "schur",
+        "pc_fieldsplit_schur_fact_type": "upper",
+        "fieldsplit_u_ksp_type": "preonly",
+        "fieldsplit_u_pc_type": "gamg",
+        **{"fieldsplit_u_" + k: v for k, v in gamg_defaults(dim).items()},
+        "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
+        "fieldsplit_u_mg_levels_ksp_max_it": 3,
+        "fieldsplit_u_mg_levels_pc_type": "jacobi",
+        "fieldsplit_p_ksp_type": "preonly",
+        "fieldsplit_p_pc_type": "jacobi",
+    }
+
