@@ -136,8 +136,8 @@ def test_characteristic_length_of_a_regular_grid_is_close_to_its_spacing():
 
 def test_a_support_far_wider_than_the_local_spacing_is_rejected():
     """Radius supports on a strongly graded set: at a coarse corner the support
-    reaches into the fine cluster and |phi| reaches 2e4 although linear fields are
-    still reproduced; that is reported instead of being used."""
+    reaches into the fine cluster and |phi| reaches 8e2-2e4 (by the LAPACK build)
+    although linear fields are still reproduced; that is reported instead of being used."""
     from rpim_par.core.nodes import quadtree
 
     nodes = quadtree(Rectangle(0, 2, 0, 1), 0.05, 0.4, [[2.0, 1.0]])

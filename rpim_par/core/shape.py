@@ -30,9 +30,13 @@ UNITY_TOLERANCE = 1e-6
 COINCIDENT_TOLERANCE = 1e-8
 # Shape functions of healthy supports stay O(1) (measured: below 20 on the graded,
 # jittered node sets of cases/); a support far too wide for the nodes near the point
-# (e.g. the radius rule on a strongly graded set) gives |phi| of 1e4 and more while
-# still reproducing linear fields.  Such values are rejected.
-PHI_LIMIT = 1e3
+# (e.g. the radius rule on a strongly graded set) gives |phi| of 1e2-1e4 while still
+# reproducing linear fields: its moment matrix is so ill-conditioned that the size
+# depends on the LAPACK build (the point of
+# tests/test_shape_functions.py::test_a_support_far_wider...: 2e4 with the numpy of
+# 2026-12-15, 797 with numpy 2.4.6's, 9.9e3 with the compiled kernel).  Such
+# values are rejected; the limit sits near the geometric mean of 20 and 797.
+PHI_LIMIT = 1e2
 # Points per batched solve of the numpy path: the moment matrices of one block
 # (block x (n+m)^2 doubles) stay in cache; measured on 12-node supports, 200k points:
 # 41k points/s in one block, 101k in blocks of 29,000, 138k in blocks of 4,000, 147k
