@@ -20,7 +20,7 @@ SOLVER_BAD = {
                          r'\(Unable to find requested KSP type cgg\)'),
     "unknown pc type": ({"solver.pc_type": "nonexistent"},
                         r'\[solver\] pc_type = "nonexistent" is not accepted by PETSc \(.*PC type nonexistent\)'),
-    "bad option value": ({"solver.petsc_options": {"pc_gamg_threshold": "abc"}},
+    "bad option value": ({"solver.pc_type": "gamg", "solver.petsc_options": {"pc_gamg_threshold": "abc"}},
                          r'\[solver\] petsc_options pc_gamg_threshold = "abc" is not accepted by PETSc '
                          r'\(Input string abc has no numeric value\)'),
 }

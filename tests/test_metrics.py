@@ -11,8 +11,8 @@ from helpers import CASES, read_results, run_cli
 @pytest.mark.mpi
 def test_metrics_file_matches_the_run(tmp_path):
     path = tmp_path / "m.json"
-    proc = run_cli(os.path.join(CASES, "cantilever.toml"), 2,
-                   ["--output", str(tmp_path), "--quiet", "--metrics", str(path)])
+    proc = run_cli(os.path.join(CASES, "cantilever.toml"), 2,  # GAMG: a solve model of several levels
+                   ["--output", str(tmp_path), "--quiet", "--metrics", str(path), "-rpim_pc_type", "gamg"])
     assert proc.returncode == 0, proc.stderr
     m = json.loads(path.read_text())
     _, attrs = read_results(tmp_path / "cantilever.h5")

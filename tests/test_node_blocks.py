@@ -84,11 +84,11 @@ def test_the_2d_matrix_has_whole_node_blocks_and_is_symmetric(tmp_path, monkeypa
     monkeypatch.setattr(rowsum, "use_kernels", lambda ndof, dim=2: True)
     kernels, told, symmetric = _assembled(tmp_path, monkeypatch, data, "numba")
     assert _whole_blocks(kernels, 2) and told and symmetric
-    monkeypatch.setattr(rowsum, "use_kernels", lambda ndof, dim=2: False)  # scipy products and padding
+    monkeypatch.setattr(rowsum, "use_kernels", lambda ndof, dim=2: False)  # scipy products, padded rows
     reference, _, _ = _assembled(tmp_path, monkeypatch, data, "numpy")
     assert _whole_blocks(reference, 2) and np.array_equal(reference.indices, kernels.indices)
     assert abs(reference - kernels).max() <= 1e-12 * abs(kernels).max()
-    monkeypatch.setattr(rowsum, "whole_node_blocks", lambda rows, cols, vals, block, ndof: (rows, cols, vals))
+    monkeypatch.setattr(rowsum, "WHOLE_BLOCK_DIMS", ())
     raw, _, _ = _assembled(tmp_path, monkeypatch, data, "raw")  # the products drop exact zeros of node blocks
     assert not _whole_blocks(raw, 2) and raw.nnz < kernels.nnz
 

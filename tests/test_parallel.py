@@ -66,10 +66,11 @@ def test_vtu_opens_in_pyvista_with_the_fields(cantilever_runs):
 
 def test_command_line_options_win_over_the_case_file(tmp_path):
     proc = run_cli(f"{CASES}/cantilever.toml", 2,
-                   ["--output", str(tmp_path), "-rpim_ksp_type", "gmres", "-ksp_monitor"])
+                   ["--output", str(tmp_path), "-rpim_ksp_type", "gmres", "-rpim_pc_type", "gamg",
+                    "-rpim_ksp_rtol", "1e-8", "-ksp_monitor"])  # (GMRES(30) to 1e-12 can break down here)
     assert proc.returncode == 0, proc.stderr
     _, attrs = read_results(tmp_path / "cantilever.h5")
-    assert attrs["ksp_type"] == "gmres"  # the case file says cg
+    assert attrs["ksp_type"] == "gmres" and attrs["pc_type"] == "gamg"  # the case file says cg + bjacobi
     assert "KSP Residual norm" in proc.stdout  # unprefixed -ksp_monitor reached the solver
 
 

@@ -168,7 +168,8 @@ class OwnedRows:
     """Accumulates COO contributions for the DOF rows [lo, hi) of this rank;
     `kernels` (use_kernels(ndof, dim)): split and sum them, and form the products of
     add_product, with core.product_kernel.  In 2D the products are padded to whole
-    node blocks of dim DOFs (core.block_kernel, WHOLE_BLOCK_DIMS)."""
+    node blocks of dim DOFs (core.block_kernel, WHOLE_BLOCK_DIMS; the numpy path pads
+    the summed rows instead, the same pattern)."""
 
     def __init__(self, lo, hi, ndof, dim=2):
         self.lo, self.hi, self.ndof, self.dim = lo, hi, ndof, dim
@@ -177,6 +178,7 @@ class OwnedRows:
         self._own = []
         self._ghost = []
         self._counts = None  # entries of each owned row r at r + 1 (kernels)
+        self._pad_summed = False  # whole node blocks made in owned_csr (numpy path)
 
     def add(self, rows, cols, vals):
         """Add global COO contributions (rows anywhere; duplicates allowed)."""
@@ -202,9 +204,10 @@ class OwnedRows:
     def add_product(self, b, weights, D):
         """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
         coo = compressed_product(b, weights, D, self.ndof, self.workspace, self.kernels)
-        if self.dim in WHOLE_BLOCK_DIMS:
-            pad = kernel_choice.load("block_kernel").pad_node_blocks if self.kernels else whole_node_blocks
-            coo = pad(*coo, self.dim, self.ndof)
+        if self.dim in WHOLE_BLOCK_DIMS:  # the numpy path pads the summed rows (owned_csr)
+            if self.kernels:
+                coo = kernel_choice.load("block_kernel").pad_node_blocks(*coo, self.dim, self.ndof)
+            self._pad_summed = not self.kernels
         self.add(*coo)
 
     def ghosts(self):
@@ -243,6 +246,8 @@ class OwnedRows:
         m = sp.coo_matrix((vals, (rows, cols)), shape=(self.hi - self.lo, self.ndof)).tocsr()
         m.sum_duplicates()  # (tocsr has summed and sorted: no-ops, kept as the contract)
         m.sort_indices()
+        if self._pad_summed:  # whole node blocks, their zeros kept (as pad_node_blocks)
+            m = m.tobsr(blocksize=(self.dim, self.dim)).tocsr()
         return m
 
 
