@@ -50,7 +50,11 @@ COLUMN_GROUP = 2
 # lattices' exact zeros are 8.8% of the padded matrix at punch3d_1000k (763.6 ->
 # 830.9 M nonzeros); the set-up fell from 66 to 40 s (MatCreateGraph 37 -> 4.6 s),
 # but the ranks' peak rose to 10.8 + 11.2 GB (over the 20 GiB target) and at that
-# memory the machine's MatMult took 1.59 s instead of 0.6-0.8 s.
+# memory the machine's MatMult took 1.59 s instead of 0.6-0.8 s.  Remeasured with the
+# sliced matrix creation (parallel/linalg.matrix_from_csr), back to back on
+# 2026-12-20: padded 191.2 s, set-up 23.2 s, local matrices 65.6 s, solve 57.4 s,
+# 9,814 + 9,869 MB; unpadded 185.1 s, 42.7, 49.3, 53.9 s, 9,012 + 9,062 MB: the
+# set-up's gain is spent on the padding and the larger matrix, so 3D stays unpadded.
 WHOLE_BLOCK_DIMS = (2,)
 
 
