@@ -2,6 +2,7 @@
 taken: the matrix must equal the rows, exactly preallocated, whatever the slicing."""
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 
 from rpim_par.parallel import linalg
@@ -22,8 +23,14 @@ def test_row_slices_cover_every_row_once_and_respect_the_budget():
     assert all(m.indptr[e] - m.indptr[f] <= 25 or e - f == 1 for f, e in slices)
 
 
-def test_diagonal_counts_split_each_row_at_the_owned_columns():
-    m = _rows()
+@pytest.mark.parametrize("entries", [25, linalg.ROWS_PER_SLICE_ENTRIES])
+def test_diagonal_counts_split_each_row_at_the_owned_columns(monkeypatch, entries):
+    monkeypatch.setattr(linalg, "ROWS_PER_SLICE_ENTRIES", entries)
+    m = _rows().tolil()
+    m[[0, 7, 8, 59], :] = 0.0  # empty rows, the first and the last among them
+    m = m.tocsr()
+    m.eliminate_zeros()
+    assert np.sum(np.diff(m.indptr) == 0) >= 4
     inside, outside = linalg.diagonal_counts(m.indptr.astype(np.int64), m.indices, 17, 41)
     dense = m.toarray() != 0
     np.testing.assert_array_equal(inside, dense[:, 17:41].sum(axis=1))

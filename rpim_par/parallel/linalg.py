@@ -121,10 +121,11 @@ def diagonal_counts(indptr, cols, lo, hi):
     for first, end in row_slices(indptr, ROWS_PER_SLICE_ENTRIES):
         a, b = indptr[first], indptr[end]
         c = cols[a:b]
-        running = np.concatenate([[0], np.cumsum((c >= lo) & (c < hi))])
-        inside[first:end] = running[indptr[first + 1:end + 1] - a] - running[indptr[first:end] - a]
-    total = np.diff(indptr)
-    return inside, total - inside
+        starts = indptr[first:end] - a
+        filled = np.flatnonzero(indptr[first + 1:end + 1] > indptr[first:end])  # (reduceat: no empty rows)
+        if len(filled):
+            inside[first + filled] = np.add.reduceat((c >= lo) & (c < hi), starts[filled], dtype=np.int64)
+    return inside, np.diff(indptr) - inside
 
 
 def mark_symmetric(A, symmetric):
