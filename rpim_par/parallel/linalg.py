@@ -66,6 +66,11 @@ def owned_csr(owned, dof_ranges):
         return owned.owned_csr(extra=received)
 
 
+# Entries handed to PETSc at once by matrix_from_csr (12 bytes each with 32-bit
+# indices: ~100 MB of the rows resident beside PETSc's copy at a time).
+ROWS_PER_SLICE_ENTRIES = 8_000_000
+
+
 def matrix_from_csr(csr, n_global, bsize):
     """MPIAIJ matrix of this rank's rows csr (n_owned, n_global), sorted columns,
     exactly preallocated; a later nonzero outside the pattern is an error.  Consumes
@@ -77,8 +82,8 @@ def matrix_from_csr(csr, n_global, bsize):
     lo = COMM.exscan(n_owned) or 0
     indptr = np.asarray(csr.indptr, dtype=np.int64)
     with event("RPIM MatCreate CSR"):
-        A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize,
-                                  nnz=tuple(n.astype(PETSc.IntType) for n in diagonal_counts(indptr, csr.indices, lo, lo + n_owned)),
+        nnz = tuple(n.astype(PETSc.IntType) for n in diagonal_counts(indptr, csr.indices, lo, lo + n_owned))
+        A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize, nnz=nnz,
                                   comm=COMM)
         A.setOption(PETSc.Mat.Option.NO_OFF_PROC_ENTRIES, True)
         cols = csr.indices.astype(PETSc.IntType, copy=False)
@@ -93,11 +98,6 @@ def matrix_from_csr(csr, n_global, bsize):
     A.setOptionsPrefix(PREFIX)
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
     return A
-
-
-# Entries handed to PETSc at once by matrix_from_csr (12 bytes each with 32-bit
-# indices: ~100 MB of the rows resident beside PETSc's copy at a time).
-ROWS_PER_SLICE_ENTRIES = 8_000_000
 
 
 def row_slices(indptr, entries):
