@@ -128,8 +128,9 @@ def test_memory_estimate_of_the_cases():
 def test_memory_estimate_of_the_3d_cases():
     """The 10^6-DOF 3D case is estimated near its measured 361,793 nodes and 19.82 GiB
     (README, "3D solids") and accepted; the 3D block refined to 136,071 nodes above its
-    measured 9.22 GiB (mixed solve; the coupling of the finest level is taken), refined
-    to 231,354 nodes at or above its measured 17.52 GiB (1.03x); the octree node count from the leaves is an
+    12.49 GiB (mixed solve; the coupling of the finest level is taken), refined to
+    231,354 nodes above the 2 x 11.9 GB at which that run was killed with the default
+    solver settings; the octree node count from the leaves is an
     over-estimate of 0-15% of the generator's (measured 2.6% and 6.8% here)."""
     from rpim_par.__main__ import check_memory
     from rpim_par.core import memory, octree
@@ -143,8 +144,8 @@ def test_memory_estimate_of_the_3d_cases():
         refined[k] = memory.estimate(dataclasses.replace(block, nodes=finer))
     print("block / 5, / 6", refined)
     assert 0.95 < refined[5][0] / 136_071 < 1.1 and 0.95 < refined[6][0] / 231_354 < 1.1
-    assert 1.0 < refined[5][1] / ((4_574 + 4_863) * 2**20) < 1.35
-    assert 1.0 <= refined[6][1] / ((8_957 + 8_980) * 2**20) < 1.1
+    assert 1.0 < refined[5][1] / ((6_361 + 6_424) * 2**20) < 1.35  # measured 1.26
+    assert refined[6][1] > 2 * 11.9e9
     big = load_case(os.path.join(CASES, "scaling_3d", "punch3d_1000k.toml"))
     check_memory(big)
     nodes, need = memory.estimate(big)

@@ -138,9 +138,7 @@ def test_3d_projected_mixed_formulation_does_not_lock(tmp_path):
     """Nu sweep on the bent bar (13 x 4 x 4 nodes): the projected formulation, solved
     mixed (FGMRES + fieldsplit), keeps its error flat up to nu = 0.49999 and its
     iterations bounded; the displacement-only one locks.  Measured: mixed 1.18e-2 at
-    nu = 0.3, 4.96e-3 at 0.49999 (67 iterations with the 3D defaults on the displacement
-    block, unsmoothed aggregation and W-cycles; 58 with smoothed V-cycles); displacement-only
-    0.165 at 0.4999."""
+    nu = 0.3, 4.96e-3 at 0.49999 (58 iterations); displacement-only 0.165 at 0.4999."""
     def run(nu, formulation):
         data = variant(BAR, **{"material.nu": nu, "formulation": formulation})
         return run_in_process(write_case(tmp_path, data, f"b{nu}{formulation['type']}.toml"), tmp_path / "o")
@@ -203,8 +201,7 @@ def test_the_3d_block_case_runs_and_reports_the_full_block(tmp_path):
     """cases/indentation_3d.toml (the quarter block, nu = 0.4999, mixed) on 2 ranks:
     the full block's force (4 x the quarter's) is printed and stored, the whole block
     is written as a VTU.  The force is a regression value of this coarse node set
-    (measured 0.9022 N, 481 FGMRES iterations with unsmoothed W-cycles on the displacement
-    block, 464 with smoothed V-cycles; 0.8962 / 0.9033 N at 10,174 / 71,403
+    (measured 0.9022 N, 397 FGMRES iterations; 0.8962 / 0.9033 N at 10,174 / 71,403
     nodes, README "3D solids")."""
     import os
 

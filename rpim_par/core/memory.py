@@ -38,14 +38,15 @@ BYTES_PER_NONZERO_3D_CONDENSED = 23.26 * GIB / (1165 * 3 * 136_071)
 # 3D mixed solve (parallel/mixed.py, nothing condensed), cases/indentation_3d.toml
 # refined: the coupling grows with the octree's depth (504 nonzeros per DOF row at
 # 71,403 nodes, 696 at 136,071, 853 at 231,354: the largest is taken); the bytes per
-# nonzero of the default solver settings (unsmoothed aggregation and W-cycles on the
-# displacement block, parallel/options.py) from the 231,354-node run of 2026-12-20,
-# 592.0 M nonzeros, peak 8,957 + 8,980 MiB (~32 bytes: the assembly's row pieces, the
-# matrix, fieldsplit's copy of its displacement block and the GAMG hierarchy on it,
-# FGMRES's 200 Krylov vectors).  With smoothed aggregation (the default before) that
-# run was killed at 12.2 GB on one rank, and the 136,071-node one took 6,361 + 6,424 MiB
+# nonzero of the default solver settings from the 136,071-node run, 284.0 M nonzeros,
+# peak 6,361 + 6,424 MiB (~47 bytes: the assembly's row pieces and CSR rows, the
+# matrix, fieldsplit's copy of its displacement block and the smoothed-aggregation
+# hierarchy on it, FGMRES's 200 Krylov vectors).  The 231,354-node run did not fit with
+# them (killed at 11.9 GB per rank, and at 12.2 GB with the sliced assembly of
+# 2026-12-20; estimated 26.6 GiB) and took 19.45 GiB with
+# unsmoothed aggregation on the displacement block (~35 bytes per nonzero)
 COUPLING_3D_MIXED = 853 * 3 / (3**2 * 16)
-BYTES_PER_NONZERO_3D_MIXED = (8_957 + 8_980) * 2**20 / 591.97e6
+BYTES_PER_NONZERO_3D_MIXED = (6_361 + 6_424) * 2**20 / 284.0e6
 # displacement-only: cases/scaling_3d/punch3d_1000k.toml (2 ranks, consistent Gauss,
 # nearest 16): 361,793 nodes, 763.6 M nonzeros, 19.82 GiB peak over both ranks: ~28
 # bytes per nonzero all in (the matrix's 12, the assembly's row pieces and CSR

@@ -46,17 +46,20 @@ GAMG_DEFAULTS = {
 # solve 69.7 s, peak 1,844 / 1,797 MB per rank smoothed; 106, 65.2 s, 1,490 / 1,522 MB
 # unsmoothed; at 71,403 nodes (over 4) 67, 202.6 s, 2,785 / 2,867 MB smoothed; 119,
 # 235.0 s, 2,388 / 2,446 MB unsmoothed: fewer iterations, which stay bounded under
-# refinement, for ~17% more memory.  That was with V-cycles and the old assembly;
-# remeasured on 2026-12-20 (the same case, levels of
-# postprocess/indentation_convergence.py) the 3D defaults of the single-field solve
-# (unsmoothed aggregation, W-cycles) win on this block too: at 71,403 nodes 85
-# FGMRES iterations, solve 38.7 s, wall 64.1 s, peak 2,453 / 2,355 MB per rank,
-# against smoothed V-cycles' 67, 47.7 s, 72.7 s, 2,763 / 2,704 MB; and they fit where
-# smoothed aggregation does not (231,354 nodes: 102 iterations, 277 s, 8,957 / 8,980
-# MB; smoothed was killed at 12.2 GB on one rank).  Over the six levels (1,622 ->
-# 231,354 nodes) 481 / 140 / 88 / 85 / 88 / 102 iterations, against smoothed
-# V-cycles' 464 / 173 / 71 / 67 / 66 / -.  So the 3D mixed solve uses
-# gamg_defaults(3) on its displacement block (mixed_defaults).
+# refinement, for ~17% more memory.  W-cycles on that block do not pay (10,174
+# nodes: 164 against 173 iterations, solve 42.1 against 40.3 s): the outer
+# iterations come from the Schur-complement approximation, not from this block.
+# Unsmoothed aggregation with W-cycles (the single-field 3D settings) on this block,
+# 2026-12-20, 2 ranks: 481 / 140 / 88 / 85 / 88 / 102 iterations at 1,622 ... 231,354
+# nodes (postprocess/results/indentation_3d/convergence_unsmoothed_w.csv); at 71,403
+# nodes 64.1 s and 2,453 / 2,355 MB against smoothed V-cycles' 67 iterations, 72.7 s,
+# 2,763 / 2,704 MB; and it fits at 231,354 nodes (8,957 / 8,980 MB) where smoothed
+# aggregation was killed at 12.2 GB on one rank.  But it is not robust in the rank
+# count: at 10,174 nodes on 4 ranks it does not converge (2,000 iterations; also with
+# Chebyshev bounds 1.5 x 20-iteration estimates), where smoothed V-cycles take 252,
+# unsmoothed V-cycles 161 and smoothed W-cycles 347.  So the default stays, and the
+# largest level is run with -rpim_fieldsplit_u_pc_gamg_agg_nsmooths 0
+# -rpim_fieldsplit_u_pc_mg_cycle_type w (README, "3D solids").
 # W-cycles in 3D: the unsmoothed hierarchy's coarse corrections are weak, and a
 # second visit of each coarse level costs little next to the fine level (the first
 # coarse level of punch3d_1000k has 1.9% of its nonzeros).  Measured, 2 ranks, CG to
@@ -77,10 +80,9 @@ def gamg_defaults(dim):
 
 
 # The mixed u-p system of the projected formulation (parallel/mixed.py): FGMRES +
-# PCFIELDSPLIT Schur, upper block-triangular factorisation, one GAMG cycle on the
+# PCFIELDSPLIT Schur, upper block-triangular factorisation, one GAMG V-cycle on the
 # displacement block (Chebyshev/Jacobi, 3 sweeps per level, the single-field GAMG
-# settings of the dimension: a V-cycle in 2D, W in 3D; the rigid-body modes, block
-# size dim), Jacobi on the scaled pressure mass
+# settings, the rigid-body modes, block size dim), Jacobi on the scaled pressure mass
 # approximating the Schur complement (mixed.schur_preconditioner).  Measured by
 # benchmarks/mixed_preconditioners.py (2 ranks, nu = 0.4999 indentation family, rtol
 # 1e-8; benchmarks/results/mixed_preconditioners.csv, README "Scaling study"): 50,002
@@ -92,23 +94,19 @@ def gamg_defaults(dim):
 # also accepts an inner Krylov solve from the command line.  Classical Gram-Schmidt
 # refined when needed: without, the Lame case (231 nodes, nu = 0.4999, rtol 1e-12)
 # loses orthogonality at a residual of 1e-11 and takes 216 iterations, with it 96.
-def mixed_defaults(dim):
-    """The fieldsplit defaults of the mixed u-p solve in `dim` dimensions: the
-    displacement block takes gamg_defaults(dim)."""
-    return {
-        "ksp_type": "fgmres",
-        "ksp_gmres_restart": 200,
-        "ksp_orthogonalization_cgs_refinement_type": "refine_ifneeded",
-        "pc_type": "fieldsplit",
-        "pc_fieldsplit_type": "schur",
-        "pc_fieldsplit_schur_fact_type": "upper",
-        "fieldsplit_u_ksp_type": "preonly",
-        "fieldsplit_u_pc_type": "gamg",
-        **{"fieldsplit_u_" + k: v for k, v in gamg_defaults(dim).items()},
-        "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
-        "fieldsplit_u_mg_levels_ksp_max_it": 3,
-        "fieldsplit_u_mg_levels_pc_type": "jacobi",
-        "fieldsplit_p_ksp_type": "preonly",
-        "fieldsplit_p_pc_type": "jacobi",
-    }
-
+MIXED_DEFAULTS = {
+    "ksp_type": "fgmres",
+    "ksp_gmres_restart": 200,
+    "ksp_orthogonalization_cgs_refinement_type": "refine_ifneeded",
+    "pc_type": "fieldsplit",
+    "pc_fieldsplit_type": "schur",
+    "pc_fieldsplit_schur_fact_type": "upper",
+    "fieldsplit_u_ksp_type": "preonly",
+    "fieldsplit_u_pc_type": "gamg",
+    **{"fieldsplit_u_" + k: v for k, v in GAMG_DEFAULTS.items()},
+    "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
+    "fieldsplit_u_mg_levels_ksp_max_it": 3,
+    "fieldsplit_u_mg_levels_pc_type": "jacobi",
+    "fieldsplit_p_ksp_type": "preonly",
+    "fieldsplit_p_pc_type": "jacobi",
+}

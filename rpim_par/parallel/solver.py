@@ -11,7 +11,7 @@ import re
 
 from .. import errors
 from .comm import COMM
-from .options import PREFIX, gamg_defaults, mixed_defaults
+from .options import MIXED_DEFAULTS, PREFIX, gamg_defaults
 from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
@@ -34,7 +34,7 @@ def configure_options(spec, mixed=False, source="the case file", dim=2):
             opts[PREFIX + name] = value
     given = opts.getAll()
     case_opts = {name: (getattr(spec, field), f"[solver] {field}") for name, field in SPEC_OPTIONS.items()}
-    defaults = mixed_defaults(dim) if mixed else gamg_defaults(dim) if spec.pc_type == "gamg" else {}
+    defaults = MIXED_DEFAULTS if mixed else gamg_defaults(dim) if spec.pc_type == "gamg" else {}
     case_opts.update({k: (v, f"the default {k} (parallel/options.py)") for k, v in defaults.items()})
     case_opts.update({k: (v, f"[solver] petsc_options {k}") for k, v in spec.petsc_options.items()})
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
