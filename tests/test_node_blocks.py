@@ -1,4 +1,4 @@
-"""Whole node blocks in the stiffness matrix (core/block_kernel.py,
+"""Whole node blocks in the stiffness matrix (the kernel product's whole_blocks,
 rowsum.whole_node_blocks): the padding itself against its numpy reference, and the
 matrix of a 2D quadtree case: every node's rows have the same columns, in whole
 node blocks (what PETSc's MatCreateGraph needs for its block-wise path), with both
@@ -14,7 +14,7 @@ pytest.importorskip("numba")
 from helpers import load_toml, run_in_process, variant, write_case  # noqa: E402
 from test_solid import _punch_3d  # noqa: E402
 
-from rpim_par.core import block_kernel, rowsum  # noqa: E402
+from rpim_par.core import rowsum  # noqa: E402
 
 
 def _sorted_coo(m):
@@ -42,17 +42,43 @@ def _whole_blocks(m, block):
     return True
 
 
-@pytest.mark.parametrize("block,ndof", [(3, 300), (3, 301), (2, 200)])
-def test_padding_equals_the_numpy_reference(block, ndof):
-    given = sp.random(ndof, ndof, density=0.05, random_state=block + ndof, format="csr")
-    coo = _sorted_coo(given)
-    got = _csr(block_kernel.pad_node_blocks(*coo, block, ndof), ndof)
-    want = _csr(rowsum.whole_node_blocks(*coo, block, ndof), ndof)
-    assert abs(got - given).max() == 0 and abs(want - given).max() == 0  # values unchanged
+def _elasticity_chunk(ndof, npts, seed):
+    """A 2D chunk's strain operator (3 npts, ndof + 1) with plane-elasticity structure
+    (row 0: x DOFs, row 1: y DOFs, row 2: both; some entries in the dummy column
+    ndof) and weights: with D = diag(d0, d1, 0) every x-y coupling is an exact zero."""
+    rng = np.random.default_rng(seed)
+    nodes = max(ndof // 2, 1)
+    rows, cols, vals = [], [], []
+    for p in range(npts):
+        for n in rng.choice(nodes, size=6, replace=False):
+            gx, gy = rng.normal(size=2)
+            for r, c, v in ((0, 2 * n, gx), (1, 2 * n + 1, gy), (2, 2 * n, gy), (2, 2 * n + 1, gx)):
+                if c < ndof:
+                    rows.append(3 * p + r), cols.append(c), vals.append(v)
+        rows.append(3 * p + 2), cols.append(ndof), vals.append(1.0)  # padding of a support
+    b = sp.csr_matrix((vals, (rows, cols)), shape=(3 * npts, ndof + 1))
+    b.sum_duplicates()
+    return b, rng.uniform(0.5, 2.0, size=npts)
+
+
+@pytest.mark.parametrize("ndof,symmetric", [(200, True), (201, True), (200, False)])
+def test_whole_block_products_equal_the_padded_reference(ndof, symmetric):
+    """chunk_product(whole_blocks=True) against the scipy product padded by
+    rowsum.whole_node_blocks: the same columns per row and the same values."""
+    b, weights = _elasticity_chunk(ndof, 40, ndof)
+    D = np.diag([1.0, 2.0, 0.0])
+    if not symmetric:  # one tangent per point; the y-x couplings nonzero, the x-y ones still zero
+        D = np.stack([D] * len(weights))
+        D[:, 2, 0] = np.linspace(0.1, 0.3, len(weights))
+    plain = _csr(rowsum.kernel_product(b, weights, D, ndof), ndof)
+    got_coo = rowsum.kernel_product(b, weights, D, ndof, whole_blocks=True)
+    got = _csr(got_coo, ndof)
+    want = _csr(rowsum.whole_node_blocks(*rowsum.scipy_product(b, weights, D, ndof), 2, ndof), ndof)
+    assert len(got_coo[0]) == got.nnz  # no duplicates in the kernel's output
     assert np.array_equal(got.indptr, want.indptr) and np.array_equal(got.indices, want.indices)
-    assert got.nnz > given.nnz and (ndof % block or _whole_blocks(got, block))
-    again = block_kernel.pad_node_blocks(*_sorted_coo(got), block, ndof)
-    assert len(again[0]) == got.nnz  # whole already: nothing added
+    assert abs(got - want).max() <= 1e-13 * abs(want).max()
+    assert got.nnz > plain.nnz and abs(got - plain).max() <= 1e-13 * abs(plain).max()
+    assert ndof % 2 or _whole_blocks(got, 2)
 
 
 def _assembled(tmp_path, monkeypatch, data, name):

@@ -318,17 +318,33 @@ def _transposed_blocks(row_ptr, out_col, low_ptr, low_end, low_block, low_row):
 
 
 @njit(cache=True)
-def _count_entries(first, row_ptr, out_col, out_val, ndof, group, upper, row_count):
+def _block_kept(out_val, y, gg, whole):
+    """Whether block y of _product_rows is written: always when not `whole` (its
+    entries are then kept one by one if nonzero), else if any entry is nonzero."""
+    if not whole:
+        return True
+    for x in range(gg * y, gg * y + gg):
+        if out_val[x] != 0.0:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _count_entries(first, row_ptr, out_col, out_val, ndof, group, upper, whole, row_count):
     """Entries per row (local row group a, member r) that _global_coo writes into
-    row_count[group a + r] (zeroed here): nonzero, within ndof; with upper an
-    off-diagonal block also counts, transposed, in the rows of its column group."""
+    row_count[group a + r] (zeroed here): nonzero (whole: every entry of a block
+    with a nonzero one), within ndof; with upper an off-diagonal block also counts,
+    transposed, in the rows of its column group."""
     row_count[:] = 0
+    gg = group * group
     for a in range(len(row_ptr) - 1):
         for y in range(row_ptr[a], row_ptr[a + 1]):
+            if not _block_kept(out_val, y, gg, whole):
+                continue
             c = out_col[y]
             for r in range(group):
                 for s in range(group):
-                    if (out_val[group * group * y + group * r + s] != 0.0 and group * first[a] + r < ndof
+                    if ((whole or out_val[gg * y + group * r + s] != 0.0) and group * first[a] + r < ndof
                             and group * first[c] + s < ndof):
                         row_count[group * a + r] += 1
                         if upper and c != a:
@@ -336,15 +352,16 @@ def _count_entries(first, row_ptr, out_col, out_val, ndof, group, upper, row_cou
 
 
 @njit(cache=True)
-def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, low_ptr, low_end, low_block, low_row,
-                row_start, rows, cols, vals):
+def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low_ptr, low_end, low_block,
+                low_row, row_start, rows, cols, vals):
     """The blocks of _product_rows as COO (rows, cols, vals) in global numbering
-    (first: the global group of each local one), exact zeros and entries past ndof
-    dropped, rows ascending, columns sorted within a row; upper: the blocks are the
-    upper triangle of a symmetric matrix, the lower one their transpose
-    (_transposed_blocks).  row_start (group nloc,): the first output entry of each
-    local row (prefix sums of _count_entries); overwritten.  The rows of a group
-    are written together, so each block is read once."""
+    (first: the global group of each local one), exact zeros dropped (whole: a
+    block with a nonzero entry is written whole, its zeros kept; an all-zero block
+    is dropped) and entries past ndof dropped, rows ascending, columns sorted within
+    a row; upper: the blocks are the upper triangle of a symmetric matrix, the lower
+    one their transpose (_transposed_blocks).  row_start (group nloc,): the first
+    output entry of each local row (prefix sums of _count_entries); overwritten.
+    The rows of a group are written together, so each block is read once."""
     nloc = len(row_ptr) - 1
     ug, undof = U(group), U(ndof)
     gg = ug * ug
@@ -354,26 +371,30 @@ def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, low_ptr, l
         if upper:
             for x in range(low_ptr[a], low_end[a]):
                 y = U(low_block[x])
+                if not _block_kept(out_val, y, gg, whole):
+                    continue
                 cbase = ug * U(first[low_row[x]])
                 for s in range(ug):
                     if cbase + s >= undof:
                         continue
                     for r in range(ug):
                         v = out_val[gg * y + ug * s + r]  # the transposed block
-                        if v != 0.0 and rbase + r < undof:
+                        if (whole or v != 0.0) and rbase + r < undof:
                             n = cursor[r]
                             rows[n] = rbase + r
                             cols[n] = cbase + s
                             vals[n] = v
                             cursor[r] = n + 1
         for y in range(U(row_ptr[a]), U(row_ptr[a + 1])):
+            if not _block_kept(out_val, y, gg, whole):
+                continue
             cbase = ug * U(first[out_col[y]])
             for r in range(ug):
                 if rbase + r >= undof:
                     continue
                 for s in range(ug):
                     v = out_val[gg * y + ug * r + s]
-                    if v != 0.0 and cbase + s < undof:
+                    if (whole or v != 0.0) and cbase + s < undof:
                         n = cursor[r]
                         rows[n] = rbase + r
                         cols[n] = cbase + s
@@ -402,7 +423,7 @@ class _Scratch:
 _SCRATCH = _Scratch()
 
 
-def chunk_product(b, weights, D, ndof, group, symmetric, workspace):
+def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks=False):
     """B^T (W (x) D) B of a chunk as COO (rows, cols, vals) (int64, int64, float64)
     in global DOF numbering, duplicates summed, exact zeros and the dummy row and
     column ndof dropped; rows ascending, columns sorted within a row.
@@ -411,7 +432,10 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace):
     point or (npoints, k, k), float64 C-contiguous; group: columns are handled in
     groups c // group, a power of two (any gives the same entries; the DOFs of a
     node are fastest); symmetric: every D_p is symmetric, so only the upper triangle is
-    computed; workspace: int64 scratch (ndof + 1,), overwritten."""
+    computed; workspace: int64 scratch (ndof + 1,), overwritten; whole_blocks: every
+    (group x group) block with a nonzero entry is returned whole, its exact zeros
+    kept (the node blocks of core.block_kernel.pad_node_blocks when group is the
+    number of DOFs per node)."""
     npts = len(weights)
     k = D.shape[1]
     shift = int(group).bit_length() - 1
@@ -458,14 +482,15 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace):
     if symmetric:
         _transposed_blocks(row_ptr, out_col, *low)
     row_start = get("row_start", group * nloc + 1)
-    _count_entries(first, row_ptr, out_col, out_val, ndof, group, symmetric, row_start[1:])
+    _count_entries(first, row_ptr, out_col, out_val, ndof, group, symmetric, whole_blocks, row_start[1:])
     row_start[0] = 0
     np.cumsum(row_start, out=row_start)
     n = int(row_start[-1])
     rows = np.empty(n, dtype=np.int64)
     cols = np.empty(n, dtype=np.int64)
     vals = np.empty(n)
-    _global_coo(first, row_ptr, out_col, out_val, ndof, group, symmetric, *low, row_start, rows, cols, vals)
+    _global_coo(first, row_ptr, out_col, out_val, ndof, group, symmetric, whole_blocks, *low, row_start, rows,
+                cols, vals)
     return rows, cols, vals
 
 

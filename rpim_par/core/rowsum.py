@@ -41,8 +41,9 @@ KERNEL_MIN_DOFS_WARM = 40_000
 # any power of two gives the same entries). Measured on a chunk of indentation_0050k
 # (4,096 cells): groups of 1 column 32.6 ms, 2 (nodes) 13.8 ms, 4 17.4 ms (scipy 35.9 ms).
 COLUMN_GROUP = 2
-# Dimensions whose products are padded to whole node blocks (core/block_kernel.py:
-# GAMG then builds its graph block by block).  Measured, 2 ranks: 2D
+# Dimensions whose products are padded to whole node blocks (kernel_product's
+# whole_blocks, a node's DOFs being the kernel's column group: GAMG then builds its
+# graph block by block).  Measured, 2 ranks: 2D
 # scaling/indentation_0200k +2.2% nonzeros (31.17 -> 31.84 M), GAMG set-up 5.9 ->
 # 4.5 s, whole run 20.6 -> 18.1 s, the same force to 1e-13; indentation_1000k 156.1 ->
 # 159.6 M nonzeros, set-up 54.9 -> 46.4 s and 48.5 -> 32.6 s in two pairs of runs,
@@ -100,9 +101,11 @@ def _float_array(a):
     return np.require(a, dtype=np.float64, requirements=["C", "W"])
 
 
-def kernel_product(b, weights, D, ndof, workspace=None):
+def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False):
     """compressed_product by core.product_kernel (same arguments and result; rows
-    ascending, columns sorted within a row)."""
+    ascending, columns sorted within a row); whole_blocks: every COLUMN_GROUP x
+    COLUMN_GROUP block with a nonzero entry whole, its exact zeros kept (whole_node_blocks
+    of the result, in 2D)."""
     if workspace is None:
         workspace = np.empty(ndof + 1, dtype=np.int64)
     D = np.asarray(D)
@@ -114,7 +117,8 @@ def kernel_product(b, weights, D, ndof, workspace=None):
         b = sp.csr_matrix(b)
     if b.data.dtype != np.float64 or not b.data.flags.writeable:
         b = sp.csr_matrix((_float_array(b.data), b.indices, b.indptr), shape=b.shape)
-    return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace)
+    return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace,
+                                          whole_blocks)
 
 
 def compressed_product(b, weights, D, ndof, workspace=None, kernels=None):
@@ -149,7 +153,7 @@ def scipy_product(b, weights, D, ndof, workspace=None):
 def whole_node_blocks(rows, cols, vals, block, ndof):
     """COO (rows, cols, vals) and an explicit zero at every entry < ndof of each node
     block (block x block, DOF = block node + component) that holds one of them: the
-    numpy reference of core.block_kernel.pad_node_blocks (unsorted, with duplicates,
+    numpy reference of kernel_product(whole_blocks=True) (unsorted, with duplicates,
     which OwnedRows sums)."""
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     n_nodes = -(-ndof // block)
@@ -172,8 +176,8 @@ class OwnedRows:
     """Accumulates COO contributions for the DOF rows [lo, hi) of this rank;
     `kernels` (use_kernels(ndof, dim)): split and sum them, and form the products of
     add_product, with core.product_kernel.  In 2D the products are padded to whole
-    node blocks of dim DOFs (core.block_kernel, WHOLE_BLOCK_DIMS; the numpy path pads
-    the summed rows instead, the same pattern)."""
+    node blocks of dim DOFs (WHOLE_BLOCK_DIMS; the kernel product writes its node
+    blocks whole, the numpy path pads the summed rows instead: the same pattern)."""
 
     def __init__(self, lo, hi, ndof, dim=2):
         self.lo, self.hi, self.ndof, self.dim = lo, hi, ndof, dim
@@ -207,11 +211,14 @@ class OwnedRows:
 
     def add_product(self, b, weights, D):
         """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
-        coo = compressed_product(b, weights, D, self.ndof, self.workspace, self.kernels)
-        if self.dim in WHOLE_BLOCK_DIMS:  # the numpy path pads the summed rows (owned_csr)
-            if self.kernels:
-                coo = kernel_choice.load("block_kernel").pad_node_blocks(*coo, self.dim, self.ndof)
-            self._pad_summed = not self.kernels
+        whole = self.dim in WHOLE_BLOCK_DIMS
+        if self.kernels:
+            if whole and COLUMN_GROUP != self.dim:
+                raise ValueError(f"whole node blocks of {self.dim} DOFs need the column group {self.dim}")
+            coo = kernel_product(b, weights, D, self.ndof, self.workspace, whole)
+        else:
+            coo = scipy_product(b, weights, D, self.ndof, self.workspace)
+            self._pad_summed = whole  # the numpy path pads the summed rows (owned_csr)
         self.add(*coo)
 
     def ghosts(self):
