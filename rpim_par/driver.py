@@ -23,7 +23,7 @@ from . import finite_strain_run
 from .io import output
 from .parallel import comm, linalg, metrics
 from .parallel.systems import DisplacementSystem, MixedSystem
-from .problem import make_problem, traction_loads
+from .problem import make_problem, owned_loads
 from .rank_integration import rank_integration
 
 
@@ -134,8 +134,8 @@ def run(case, output_dir=None, log=None, measure=False):
         del rows
     say(f"{integration.label}: {n_units}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
     with stage("boundary_conditions"):
-        f_full = traction_loads(case, disc, integration, problem.exact)
-        system.constrain(f_full[dof_rows[0]:dof_rows[1]], *owned_constraints(problem, part, rank))
+        f_owned = owned_loads(case, disc, integration, problem.exact, dof_rows)
+        system.constrain(f_owned, *owned_constraints(problem, part, rank))
     with stage("solver_setup"):  # rigid-body modes also in axisymmetry (see linalg)
         ksp = system.make_solver(lambda like: linalg.rigid_body_modes(like, pts[owned]))
     with stage("solve"):
@@ -150,7 +150,7 @@ def run(case, output_dir=None, log=None, measure=False):
         u = u_solver[part.order]  # case node order
         sigma_owned, cells = recover_stress(problem, disc, owned, u, system, groups, vol_rows, vol_weights, u_solver)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
-        reactions = gathered_reactions(case, problem, part, *system.reactions(f_full))
+        reactions = gathered_reactions(case, problem, part, *system.reactions(f_owned))
     results = _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp,
                        reactions, u, sigma_solver, cells)
     results.update(timings=timings, **performance)

@@ -14,6 +14,7 @@ from .core.hyperelastic import NeoHookean
 from .core.kinematics import Kinematics, kinematics
 from .errors import CaseError
 from .io import node_files
+from .parallel import comm
 
 
 @dataclass(frozen=True)
@@ -164,13 +165,30 @@ def prescribed_dofs(case, pts, sets, exact, dim):
     return dofs[keep], vals[keep]
 
 
+def owned_loads(case, disc, integration, exact, dof_rows):
+    """This rank's rows dof_rows = (lo, hi) of the load vector (hi - lo,): each rank
+    integrates the tractions on its share of the boundary rule (traction_loads), and
+    the entries it touched are summed on their owners, in rank order (collective)."""
+    partial = comm.collectively(traction_loads, case, disc, integration, exact)
+    touched = np.flatnonzero(partial)
+    lo, hi = dof_rows
+    f = np.zeros(hi - lo)
+    for dofs, values in comm.allgather((touched, partial[touched])):
+        inside = (dofs >= lo) & (dofs < hi)
+        np.add.at(f, dofs[inside] - lo, values[inside])
+    return f
+
+
 def traction_loads(case, disc, integration, exact):
     """Load vector f (ndof,) in solver numbering from the [[traction]] conditions, on
     the integration's own boundary rule (core.integration: with smoothing cells their
-    edge points, so that a linear field balances exactly: the patch test)."""
+    edge points, so that a linear field balances exactly: the patch test); a rank's
+    integration gives that rank's share (owned_loads sums them)."""
     f = np.zeros(disc.ndof)
     for tr in case.tractions:
         quad = integration.boundary(tr.side)
+        if len(quad) == 0:  # none of this side's rule is this rank's
+            continue
         if tr.exact:  # t = sigma n from the exact in-plane stress tensor
             t = np.einsum("pab,pb->pa", disc.kin.tensor(exact.stress(quad.points)), quad.normals)
         else:

@@ -32,56 +32,73 @@ class VolumetricGroups:
 
 def rank_integration(case, pts, tree, part, rank, projected):
     """(this rank's integration, in Hilbert order; its VolumetricGroups or None; the
-    number of units over all ranks)."""
+    number of units over all ranks).  Smoothing cells: every rank places all leaves
+    of the tree (cheap: addresses and centres) and builds the edges of its own cells
+    only; the loads' boundary rule is each rank's share (integration.boundary)."""
     qs = case.quadrature
     if qs.scheme == "gauss":
         full = GaussIntegration(cell_quadrature(case.geometry, qs.cells, qs.order), case.geometry,
                                 qs.cells, qs.edge_order)
-        cells = None
-    else:
-        cells = smoothing_cells(case, pts, tree)
-        if qs.scheme == "smoothed":
-            full = SmoothedIntegration(cells, case.geometry, qs.edge_order)
-        else:
-            full = ConsistentGaussIntegration(cells, case.geometry, qs.order, qs.edge_order)
-    where = full.locations
-    group_all, group_centres = volumetric_groups(case, pts, tree, where, cells) if projected else (None, None)
+        where = full.locations
+        group_all, group_centres = volumetric_groups(case, pts, tree, where, None) if projected else (None, None)
+        mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
+        integration = full.subset(mine, share=lambda points: part.owner_of_points(points) == rank)
+        return integration, _groups(group_all, group_centres, mine), len(full)
+    leaves = smoothing_cells(case, pts, tree)
+    where = leaves.centres
+    group_all, group_centres = volumetric_groups(case, pts, tree, where, leaves) if projected else (None, None)
     mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
-    groups = None
-    if projected:
-        ids, of_unit = np.unique(group_all[mine], return_inverse=True)
-        groups = VolumetricGroups(of_unit, ids, group_centres[ids])
-    return full.subset(mine), groups, len(full)
+    own = np.sort(mine)
+    build = octree.build_tree_cells if case.geometry.dim == 3 else smoothing.build_cells
+    cells = build(case.geometry, qs.cells, ids=own, leaves=leaves)
+    chosen = np.searchsorted(own, mine)  # the own cells (numbered as `own`) in curve order
+    if qs.scheme == "smoothed":
+        integration, per_cell = SmoothedIntegration(cells, case.geometry, qs.edge_order, chosen), 1
+    else:
+        integration = ConsistentGaussIntegration(cells, case.geometry, qs.order, qs.edge_order, chosen)
+        per_cell = integration.points_per_cell
+    unit_groups = None if group_all is None else np.repeat(group_all[mine], per_cell)
+    return integration, _groups(unit_groups, group_centres), per_cell * leaves.ncells
+
+
+def _groups(group_of_unit, centres, units=None):
+    """VolumetricGroups of a rank's units (group_of_unit[units] if units is given), or
+    None without volumetric cells."""
+    if group_of_unit is None:
+        return None
+    ids, of_unit = np.unique(group_of_unit if units is None else group_of_unit[units], return_inverse=True)
+    return VolumetricGroups(of_unit, ids, centres[ids])
 
 
 def smoothing_cells(case, pts, tree=None, refine_to=None):
-    """The smoothing cells of the case: background cells split into sub-cells, or
-    refined until no larger than refine_to (default: [quadrature] refine_to) times
-    the local nodal spacing."""
+    """The leaves (core.smoothing.Leaves) of the case's smoothing cells: background
+    cells split into sub-cells, or refined until no larger than refine_to (default:
+    [quadrature] refine_to) times the local nodal spacing."""
     qs = case.quadrature
     refine_to = refine_to or qs.refine_to
-    build = octree.build_tree_cells if case.geometry.dim == 3 else smoothing.build_cells
+    leaves = octree.tree_leaves if case.geometry.dim == 3 else smoothing.quadtree_leaves
     if refine_to is None:
-        return build(case.geometry, qs.cells, qs.subcells)
+        return leaves(case.geometry, qs.cells, qs.subcells)
     tree = tree or cKDTree(pts)
     dim = pts.shape[1]
     k = min(spacing_neighbours(dim), len(pts))
 
     def target(centres):
         """refine_to x the spacing at each centre; the k-d tree queries are split
-        over the ranks (every rank builds the same cells)."""
+        over the ranks (every rank places the same leaves)."""
         share = np.array_split(np.arange(len(centres)), comm.size())[comm.rank()]
         d, _ = tree.query(centres[share], k=k)
         spacing = np.concatenate(comm.allgather(characteristic_length(d.reshape(len(share), -1)[:, -1], k, dim)))
         return refine_to * spacing
 
-    return build(case.geometry, qs.cells, 1, target)
+    return leaves(case.geometry, qs.cells, 1, target)
 
 
-def volumetric_groups(case, pts, tree, points, cells):
+def volumetric_groups(case, pts, tree, points, leaves):
     """(group of each integration point or smoothing cell, group centres) of the projected
     formulation, or (None, None): a uniform grid of volumetric cells, or a quadtree
-    refined to [formulation] refine_to x the local spacing that the smoothing cells refine."""
+    refined to [formulation] refine_to x the local spacing that the smoothing cells
+    (`leaves`, one per point) refine."""
     fs = case.formulation
     if fs.type != "projected":
         return None, None
@@ -89,10 +106,7 @@ def volumetric_groups(case, pts, tree, points, cells):
         return (volumetric.background_cell_of(points, case.geometry, fs.cells),
                 volumetric.background_cell_centres(case.geometry, fs.cells))
     coarse = smoothing_cells(case, pts, tree, fs.refine_to)
-    of_cell = smoothing.containing_cell(coarse, cells)
-    if len(points) != cells.ncells:  # units are points inside the cells (consistent Gauss)
-        of_cell = np.repeat(of_cell, len(points) // cells.ncells)
-    return of_cell, coarse.centres
+    return smoothing.containing_cell(coarse, leaves), coarse.centres
 
 
 def _in_curve_order(part, points, ids):

@@ -9,8 +9,10 @@ points); `chunks(disc)` yields the strain operators of consecutive units, with
 their weights (including the ring weight 2 pi r in axisymmetry), which the assembly
 multiplies into stiffness rows or an internal force (core.assembly); the list of
 chunks can be kept and reused (a nonlinear loop: see assembly.cache_chunks).
-`boundary(side)` is the line quadrature of a side that this integration balances
-(the patch test of smoothing cells needs their own edge points).
+`boundary(side)` is this integration's share of the line quadrature of a side that
+it balances (the patch test of smoothing cells needs their own edge points): the
+edges of its own cells, or the line points its rank owns, so that the ranks' shares
+sum to the whole rule.
 """
 
 import time
@@ -60,13 +62,15 @@ def chunks_by_cost(counts, budget=CHUNK_BUDGET):
 
 class GaussIntegration:
     """Tensor Gauss points on the background cells: quad (core.quadrature.Quadrature);
-    cells (nx, ny) and edge_order define the boundary line rule."""
+    cells (nx, ny) and edge_order define the boundary line rule; share(points) ->
+    bool mask: the line points this integration's rank owns (None: all of them)."""
 
     label = "Gauss points"
     scheme = "gauss"
 
-    def __init__(self, quad, geometry, cells, edge_order):
+    def __init__(self, quad, geometry, cells, edge_order, share=None):
         self.quad, self.geometry, self.cells, self.edge_order = quad, geometry, cells, edge_order
+        self.share = share
         self.supports = None
 
     def __len__(self):
@@ -77,9 +81,10 @@ class GaussIntegration:
         """(nunits, dim) where each unit is."""
         return self.quad.points
 
-    def subset(self, ids):
+    def subset(self, ids, share=None):
+        """The points `ids`; share: as in the constructor (this subset's rank)."""
         return GaussIntegration(Quadrature(self.quad.points[ids], self.quad.weights[ids]),
-                                self.geometry, self.cells, self.edge_order)
+                                self.geometry, self.cells, self.edge_order, share)
 
     def prepare(self, disc):
         """Find the supports of all points (the chunks are cut by their sizes)."""
@@ -105,16 +110,22 @@ class GaussIntegration:
                         None, seconds, len(x))
 
     def boundary(self, side):
-        """Gauss rule on a side: one segment (3D: face) per background cell along it."""
+        """Gauss rule on a side: one segment (3D: face) per background cell along it
+        (the points of `share`)."""
         axis = self.geometry.side_coordinate(side)[0]
         along = [self.cells[a] for a in range(self.geometry.dim) if a != axis]
-        return side_quadrature(self.geometry, side, along if len(along) > 1 else along[0], self.edge_order)
+        quad = side_quadrature(self.geometry, side, along if len(along) > 1 else along[0], self.edge_order)
+        if self.share is None:
+            return quad
+        keep = self.share(quad.points)
+        return Quadrature(quad.points[keep], quad.weights[keep], quad.normals[keep])
 
 
 class SmoothedIntegration:
     """Strain smoothing cells (core.smoothing.SmoothingCells) `cells`, of which this
-    integration holds `chosen` (all of them until subset); edge_order Gauss points per
-    edge segment.  support_size: the expected support size, for the chunk size."""
+    integration holds `chosen` (all of them until subset; a rank's integration is
+    made of its own cells only: rank_integration); edge_order Gauss points per edge
+    segment.  support_size: the expected support size, for the chunk size."""
 
     label = "smoothing cells"
     scheme = "smoothed"
@@ -153,7 +164,8 @@ class SmoothedIntegration:
             yield Chunk(start + sort, out[0], weights, out[2] if volume_rows else None, out[1], out[-1])
 
     def boundary(self, side):
-        """Gauss line rule on the cells' own edge segments along a side."""
+        """Gauss line rule on the cells' own edge segments along a side (each boundary
+        segment is an edge of one cell only)."""
         return smoothing.side_quadrature(self.cells, self.geometry, side, self.edge_order)
 
 
@@ -226,5 +238,6 @@ class ConsistentGaussIntegration:
             yield Chunk(units.ravel(), b, w * kin.ring_weight(x), None, seconds, n_edge + len(x))
 
     def boundary(self, side):
-        """Gauss line rule on the cells' own edge segments along a side."""
+        """Gauss line rule on the cells' own edge segments along a side (each boundary
+        segment is an edge of one cell only)."""
         return smoothing.side_quadrature(self.cells, self.geometry, side, self.edge_order)

@@ -11,7 +11,7 @@ import itertools
 
 import numpy as np
 
-from .smoothing import MAX_LEVELS, SmoothingCells
+from .smoothing import MAX_LEVELS, Leaves, SmoothingCells
 
 
 def _corners(dim):
@@ -115,20 +115,34 @@ def _face_pieces(lv, idx, n, split_keys, width):
     return tuple(np.concatenate(x) for x in zip(*done))
 
 
-def build_tree_cells(box, cells, subcells=1, target=None):
-    """Smoothing cells (core.smoothing.SmoothingCells) of a box in any dimension:
+def tree_leaves(box, cells, subcells=1, target=None):
+    """Leaves (core.smoothing.Leaves) of the tree over a box in any dimension:
     background `cells`, each split into subcells^dim, then (with target(points) ->
-    sizes) split again while a cell's largest side exceeds target(centre).  Faces
-    (2D: edges) are cut where the cell across is finer, so that neighbours share every
-    face piece and its Gauss points (the patch test holds across levels)."""
+    sizes) split again while a cell's largest side exceeds target(centre)."""
     n = np.asarray(cells, dtype=np.int64) * subcells
-    dim = len(n)
     h0 = box.lengths / n
     lower = np.asarray(box.lower, dtype=float)
     (lv, idx), split = _leaves(n, h0, lower, target)
-    top = int(lv.max()) if len(lv) else 0
+    h = h0[None, :] / (2.0**lv)[:, None]
+    return Leaves(lv, idx, lower + (idx + 0.5) * h, h, split, n, h0, lower)
+
+
+def build_tree_cells(box, cells, subcells=1, target=None, ids=None, leaves=None):
+    """Smoothing cells (core.smoothing.SmoothingCells) of the tree_leaves (or the given
+    `leaves`), all of them or the leaves `ids` (ascending; numbered in that order).
+    Faces (2D: edges) are cut where the cell across is finer, so that neighbours share
+    every face piece and its Gauss points (the patch test holds across levels); a
+    subset's faces are those of the same cells in the whole tree, in the same
+    relative order (ranks that build their own cells share their face points)."""
+    if leaves is None:
+        leaves = tree_leaves(box, cells, subcells, target)
+    n, h0, lower = leaves.grid, leaves.h0, leaves.lower
+    dim = len(n)
+    ids = np.arange(leaves.ncells) if ids is None else np.asarray(ids, dtype=np.int64)
+    lv, idx = leaves.level[ids], leaves.index[ids]
+    top = leaves.top
     width = int(n.max()) * 2 ** (top + 1) + 2
-    split_keys = np.sort(np.concatenate([_key(L, i, width) for L, i in split]))
+    split_keys = np.sort(np.concatenate([_key(L, i, width) for L, i in leaves.split]))
     c, L, i, a, s = _face_pieces(lv, idx, n, split_keys, width)
     unit = np.eye(dim, dtype=np.int64)
     # canonical face: axis, lattice lower corner on the finest level, level
@@ -144,7 +158,6 @@ def build_tree_cells(box, cells, subcells=1, target=None):
     seg_end = seg_start + extent
     normal = unit[a].astype(float) * (2 * s - 1)[:, None]
     order = np.argsort(c, kind="stable")
-    h = h0[None, :] / (2.0**lv)[:, None]
-    return SmoothingCells(lower + (idx + 0.5) * h, np.prod(h, axis=1), seg_start, seg_end, c[order],
-                          inc_seg[order], normal[order], lv, idx[:, 0], idx[:, 1], h,
+    return SmoothingCells(leaves.centres[ids], np.prod(leaves.sizes[ids], axis=1), seg_start, seg_end, c[order],
+                          inc_seg[order], normal[order], lv, idx[:, 0], idx[:, 1], leaves.sizes[ids],
                           idx[:, 2] if dim == 3 else None)

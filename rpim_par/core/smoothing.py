@@ -76,23 +76,87 @@ def _key(level, i, j, width):
     return (level * width + i) * width + j
 
 
-def build_cells(rectangle, cells, subcells=1, target=None):
-    """Smoothing cells on the rectangle: background `cells` = (nx, ny), each split into
-    subcells x subcells; with `target(points) -> sizes`, a leaf is split again while
-    its larger side exceeds target(centre)."""
+@dataclass(frozen=True)
+class Leaves:
+    """The leaf cells of a smoothing-cell tree, without their edges (faces): enough to
+    place them, to assign them to ranks and to nest them (containing_cell); a rank
+    builds the edges of its own leaves only (build_cells(..., ids), octree.tree_cells).
+
+    level (m,), index (m, dim): the tree address of each leaf; centres, sizes (m, dim);
+    split: [(level, index (s, dim))] of the cells that were split; grid (dim,) the
+    level-0 grid, h0 (dim,) its cell sizes, lower (dim,) the box's lower corner."""
+
+    level: np.ndarray
+    index: np.ndarray
+    centres: np.ndarray
+    sizes: np.ndarray
+    split: list
+    grid: np.ndarray
+    h0: np.ndarray
+    lower: np.ndarray
+
+    @property
+    def ncells(self):
+        return len(self.level)
+
+    @property
+    def dim(self):
+        return self.index.shape[1]
+
+    @property
+    def top(self):
+        """The finest level of the whole tree (the lattice of its edge end points)."""
+        return int(self.level.max()) if len(self.level) else 0
+
+    @property
+    def i(self):
+        return self.index[:, 0]
+
+    @property
+    def j(self):
+        return self.index[:, 1]
+
+    @property
+    def k(self):
+        return self.index[:, 2] if self.dim == 3 else None
+
+
+def quadtree_leaves(rectangle, cells, subcells=1, target=None):
+    """Leaves of the quadtree on the rectangle: background `cells` = (nx, ny), each
+    split into subcells x subcells; with `target(points) -> sizes`, a leaf is split
+    again while its larger side exceeds target(centre)."""
     nx, ny = cells[0] * subcells, cells[1] * subcells
     h0 = ((rectangle.x1 - rectangle.x0) / nx, (rectangle.y1 - rectangle.y0) / ny)
     (lv, ci, cj), split = _leaves(rectangle, nx, ny, h0, target)
-    top = int(lv.max()) if len(lv) else 0
-    width = max(nx, ny) * 2 ** (top + 1) + 2
-    split_keys = np.sort(np.concatenate([_key(*s, width) for s in split])) if split else np.zeros(0, np.int64)
     hx, hy = h0[0] / 2.0**lv, h0[1] / 2.0**lv
     centres = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
+    return Leaves(lv, np.column_stack([ci, cj]), centres, np.column_stack([hx, hy]),
+                  [(L, np.column_stack([i, j])) for L, i, j in split], np.array([nx, ny]), np.array(h0),
+                  np.array([rectangle.x0, rectangle.y0]))
+
+
+def build_cells(rectangle, cells, subcells=1, target=None, ids=None, leaves=None):
+    """Smoothing cells on the rectangle: the quadtree_leaves (or the given `leaves`),
+    all of them or the leaves `ids` (ascending; the cells are numbered in that order).
+    The edges of a subset are those of the same cells in the whole tree, in the same
+    relative order, so that ranks that build their own cells share their edge points."""
+    if leaves is None:
+        leaves = quadtree_leaves(rectangle, cells, subcells, target)
+    nx, ny = (int(x) for x in leaves.grid)
+    h0 = tuple(leaves.h0)
+    ids = np.arange(leaves.ncells) if ids is None else np.asarray(ids, dtype=np.int64)
+    lv, ci, cj = leaves.level[ids], leaves.i[ids], leaves.j[ids]
+    top = leaves.top
+    width = max(nx, ny) * 2 ** (top + 1) + 2
+    split = leaves.split
+    split_keys = (np.sort(np.concatenate([_key(L, x[:, 0], x[:, 1], width) for L, x in split])) if split
+                  else np.zeros(0, np.int64))
+    hx, hy = h0[0] / 2.0**lv, h0[1] / 2.0**lv
     c, L, i_, j_, d = _sides(lv, ci, cj, nx, ny, split_keys, width)
     seg_start, seg_end, inc_seg = _segments(rectangle, L, i_, j_, d, nx, ny, h0, top)
     order = np.argsort(c, kind="stable")
-    return SmoothingCells(centres, hx * hy, seg_start, seg_end, c[order], inc_seg.ravel()[order],
-                          _NORMALS[d[order]], lv, ci, cj, np.column_stack([hx, hy]))
+    return SmoothingCells(leaves.centres[ids], hx * hy, seg_start, seg_end, c[order], inc_seg.ravel()[order],
+                          _NORMALS[d[order]], lv, ci, cj, leaves.sizes[ids])
 
 
 # sides 0..3 = left, right, bottom, top: outward normals and the offset of the cell across

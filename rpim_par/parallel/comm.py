@@ -61,6 +61,19 @@ def agree(exc=None):
             raise err
 
 
+def collectively(fn, *args):
+    """fn(*args) on every rank (collective): if it raises on any rank, every rank
+    raises that error here, so that the collective calls that follow are reached by
+    all ranks or none."""
+    result, failure = None, None
+    try:
+        result = fn(*args)
+    except Exception as exc:  # noqa: BLE001 (reported on every rank by agree)
+        failure = exc
+    agree(failure)
+    return result
+
+
 _EVENTS = {}
 
 

@@ -42,7 +42,7 @@ class FiniteStrainProblem:
     disc, chunks (displacement-gradient operators of this rank's units), the law,
     groups (core rank_integration.VolumetricGroups or None) with the cell bulk
     modulus of vol (core.volumetric.VolumetricSplit, or None) condensed into the
-    matrix, f_ext (ndof,) the full load at t = 1 (the same on every rank), this rank's
+    matrix, f_ext (hi - lo,) this rank's rows of the load at t = 1, this rank's
     constrained solver DOFs and their values at t = 1."""
 
     def __init__(self, system, disc, chunks, law, groups, vol, f_ext, constrained, values):
@@ -124,7 +124,7 @@ class FiniteStrainProblem:
             contact, dofs = self.contact
             force, _ = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
             np.subtract.at(f, dofs.ravel(), force.ravel())
-        f[self.system.lo:self.system.hi] -= self.t * self.f_ext[self.system.lo:self.system.hi]
+        f[self.system.lo:self.system.hi] -= self.t * self.f_ext
         touched = np.flatnonzero(f)
         out.zeroEntries()
         out.setValues(self.system.row(touched).astype(PETSc.IntType), f[touched], addv=PETSc.InsertMode.ADD_VALUES)

@@ -92,11 +92,12 @@ class DisplacementSystem:
         """Pressure of this rank's volumetric cells, p = -kappa b_V u / W_V (condensed)."""
         return -vol.kappa * (vol_rows @ u.ravel()) / vol_weights
 
-    def reactions(self, f_full):
-        """(this rank's constrained solver DOFs, R = K u - f there)."""
+    def reactions(self, f_owned):
+        """(this rank's constrained solver DOFs, R = K u - f there); f_owned (hi - lo,)
+        this rank's rows of the loads."""
         r = self.K_c.createVecLeft()
         self.K_c.mult(self.x, r)
-        out = r.getArray() - f_full[self.constrained]
+        out = r.getArray() - f_owned[self.constrained - self.lo]
         r.destroy()
         return self.constrained, out
 

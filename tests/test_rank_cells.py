@@ -1,0 +1,92 @@
+"""Each rank builds only its own smoothing cells (rank_integration, smoothing.Leaves):
+the edges (3D: faces) a subset of the leaves gets are those of the same cells in the
+whole tree, in the same relative order; and runs on 1, 3 and 4 ranks agree (refined
+smoothing cells with volumetric cells, tractions on smoothing cells and on Gauss
+points)."""
+
+import numpy as np
+import pytest
+
+from helpers import cli_runs, load_toml, read_results, variant, write_case
+
+from rpim_par.core import octree, smoothing
+from rpim_par.core.geometry import Box, Rectangle
+from rpim_par.core.partition import make_partition
+
+
+def _incidences(cells, c):
+    """(segment starts, ends, normals) of cell c's edges, in the cell's order."""
+    rows = cells.incidences(np.array([c]))
+    seg = cells.inc_seg[rows]
+    return cells.seg_start[seg], cells.seg_end[seg], cells.inc_normal[rows]
+
+
+def _graded_target(focus):
+    """A refinement target that grades the tree towards `focus` (so that cells of
+    several levels meet, with hanging edges)."""
+    return lambda centres: 0.05 + 0.3 * np.linalg.norm(centres - focus, axis=1)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_own_cells_have_the_whole_trees_edges(dim):
+    if dim == 2:
+        box, grid = Rectangle(0.0, 2.0, 0.0, 1.0), (4, 2)
+        leaves = smoothing.quadtree_leaves(box, grid, 1, _graded_target(np.array([0.7, 1.0])))
+        build = smoothing.build_cells
+    else:
+        box, grid = Box((0.0, 0.0, 0.0), (2.0, 1.0, 1.0)), (2, 1, 1)
+        leaves = octree.tree_leaves(box, grid, 1, _graded_target(np.array([0.7, 1.0, 0.5])))
+        build = octree.build_tree_cells
+    whole = build(box, grid, leaves=leaves)
+    assert len(np.unique(leaves.level)) >= 3  # several levels: hanging edges between ranks
+    part = make_partition(leaves.centres, 3)
+    owner = part.owner_of_points(leaves.centres)
+    n_boundary = 0
+    for rank in range(3):
+        own = np.flatnonzero(owner == rank)
+        mine = build(box, grid, ids=own, leaves=leaves)
+        assert mine.ncells == len(own) and np.array_equal(mine.centres, whole.centres[own])
+        assert np.array_equal(mine.areas, whole.areas[own])
+        for local, c in enumerate(own):
+            for got, want in zip(_incidences(mine, local), _incidences(whole, c)):
+                assert np.array_equal(got, want)
+        _, counts = np.unique(mine.inc_seg, return_counts=True)
+        n_boundary += int(np.sum(counts == 1))
+    # the edges no two cells of one rank share: the domain boundary's and the ranks' interfaces
+    _, counts = np.unique(whole.inc_seg, return_counts=True)
+    assert n_boundary > int(np.sum(counts == 1))
+
+
+def _coarse_projected():
+    """cases/indentation_projected.toml on a coarser node set (refined smoothing
+    cells and volumetric cells, mixed u-p solve)."""
+    return variant(load_toml("indentation_projected.toml"),
+                   **{"nodes.h0": 1.0, "nodes.slope": 0.3, "solver.rtol": 1e-12, "output.vtk": False})
+
+
+def _lame():
+    """The thick cylinder under internal pressure: a traction on smoothing cells."""
+    return variant(load_toml("lame.toml"), **{"output.vtk": False})
+
+
+def _cantilever_gauss():
+    """The cantilever with the paper's Gauss points: a traction on the line rule."""
+    return variant(load_toml("cantilever.toml"), **{"quadrature.scheme": "gauss", "quadrature.order": 4,
+                                                     "quadrature.subcells": None,
+                                                     "output.vtk": False})
+
+
+@pytest.mark.parametrize("name,make,ranks", [("projected", _coarse_projected, (1, 3, 4)),
+                                             ("lame", _lame, (1, 3)), ("gauss", _cantilever_gauss, (1, 3))])
+def test_one_three_and_four_ranks_agree(tmp_path, tmp_path_factory, name, make, ranks):
+    data = make()
+    runs = cli_runs(write_case(tmp_path, data, name + ".toml"), tmp_path_factory, name, ranks=ranks)
+    results = {n: read_results(d / (data["name"] + ".h5")) for n, (d, _) in runs.items()}
+    u1, attrs1 = results[1]
+    for n in ranks[1:]:
+        u, attrs = results[n]
+        rel = np.abs(u - u1).max() / np.abs(u1).max()
+        print(f"{name}: 1 vs {n} ranks, relative displacement difference {rel:.2e}")
+        assert attrs["n_ranks"] == n and rel < 1e-8
+        for key in (k for k in attrs1 if k.startswith("reaction_")):
+            assert np.allclose(attrs[key], attrs1[key], rtol=1e-8, atol=1e-10 * np.abs(attrs1[key]).max()), key
