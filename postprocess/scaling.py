@@ -9,7 +9,7 @@ and triad on 256 MiB arrays, best of 10; the triad is "the measured bandwidth").
 then runs on every rank count, `mpiexec -n R python -m rpim_par CASE --quiet --metrics FILE`,
 keeping the fastest of --repeat K; a failed run is kept with its exit code and stderr tail
 and left out of plots and targets. DIR (--out, default postprocess/results/scaling) gets
-runs.json (the metrics of every run), runs.csv, bandwidth.json, four plots and targets.md
+runs.json (the metrics of every run), runs.csv, bandwidth.json, five plots and targets.md
 (each target: measured value, pass/fail, the run it came from; a family of 3D cases gets
 the 3D targets of issue #10). Every number is measured:
 run the study on an otherwise idle machine, and one solver run at a time (as it does).
@@ -29,6 +29,10 @@ run the study on an otherwise idle machine, and one solver run at a time (as it 
   matvec_bandwidth.png  GB/s of one stiffness MatMult against the DOFs per rank count; dashed:
                         the triad bandwidth of as many ranks. Near its line, the matvec runs at
                         the memory bandwidth, the bound of sparse matrix-vector products.
+  memory.png            each case's peak resident memory per rank (largest and smallest rank)
+                        against the ranks, dotted: the ideal (1-rank peak) / R; and the total
+                        over the ranks relative to the 1-rank peak, dashed: issue #14's 1.25x.
+                        More ranks than cores (oversubscribed) measure memory, not time.
 """
 
 import argparse
@@ -268,6 +272,32 @@ def plot_matvec(path, runs, bandwidth):
     finish(fig, [ax], path)
 
 
+def plot_memory(path, runs):
+    fig, (ax_r, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
+    drawn = False
+    for i, case in enumerate(sorted({r["case_file"] for r in ok(runs)})):
+        sel = sorted((r for r in ok(runs) if r["case_file"] == case and r.get("peak_rss_mb")),
+                     key=lambda r: r["ranks"])
+        one = [r for r in sel if r["ranks"] == 1]
+        if len(sel) < 2 or not one:
+            continue
+        drawn = True
+        ranks = [r["ranks"] for r in sel]
+        base = one[0]["peak_rss_mb"][0]
+        name = os.path.basename(case)
+        ax_r.loglog(ranks, [max(r["peak_rss_mb"]) for r in sel], "o-", color=f"C{i}", label=f"{name}, largest rank")
+        ax_r.loglog(ranks, [min(r["peak_rss_mb"]) for r in sel], "v--", color=f"C{i}", label="smallest rank")
+        ax_r.loglog(ranks, [base / R for R in ranks], ":", color=f"C{i}", label="ideal: 1-rank peak / R")
+        ax_t.semilogx(ranks, [sum(r["peak_rss_mb"]) / base for r in sel], "o-", color=f"C{i}", label=name)
+    ax_t.axhline(1.25, ls="--", color="gray", label="target 1.25x (issue #14)")
+    if not drawn:
+        no_data(ax_r, "no case run on 1 and on more ranks")
+    ax_r.set(xlabel="ranks", ylabel="peak resident memory per rank (MB)", title="Memory per rank")
+    ax_t.set(xlabel="ranks", ylabel="sum of the ranks' peaks / 1-rank peak", title="Total memory")
+    ax_t.set_ylim(bottom=0)
+    finish(fig, [ax_r, ax_t], path)
+
+
 def label(r):
     return f"{r.get('case', '?')} (`{r['case_file']}`), {r['n_nodes']:,} nodes, {r['ranks']} rank(s)"
 
@@ -463,6 +493,7 @@ def main():
     plot_strong(out("strong_scaling.png"), sel)
     plot_weak(out("weak_scaling.png"), sel)
     plot_matvec(out("matvec_bandwidth.png"), sel, bandwidth)
+    plot_memory(out("memory.png"), sel)
     if args.formulation == "projected":
         rows = mixed_targets(sel, runs)
     elif sel and all(is_solid(r) for r in ok(sel)):
@@ -470,7 +501,7 @@ def main():
     else:
         rows = targets(sel, bandwidth)
     write_targets(out("targets.md"), rows, runs, bandwidth)
-    print(f"wrote {args.out}: runs.csv, 4 plots, targets.md (from runs.json, bandwidth.json)")
+    print(f"wrote {args.out}: runs.csv, 5 plots, targets.md (from runs.json, bandwidth.json)")
 
 
 if __name__ == "__main__":

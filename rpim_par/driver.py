@@ -82,14 +82,30 @@ def stiffness(problem, disc, integration, groups, system, dof_rows, timings):
     return rows, vol_rows, vol_weights, comm.sum_over_ranks(stats["evaluations"])
 
 
+# Nodes per block of the stress recovery: bounds its supports and shape functions
+# (~0.2 kB per node in 2D) instead of holding them for all of a rank's nodes at once
+# (measured, indentation_1000k, 2 ranks: the recovery raised the peak by 250-300 MB).
+RECOVERY_BLOCK = 1 << 16
+
+
+def nodal_strain(kin, disc, pts, nodes, u):
+    """Voigt strain (len(nodes), n_strain) at the nodes `nodes` (case ids) of pts from
+    the nodal displacements u (N, dim, case order), RECOVERY_BLOCK nodes at a time."""
+    eps = np.empty((len(nodes), kin.n_strain))
+    for start in range(0, len(nodes), RECOVERY_BLOCK):
+        x = pts[nodes[start:start + RECOVERY_BLOCK]]
+        sup = disc.find(x)
+        sf = disc.shape_functions(x, sup)
+        eps[start:start + len(x)] = kin.strain(sf.grad, sup.index, u, sf.phi, x[:, 0])
+    return eps
+
+
 def recover_stress(problem, disc, owned, u, system, groups, vol_rows, vol_weights, u_solver):
     """Stored stress (len(owned), k) at the owned nodes from the nodal strain; in the
     projected formulation the pressure comes from the volumetric cells, interpolated
     to the nodes.  Returns (stress, (cell centres, cell pressures) of all ranks or None)."""
     law, pts = problem.law, problem.nodes
-    sup = disc.find(pts[owned])
-    sf = disc.shape_functions(pts[owned], sup)
-    eps = problem.kin.strain(sf.grad, sup.index, u, sf.phi, pts[owned, 0])
+    eps = nodal_strain(problem.kin, disc, pts, owned, u)
     if problem.vol is None:
         return law.stored_stress(law.evaluate(eps)[0]), None
     p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights, u_solver)

@@ -124,12 +124,47 @@ def quadtree(rectangle, h0, slope, focus, h_max=None):
         size = 0.5 * size
         lo = lo[split]
         lo = np.concatenate([lo, lo + [size[0], 0.0], lo + [0.0, size[1]], lo + size])
-    corners = [np.concatenate([c, c + [s[0], 0.0], c + [0.0, s[1]], c + s]) for c, s in leaves if len(c)]
-    pts = np.concatenate(corners)
-    key = np.round((pts - [rectangle.x0, rectangle.y0]) / (1e-9 * rectangle.size)).astype(np.int64)
-    key = key[:, 0] * (int(key[:, 1].max()) + 1) + key[:, 1]  # one int64 per point (< 2^61)
-    _, first = np.unique(key, return_index=True)
-    return pts[np.sort(first)]
+    return _distinct_corners(rectangle, leaves)
+
+
+def _corner_blocks(leaves):
+    """The leaves' corners as blocks (lower corners (n, 2), offset (2,) or None): each
+    block's points are lower + offset, blocks in the order lower left, lower right,
+    upper left, upper right of each level's leaves."""
+    for c, s in leaves:
+        if len(c):
+            yield c, None
+            yield c, np.array([s[0], 0.0])
+            yield c, np.array([0.0, s[1]])
+            yield c, s
+
+
+def _distinct_corners(rectangle, leaves):
+    """The distinct corners of the leaves, each where it first appears in the
+    _corner_blocks order.  Each point is given one int64 key on a lattice of 1e-9 x
+    the rectangle's size; the blocks are formed once for the keys and again only for
+    the points kept, so that no array of all corners' coordinates (4 per leaf) exists
+    (measured, 999,767 nodes, tracemalloc: the generator's peak +281 MB with it, +159 MB
+    without; the nodes themselves are 15 MB)."""
+    origin, unit = np.array([rectangle.x0, rectangle.y0]), 1e-9 * rectangle.size
+
+    def points(c, offset):
+        return c if offset is None else c + offset
+
+    def lattice(c, offset):
+        return np.round((points(c, offset) - origin) / unit).astype(np.int64)
+
+    width = max(int(lattice(c, offset)[:, 1].max()) for c, offset in _corner_blocks(leaves)) + 1
+    keys = np.concatenate([k[:, 0] * width + k[:, 1] for k in (lattice(c, o) for c, o in _corner_blocks(leaves))])
+    _, first = np.unique(keys, return_index=True)  # one int64 per point (< 2^61)
+    del keys
+    kept = np.sort(first)
+    out, start = [], 0
+    for c, offset in _corner_blocks(leaves):
+        lo, hi = np.searchsorted(kept, [start, start + len(c)])
+        out.append(points(c[kept[lo:hi] - start], offset))
+        start += len(c)
+    return np.concatenate(out)
 
 
 def jittered(box, n, jitter, seed):
