@@ -10,6 +10,8 @@ Every step runs inside a collective `Stage`, which times it, shows it in PETSc's
 -log_view, and turns an error on any rank into the same error on every rank.
 """
 
+import dataclasses
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -160,7 +162,8 @@ def run(case, output_dir=None, log=None, measure=False):
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
     performance = {}
     if measure:
-        performance = {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp)}
+        performance = {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
+                       "holdings": holdings(problem, disc, part, integration, system)}
     with stage("stress_recovery"):
         u_solver = system.displacement()
         u = u_solver[part.order]  # case node order
@@ -176,9 +179,25 @@ def run(case, output_dir=None, log=None, measure=False):
         results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
-    results.update(peak_rss_mb=metrics.peak_rss_mb(), peak_after_stage_mb=metrics.peak_after_stage_mb())
+    results.update(peak_rss_mb=metrics.peak_rss_mb(), peak_after_stage_mb=metrics.peak_after_stage_mb(),
+                   resident_after_stage_mb=metrics.resident_after_stage_mb())
     system.destroy()
     return results
+
+
+def holdings(problem, disc, part, integration, system):
+    """What each rank holds (parallel.metrics.rank_holdings; collective): the arrays
+    every rank keeps whole (nodes, the partition, the k-d tree's points and index) and
+    its own (its integration's cells or points), and its matrix."""
+    tree = disc.tree
+    cells = getattr(integration, "cells", None)
+    own = ([getattr(cells, f.name) for f in dataclasses.fields(cells)] if dataclasses.is_dataclass(cells) else
+           [integration.quad.points, integration.quad.weights])
+    arrays = {"nodes (all)": [problem.nodes], "partition (all nodes)": [part.order, part.node_of],
+              "k-d tree (all nodes: points, index)": [tree.data, tree.indices], "integration (own)": own}
+    ghost_dofs = system.A.getAttr(linalg.OFF_RANK_COLUMNS) or 0
+    return metrics.rank_holdings(len(part.owned_nodes(comm.rank())), ghost_dofs // problem.dim, len(integration),
+                                 arrays, system.A)
 
 
 def gathered_reactions(case, problem, part, dofs, values):

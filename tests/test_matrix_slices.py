@@ -31,10 +31,11 @@ def test_diagonal_counts_split_each_row_at_the_owned_columns(monkeypatch, entrie
     m = m.tocsr()
     m.eliminate_zeros()
     assert np.sum(np.diff(m.indptr) == 0) >= 4
-    inside, outside = linalg.diagonal_counts(m.indptr.astype(np.int64), m.indices, 17, 41)
+    inside, outside, off = linalg.diagonal_counts(m.indptr.astype(np.int64), m.indices, 17, 41)
     dense = m.toarray() != 0
     np.testing.assert_array_equal(inside, dense[:, 17:41].sum(axis=1))
     np.testing.assert_array_equal(outside, dense[:, :17].sum(axis=1) + dense[:, 41:].sum(axis=1))
+    assert off == np.sum(dense[:, :17].any(axis=0)) + np.sum(dense[:, 41:].any(axis=0))  # distinct off-range columns
 
 
 def test_matrix_from_csr_in_many_slices_equals_the_rows(monkeypatch):

@@ -86,11 +86,25 @@ def event(name):
 
 
 PEAK_AFTER_STAGE = {}  # {stage name: this rank's peak resident memory (MB) when it ended}
+RESIDENT_AFTER_STAGE = {}  # {stage name: this rank's resident memory (MB) when it ended}
 
 
 def peak_rss_mb():
     """This rank's peak resident set size so far (MB; Linux reports kB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def resident_mb():
+    """This rank's resident set size now (MB; VmRSS of /proc/self/status), or None
+    where the system has no such file."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
 
 
 class Stage:
@@ -111,6 +125,7 @@ class Stage:
         self._log.pop()
         elapsed = MPI.Wtime() - self._t0
         PEAK_AFTER_STAGE[self.name] = peak_rss_mb()
+        RESIDENT_AFTER_STAGE[self.name] = resident_mb()
         agree(exc)
         self.timings[self.name] = self.timings.get(self.name, 0.0) + max_over_ranks(elapsed)
         return False

@@ -82,7 +82,8 @@ def matrix_from_csr(csr, n_global, bsize):
     lo = COMM.exscan(n_owned) or 0
     indptr = np.asarray(csr.indptr, dtype=np.int64)
     with event("RPIM MatCreate CSR"):
-        nnz = tuple(n.astype(PETSc.IntType) for n in diagonal_counts(indptr, csr.indices, lo, lo + n_owned))
+        inside, outside, off_rank = diagonal_counts(indptr, csr.indices, lo, lo + n_owned)
+        nnz = (inside.astype(PETSc.IntType), outside.astype(PETSc.IntType))
         A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize, nnz=nnz,
                                   comm=COMM)
         A.setOption(PETSc.Mat.Option.NO_OFF_PROC_ENTRIES, True)
@@ -97,7 +98,13 @@ def matrix_from_csr(csr, n_global, bsize):
         A.assemble()
     A.setOptionsPrefix(PREFIX)
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+    A.setAttr(OFF_RANK_COLUMNS, off_rank)
     return A
+
+
+# The attribute of a matrix from matrix_from_csr: the number of distinct columns of
+# its rows outside the rank's own range (the ghost DOFs its MatMult gathers)
+OFF_RANK_COLUMNS = "rpim_off_rank_columns"
 
 
 def row_slices(indptr, entries):
@@ -114,18 +121,23 @@ def row_slices(indptr, entries):
 
 
 def diagonal_counts(indptr, cols, lo, hi):
-    """(entries of each row in the columns [lo, hi), entries outside), as int arrays
-    (nrows,): the MPIAIJ preallocation of rows with columns `cols`."""
+    """(entries of each row in the columns [lo, hi), entries outside, as int arrays
+    (nrows,): the MPIAIJ preallocation of rows with columns `cols`; the number of
+    distinct columns outside [lo, hi))."""
     n = len(indptr) - 1
     inside = np.zeros(n, dtype=np.int64)
+    outside_columns = []
     for first, end in row_slices(indptr, ROWS_PER_SLICE_ENTRIES):
         a, b = indptr[first], indptr[end]
         c = cols[a:b]
         starts = indptr[first:end] - a
         filled = np.flatnonzero(indptr[first + 1:end + 1] > indptr[first:end])  # (reduceat: no empty rows)
+        mine = (c >= lo) & (c < hi)
         if len(filled):
-            inside[first + filled] = np.add.reduceat((c >= lo) & (c < hi), starts[filled], dtype=np.int64)
-    return inside, np.diff(indptr) - inside
+            inside[first + filled] = np.add.reduceat(mine, starts[filled], dtype=np.int64)
+        outside_columns.append(np.unique(c[~mine]))
+    n_off = len(np.unique(np.concatenate(outside_columns))) if outside_columns else 0
+    return inside, np.diff(indptr) - inside, n_off
 
 
 def mark_symmetric(A, symmetric):

@@ -34,6 +34,25 @@ def peak_after_stage_mb():
     return {name: [r.get(name, 0.0) for r in per_rank] for name in per_rank[0]}
 
 
+def resident_after_stage_mb():
+    """{stage: [resident memory of every rank when the stage ended (MB)]}: what each
+    rank still holds after each stage (peak_after_stage_mb: the most it held)."""
+    per_rank = COMM.allgather(dict(comm.RESIDENT_AFTER_STAGE))
+    return {name: [r.get(name) for r in per_rank] for name in per_rank[0]}
+
+
+def rank_holdings(owned_nodes, ghost_nodes, units, arrays, A):
+    """What each rank holds (collective; a list, one dict per rank): its owned nodes,
+    its ghost nodes (nodes another rank owns that its matrix rows couple to; the
+    off-rank columns / dim: in the mixed u-p matrix pressures count too), its
+    integration units, and the bytes of its big structures: `arrays` {name: list of
+    numpy arrays} and the matrix A (PETSc's own count of its allocation)."""
+    mine = {"owned_nodes": int(owned_nodes), "ghost_nodes": int(ghost_nodes), "integration_units": int(units),
+            "bytes": {name: int(sum(a.nbytes for a in parts if a is not None)) for name, parts in arrays.items()}}
+    mine["bytes"]["matrix"] = int(A.getInfo(A.InfoType.LOCAL)["memory"])
+    return COMM.allgather(mine)
+
+
 def _sizes(M):
     info = M.getInfo(M.InfoType.GLOBAL_SUM)
     return int(M.getSize()[0]), int(info["nz_used"])

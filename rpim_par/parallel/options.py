@@ -74,6 +74,18 @@ GAMG_DEFAULTS = {
 GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0, "pc_mg_cycle_type": "w"}
 
 
+# Options of the PETSc objects that PETSc makes itself, without our prefix: GAMG's
+# coarse operators (P^T A P) and smoothed prolongators are matrix products, and a
+# product keeps its intermediate data (the local A P, the other ranks' rows of P) for
+# a later recomputation unless -mat_product_clear.  GAMG recomputes them only when it
+# reuses its interpolation on a new matrix (the Newton loop), and then builds the
+# products afresh.  Measured, scaling/indentation_0200k on 2 ranks: resident memory
+# added by the GAMG set-up 411 / 420 -> 207 / 189 MB per rank, peak 961 / 956 ->
+# 785 / 809 MB, set-up 3.2 / 3.1 s, the same 29 iterations and force to 1e-9.
+# (-matptap_via allatonce also saves memory, +180 MB, but its set-up took 18.4 s.)
+UNPREFIXED_DEFAULTS = {"mat_product_clear": True}
+
+
 def gamg_defaults(dim):
     """The GAMG defaults of a problem in `dim` dimensions (2 or 3)."""
     return GAMG_DEFAULTS_3D if dim == 3 else GAMG_DEFAULTS

@@ -11,7 +11,7 @@ import re
 
 from .. import errors
 from .comm import COMM
-from .options import MIXED_DEFAULTS, PREFIX, gamg_defaults
+from .options import MIXED_DEFAULTS, PREFIX, UNPREFIXED_DEFAULTS, gamg_defaults
 from .petsc import init
 
 ALIASED = ("ksp_", "pc_", "mg_", "mat_")
@@ -38,6 +38,8 @@ def configure_options(spec, mixed=False, source="the case file", dim=2):
     case_opts.update({k: (v, f"the default {k} (parallel/options.py)") for k, v in defaults.items()})
     case_opts.update({k: (v, f"[solver] petsc_options {k}") for k, v in spec.petsc_options.items()})
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
+    wanted.update({name: (value, f"the default {name} (parallel/options.py)")
+                   for name, value in UNPREFIXED_DEFAULTS.items()})
     for key in set(_from_case) - set(wanted):
         opts.delValue(key)
         del _from_case[key]
