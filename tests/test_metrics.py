@@ -28,6 +28,13 @@ def test_metrics_file_matches_the_run(tmp_path):
     assert m["solve_model"]["bytes_per_iteration"] > 3 * m["matvec"]["bytes"]  # V-cycle > 3 fine MatMults
     assert set(m["timings"]) >= {"shape_functions", "assembly", "solver_setup", "solve"}
     assert m["wall_seconds"] >= sum(m["timings"].values())
+    # what each rank holds: its own nodes and units add up, a few ghost nodes, its share of the matrix
+    held = m["holdings"]
+    assert sum(h["owned_nodes"] for h in held) == 697 and all(0 < h["ghost_nodes"] < 200 for h in held)
+    assert sum(h["integration_units"] for h in held) == m["n_quadrature_points"]
+    assert all(h["bytes"]["nodes (all)"] == 697 * 2 * 8 for h in held)
+    assert sum(h["bytes"]["matrix"] for h in held) >= 12 * m["nonzeros"]
+    assert all(len(v) == 2 and 0 < min(v) for v in m["resident_after_stage_mb"].values())
 
 
 def test_metrics_in_a_missing_directory_is_refused(tmp_path):

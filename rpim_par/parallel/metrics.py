@@ -46,10 +46,13 @@ def rank_holdings(owned_nodes, ghost_nodes, units, arrays, A):
     its ghost nodes (nodes another rank owns that its matrix rows couple to; the
     off-rank columns / dim: in the mixed u-p matrix pressures count too), its
     integration units, and the bytes of its big structures: `arrays` {name: list of
-    numpy arrays} and the matrix A (PETSc's own count of its allocation)."""
+    numpy arrays} and the matrix A (its allocated nonzeros' values and column indices,
+    and two row starts per row: the diagonal and off-diagonal blocks)."""
+    int_bytes = np.dtype(init().IntType).itemsize
     mine = {"owned_nodes": int(owned_nodes), "ghost_nodes": int(ghost_nodes), "integration_units": int(units),
             "bytes": {name: int(sum(a.nbytes for a in parts if a is not None)) for name, parts in arrays.items()}}
-    mine["bytes"]["matrix"] = int(A.getInfo(A.InfoType.LOCAL)["memory"])
+    allocated = A.getInfo(A.InfoType.LOCAL)["nz_allocated"]
+    mine["bytes"]["matrix"] = int((8 + int_bytes) * allocated + 2 * int_bytes * A.getLocalSize()[0])
     return COMM.allgather(mine)
 
 
