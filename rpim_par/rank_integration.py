@@ -32,9 +32,10 @@ class VolumetricGroups:
 
 def rank_integration(case, pts, tree, part, rank, projected):
     """(this rank's integration, in Hilbert order; its VolumetricGroups or None; the
-    number of units over all ranks).  Smoothing cells: every rank places all leaves
-    of the tree (cheap: addresses and centres) and builds the edges of its own cells
-    only; the loads' boundary rule is each rank's share (integration.boundary)."""
+    number of units over all ranks; collective).  Smoothing cells: a rank refines the
+    level-0 cells its own leaves can be in and their neighbours (rank_roots), keeps
+    the leaves it owns and builds their edges; the loads' boundary rule is each
+    rank's share (integration.boundary)."""
     qs = case.quadrature
     if qs.scheme == "gauss":
         full = GaussIntegration(cell_quadrature(case.geometry, qs.cells, qs.order), case.geometry,
@@ -44,9 +45,11 @@ def rank_integration(case, pts, tree, part, rank, projected):
         mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
         integration = full.subset(mine, share=lambda points: part.owner_of_points(points) == rank)
         return integration, _groups(group_all, group_centres, mine), len(full)
-    leaves = smoothing_cells(case, pts, tree)
+    roots = rank_roots(case, part, rank)
+    leaves = smoothing_cells(case, pts, tree, roots=roots)
     where = leaves.centres
-    group_all, group_centres = volumetric_groups(case, pts, tree, where, leaves) if projected else (None, None)
+    group_all, group_centres = (volumetric_groups(case, pts, tree, where, leaves, roots) if projected
+                                else (None, None))
     mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
     own = np.sort(mine)
     build = octree.build_tree_cells if case.geometry.dim == 3 else smoothing.build_cells
@@ -58,7 +61,17 @@ def rank_integration(case, pts, tree, part, rank, projected):
         integration = ConsistentGaussIntegration(cells, case.geometry, qs.order, qs.edge_order, chosen)
         per_cell = integration.points_per_cell
     unit_groups = None if group_all is None else np.repeat(group_all[mine], per_cell)
-    return integration, _groups(unit_groups, group_centres), per_cell * leaves.ncells
+    return integration, _groups(unit_groups, group_centres), per_cell * comm.sum_over_ranks(len(mine))
+
+
+def rank_roots(case, part, rank):
+    """The level-0 smoothing cells (bool, the grid of [quadrature] cells x subcells, or
+    x 1 when refined) whose leaves this rank needs: those that may hold a leaf it
+    owns, and their neighbours (their leaves decide how its cells' edges are cut)."""
+    qs = case.quadrature
+    grid = np.asarray(qs.cells) * (qs.subcells if qs.refine_to is None else 1)
+    box = case.geometry
+    return part.grid_cells_reaching(rank, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
 
 
 def _groups(group_of_unit, centres, units=None):
@@ -70,42 +83,40 @@ def _groups(group_of_unit, centres, units=None):
     return VolumetricGroups(of_unit, ids, centres[ids])
 
 
-def smoothing_cells(case, pts, tree=None, refine_to=None):
-    """The leaves (core.smoothing.Leaves) of the case's smoothing cells: background
-    cells split into sub-cells, or refined until no larger than refine_to (default:
-    [quadrature] refine_to) times the local nodal spacing."""
+def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
+    """The leaves (core.smoothing.Leaves) of the case's smoothing cells, in the level-0
+    cells `roots` (bool; default all): background cells split into sub-cells, or
+    refined until no larger than refine_to (default: [quadrature] refine_to) times
+    the local nodal spacing."""
     qs = case.quadrature
     refine_to = refine_to or qs.refine_to
     leaves = octree.tree_leaves if case.geometry.dim == 3 else smoothing.quadtree_leaves
     if refine_to is None:
-        return leaves(case.geometry, qs.cells, qs.subcells)
+        return leaves(case.geometry, qs.cells, qs.subcells, roots=roots)
     tree = tree or cKDTree(pts)
     dim = pts.shape[1]
     k = min(spacing_neighbours(dim), len(pts))
 
     def target(centres):
-        """refine_to x the spacing at each centre; the k-d tree queries are split
-        over the ranks (every rank places the same leaves)."""
-        share = np.array_split(np.arange(len(centres)), comm.size())[comm.rank()]
-        d, _ = tree.query(centres[share], k=k)
-        spacing = np.concatenate(comm.allgather(characteristic_length(d.reshape(len(share), -1)[:, -1], k, dim)))
-        return refine_to * spacing
+        """refine_to x the spacing at each centre (the same on every rank that refines it)."""
+        d, _ = tree.query(centres, k=k)
+        return refine_to * characteristic_length(d.reshape(len(centres), -1)[:, -1], k, dim)
 
-    return leaves(case.geometry, qs.cells, 1, target)
+    return leaves(case.geometry, qs.cells, 1, target, roots)
 
 
-def volumetric_groups(case, pts, tree, points, leaves):
+def volumetric_groups(case, pts, tree, points, leaves, roots=None):
     """(group of each integration point or smoothing cell, group centres) of the projected
     formulation, or (None, None): a uniform grid of volumetric cells, or a quadtree
     refined to [formulation] refine_to x the local spacing that the smoothing cells
-    (`leaves`, one per point) refine."""
+    (`leaves`, one per point, in the level-0 cells `roots`) refine."""
     fs = case.formulation
     if fs.type != "projected":
         return None, None
     if fs.refine_to is None:
         return (volumetric.background_cell_of(points, case.geometry, fs.cells),
                 volumetric.background_cell_centres(case.geometry, fs.cells))
-    coarse = smoothing_cells(case, pts, tree, fs.refine_to)
+    coarse = smoothing_cells(case, pts, tree, fs.refine_to, roots)
     return smoothing.containing_cell(coarse, leaves), coarse.centres
 
 

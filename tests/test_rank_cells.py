@@ -29,32 +29,62 @@ def _graded_target(focus):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_own_cells_have_the_whole_trees_edges(dim):
+    """Each of 3 ranks refines only the level-0 cells it needs (grid_cells_reaching):
+    it finds the leaves it owns in the whole tree's order, and their edges are the
+    whole tree's."""
     if dim == 2:
         box, grid = Rectangle(0.0, 2.0, 0.0, 1.0), (4, 2)
-        leaves = smoothing.quadtree_leaves(box, grid, 1, _graded_target(np.array([0.7, 1.0])))
-        build = smoothing.build_cells
+        target = _graded_target(np.array([0.7, 1.0]))
+        tree_leaves, build = smoothing.quadtree_leaves, smoothing.build_cells
     else:
         box, grid = Box((0.0, 0.0, 0.0), (2.0, 1.0, 1.0)), (2, 1, 1)
-        leaves = octree.tree_leaves(box, grid, 1, _graded_target(np.array([0.7, 1.0, 0.5])))
-        build = octree.build_tree_cells
+        target = _graded_target(np.array([0.7, 1.0, 0.5]))
+        tree_leaves, build = octree.tree_leaves, octree.build_tree_cells
+    leaves = tree_leaves(box, grid, 1, target)
     whole = build(box, grid, leaves=leaves)
     assert len(np.unique(leaves.level)) >= 3  # several levels: hanging edges between ranks
-    part = make_partition(leaves.centres, 3)
+    rng = np.random.default_rng(dim)
+    nodes = np.asarray(box.lower) + rng.uniform(size=(400, dim)) * box.lengths
+    part = make_partition(np.vstack([nodes, box.lower, box.upper]), 3)
     owner = part.owner_of_points(leaves.centres)
     n_boundary = 0
     for rank in range(3):
+        roots = part.grid_cells_reaching(rank, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
+        local = tree_leaves(box, grid, 1, target, roots)
+        mine = np.flatnonzero(part.owner_of_points(local.centres) == rank)
         own = np.flatnonzero(owner == rank)
-        mine = build(box, grid, ids=own, leaves=leaves)
-        assert mine.ncells == len(own) and np.array_equal(mine.centres, whole.centres[own])
-        assert np.array_equal(mine.areas, whole.areas[own])
-        for local, c in enumerate(own):
-            for got, want in zip(_incidences(mine, local), _incidences(whole, c)):
+        assert np.array_equal(local.level[mine], leaves.level[own]) and np.array_equal(local.index[mine],
+                                                                                      leaves.index[own])
+        cells = build(box, grid, ids=mine, leaves=local)
+        assert cells.ncells == len(own) and np.array_equal(cells.centres, whole.centres[own])
+        assert np.array_equal(cells.areas, whole.areas[own])
+        for c_local, c in enumerate(own):
+            for got, want in zip(_incidences(cells, c_local), _incidences(whole, c)):
                 assert np.array_equal(got, want)
-        _, counts = np.unique(mine.inc_seg, return_counts=True)
+        _, counts = np.unique(cells.inc_seg, return_counts=True)
         n_boundary += int(np.sum(counts == 1))
     # the edges no two cells of one rank share: the domain boundary's and the ranks' interfaces
     _, counts = np.unique(whole.inc_seg, return_counts=True)
     assert n_boundary > int(np.sum(counts == 1))
+
+
+@pytest.mark.parametrize("ranks", [3, 8])
+def test_a_rank_refines_part_of_a_large_grid(ranks):
+    """On a 20 x 40 grid each rank refines a part of the level-0 cells, every cell is
+    refined by some rank, and every point lies in a cell its owner refines."""
+    box, grid = Rectangle(0.0, 40.0, 0.0, 80.0), np.array([20, 40])
+    rng = np.random.default_rng(ranks)
+    nodes = rng.uniform(size=(5000, 2)) * box.lengths
+    part = make_partition(np.vstack([nodes, box.lower, box.upper]), ranks)
+    roots = [part.grid_cells_reaching(r, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
+             for r in range(ranks)]
+    shares = [r.sum() / r.size for r in roots]
+    print(f"{ranks} ranks: shares of the level-0 cells {np.round(shares, 2)}")
+    assert np.all(np.any(roots, axis=0)) and max(shares) < (0.8 if ranks == 3 else 0.4)
+    points = rng.uniform(size=(20000, 2)) * box.lengths
+    cell = np.minimum((points / (box.lengths / grid)).astype(int), grid - 1)
+    owner = part.owner_of_points(points)
+    assert all(roots[o][i, j] for o, (i, j) in zip(owner, cell))
 
 
 def _coarse_projected():

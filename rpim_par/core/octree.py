@@ -67,11 +67,14 @@ def _key(level, index, width):
     return k
 
 
-def _leaves(n, h0, lower, target):
+def _leaves(n, h0, lower, target, roots=None):
     """(level (m,), index (m, dim)) of the leaf cells and [(level, index) of the split
-    cells] of the tree over the level-0 grid n with cell sizes h0."""
+    cells] of the tree over the level-0 grid n with cell sizes h0 (its cells `roots`,
+    bool (n), or all)."""
     dim = len(n)
     index = np.stack(np.meshgrid(*[np.arange(c) for c in n], indexing="ij"), axis=-1).reshape(-1, dim)
+    if roots is not None:
+        index = index[roots.ravel()]
     pending, leaves, split = (np.zeros(len(index), np.int64), index), [], []
     children = _corners(dim)
     for level in range(MAX_LEVELS + 1):
@@ -115,14 +118,15 @@ def _face_pieces(lv, idx, n, split_keys, width):
     return tuple(np.concatenate(x) for x in zip(*done))
 
 
-def tree_leaves(box, cells, subcells=1, target=None):
+def tree_leaves(box, cells, subcells=1, target=None, roots=None):
     """Leaves (core.smoothing.Leaves) of the tree over a box in any dimension:
     background `cells`, each split into subcells^dim, then (with target(points) ->
-    sizes) split again while a cell's largest side exceeds target(centre)."""
+    sizes) split again while a cell's largest side exceeds target(centre).  roots:
+    bool (cells x subcells), the level-0 cells to refine (default all)."""
     n = np.asarray(cells, dtype=np.int64) * subcells
     h0 = box.lengths / n
     lower = np.asarray(box.lower, dtype=float)
-    (lv, idx), split = _leaves(n, h0, lower, target)
+    (lv, idx), split = _leaves(n, h0, lower, target, roots)
     h = h0[None, :] / (2.0**lv)[:, None]
     return Leaves(lv, idx, lower + (idx + 0.5) * h, h, split, n, h0, lower)
 

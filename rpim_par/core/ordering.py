@@ -24,6 +24,13 @@ def hilbert_keys(points, lower, upper):
     side = 1 << bits
     span = np.where(upper > lower, upper - lower, 1.0)
     q = np.clip(((points - lower) / span * (side - 1)).astype(np.int64), 0, side - 1)
+    return lattice_hilbert_keys(q)
+
+
+def lattice_hilbert_keys(q):
+    """Hilbert keys (npoints,) of integer lattice points q (npoints, dim), each axis
+    in [0, 2^bits_per_axis(dim)): hilbert_keys after its quantisation."""
+    bits = bits_per_axis(q.shape[1])
     return _interleave(_axes_to_transpose(q, bits), bits)
 
 

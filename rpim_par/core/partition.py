@@ -10,7 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ordering import balanced_ranges, hilbert_keys
+import itertools
+
+from .ordering import balanced_ranges, bits_per_axis, hilbert_keys, lattice_hilbert_keys
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,46 @@ class Partition:
         """Part (npoints,) that integrates each point."""
         keys = hilbert_keys(points, self.lower, self.upper)
         return np.searchsorted(self.key_bounds, keys, side="right")
+
+    def key_range(self, part):
+        """[first, end) of the Hilbert keys of the points `part` integrates."""
+        bounds = np.concatenate([[np.iinfo(np.int64).min], self.key_bounds, [np.iinfo(np.int64).max]])
+        return int(bounds[part]), int(bounds[part + 1])
+
+    def grid_cells_reaching(self, part, lower, cell_size, grid):
+        """Cells of a grid (grid (dim,) cells of size cell_size from `lower`) that may
+        hold a point `part` integrates, and every cell next to one of those: bool
+        (grid) in C order.  Conservative: a cell is taken when a cell of a coarse
+        Hilbert grid that overlaps it has a key range meeting the part's, so that a
+        rank refines the cells its leaves can be in, and their neighbours."""
+        grid = np.asarray(grid, dtype=np.int64)
+        dim = len(grid)
+        bits = bits_per_axis(dim)
+        side = 1 << bits
+        span = np.where(self.upper > self.lower, self.upper - self.lower, 1.0)
+        shift = bits - min(bits, int(np.ceil(np.log2(max(int(grid.max()), 2)))))  # coarse cells <~ grid cells
+        index = np.stack(np.meshgrid(*[np.arange(n) for n in grid], indexing="ij"), axis=-1).reshape(-1, dim)
+
+        def coarse(x):  # the coarse Hilbert cell (per axis) of points x, as hilbert_keys quantises them
+            return np.clip(((x - self.lower) / span * (side - 1)).astype(np.int64), 0, side - 1) >> shift
+
+        first = coarse(lower + index * cell_size)
+        last = coarse(lower + (index + 1) * cell_size)
+        k_lo, k_hi = self.key_range(part)
+        width = dim * shift
+        hit = np.zeros(len(index), dtype=bool)
+        for offset in itertools.product(*[range(int(np.max(last - first, initial=0)) + 1)] * dim):
+            c = first + np.asarray(offset)
+            valid = np.all(c <= last, axis=1)
+            key = lattice_hilbert_keys(c << shift) >> width << width  # the start of its key range
+            hit |= valid & (key < k_hi) & (key + (1 << width) > k_lo)
+        hit = hit.reshape(tuple(grid))
+        ring = hit.copy()  # and the cells next to them (diagonals included)
+        for offset in itertools.product((-1, 0, 1), repeat=dim):
+            src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(offset, grid))
+            dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(offset, grid))
+            ring[dst] |= hit[src]
+        return ring
 
 
 def make_partition(nodes, nparts):

@@ -121,13 +121,15 @@ class Leaves:
         return self.index[:, 2] if self.dim == 3 else None
 
 
-def quadtree_leaves(rectangle, cells, subcells=1, target=None):
+def quadtree_leaves(rectangle, cells, subcells=1, target=None, roots=None):
     """Leaves of the quadtree on the rectangle: background `cells` = (nx, ny), each
     split into subcells x subcells; with `target(points) -> sizes`, a leaf is split
-    again while its larger side exceeds target(centre)."""
+    again while its larger side exceeds target(centre).  roots: bool (nx, ny), the
+    level-0 cells to refine (default all); the leaves of a subset come in the order
+    they have among all leaves."""
     nx, ny = cells[0] * subcells, cells[1] * subcells
     h0 = ((rectangle.x1 - rectangle.x0) / nx, (rectangle.y1 - rectangle.y0) / ny)
-    (lv, ci, cj), split = _leaves(rectangle, nx, ny, h0, target)
+    (lv, ci, cj), split = _leaves(rectangle, nx, ny, h0, target, roots)
     hx, hy = h0[0] / 2.0**lv, h0[1] / 2.0**lv
     centres = np.column_stack([rectangle.x0 + (ci + 0.5) * hx, rectangle.y0 + (cj + 0.5) * hy])
     return Leaves(lv, np.column_stack([ci, cj]), centres, np.column_stack([hx, hy]),
@@ -164,11 +166,15 @@ _NORMALS = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
 _SHIFT = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])
 
 
-def _leaves(rectangle, nx, ny, h0, target):
+def _leaves(rectangle, nx, ny, h0, target, roots=None):
     """((level, i, j) of the leaf cells, [(level, i, j) of the cells that were split])
-    of the quadtree over the nx x ny level-0 grid of cell sizes h0."""
+    of the quadtree over the nx x ny level-0 grid of cell sizes h0 (its cells
+    `roots`, bool (nx, ny), or all)."""
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    pending = [(np.zeros(nx * ny, dtype=np.int64), i.ravel().astype(np.int64), j.ravel().astype(np.int64))]
+    i, j = i.ravel().astype(np.int64), j.ravel().astype(np.int64)
+    if roots is not None:
+        i, j = i[roots.ravel()], j[roots.ravel()]
+    pending = [(np.zeros(len(i), dtype=np.int64), i, j)]
     leaves, split = [], []
     level = 0
     while pending and level <= MAX_LEVELS:
