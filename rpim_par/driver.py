@@ -90,27 +90,35 @@ def stiffness(problem, disc, integration, groups, system, dof_rows, timings):
 RECOVERY_BLOCK = 1 << 16
 
 
-def nodal_strain(kin, disc, pts, nodes, u):
-    """Voigt strain (len(nodes), n_strain) at the nodes `nodes` (case ids) of pts from
-    the nodal displacements u (N, dim, case order), RECOVERY_BLOCK nodes at a time."""
+def nodal_strain(kin, disc, part, pts, nodes, system):
+    """Voigt strain (len(nodes), n_strain) at the nodes `nodes` (case ids) of pts, from
+    the displacements of their supports' nodes only, fetched from their owners
+    (system.displacement_at; collective), RECOVERY_BLOCK nodes at a time."""
+    blocks = [nodes[start:start + RECOVERY_BLOCK] for start in range(0, len(nodes), RECOVERY_BLOCK)]
+    supports = [disc.find(pts[b]) for b in blocks]
+    needed = np.unique(np.concatenate([s.index[s.index >= 0] for s in supports] + [np.zeros(0, np.int64)]))
+    dofs = (kin.dim * part.order[needed])[:, None] + np.arange(kin.dim)
+    u_needed = system.displacement_at(dofs.ravel()).reshape(-1, kin.dim)
     eps = np.empty((len(nodes), kin.n_strain))
-    for start in range(0, len(nodes), RECOVERY_BLOCK):
-        x = pts[nodes[start:start + RECOVERY_BLOCK]]
-        sup = disc.find(x)
+    start = 0
+    for b, sup in zip(blocks, supports):
+        x = pts[b]
         sf = disc.shape_functions(x, sup)
-        eps[start:start + len(x)] = kin.strain(sf.grad, sup.index, u, sf.phi, x[:, 0])
+        local = np.where(sup.index >= 0, np.searchsorted(needed, sup.index), -1)
+        eps[start:start + len(b)] = kin.strain(sf.grad, local, u_needed, sf.phi, x[:, 0])
+        start += len(b)
     return eps
 
 
-def recover_stress(problem, disc, owned, u, system, groups, vol_rows, vol_weights, u_solver):
+def recover_stress(problem, disc, part, owned, system, groups, vol_rows, vol_weights):
     """Stored stress (len(owned), k) at the owned nodes from the nodal strain; in the
     projected formulation the pressure comes from the volumetric cells, interpolated
     to the nodes.  Returns (stress, (cell centres, cell pressures) of all ranks or None)."""
     law, pts = problem.law, problem.nodes
-    eps = nodal_strain(problem.kin, disc, pts, owned, u)
+    eps = nodal_strain(problem.kin, disc, part, pts, owned, system)
     if problem.vol is None:
         return law.stored_stress(law.evaluate(eps)[0]), None
-    p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights, u_solver)
+    p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights)
     gathered = comm.allgather((groups.centres, p_cells))
     cells = (np.concatenate([g[0] for g in gathered]), np.concatenate([g[1] for g in gathered]))
     p_nodes = volumetric.nodal_pressure(pts[owned], *cells)
@@ -165,10 +173,10 @@ def run(case, output_dir=None, log=None, measure=False):
         performance = {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
                        "holdings": holdings(problem, disc, part, integration, system)}
     with stage("stress_recovery"):
-        u_solver = system.displacement()
-        u = u_solver[part.order]  # case node order
-        sigma_owned, cells = recover_stress(problem, disc, owned, u, system, groups, vol_rows, vol_weights, u_solver)
+        sigma_owned, cells = recover_stress(problem, disc, part, owned, system, groups, vol_rows, vol_weights)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
+        u_solver = linalg.gather_rows_to_zero(system.owned_displacement())  # rank 0 writes the fields
+        u = None if u_solver is None else u_solver[part.order]  # case node order
         reactions = gathered_reactions(case, problem, part, *system.reactions(f_owned))
     results = _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp,
                        reactions, u, sigma_solver, cells)

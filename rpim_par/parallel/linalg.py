@@ -179,6 +179,20 @@ def vector_from_owned(A, owned_values, bsize):
     return v
 
 
+def values_at(v, indices):
+    """Values (len(indices),) of the distributed vector v at its global `indices`
+    (any rank's): a PETSc scatter of just those entries (collective)."""
+    PETSc = init()
+    wanted = PETSc.IS().createGeneral(np.asarray(indices, dtype=PETSc.IntType), comm=PETSc.COMM_SELF)
+    out = PETSc.Vec().createSeq(len(indices), comm=PETSc.COMM_SELF)
+    scatter = PETSc.Scatter().create(v, wanted, out, None)
+    scatter.scatter(v, out, addv=PETSc.InsertMode.INSERT_VALUES, mode=PETSc.ScatterMode.FORWARD)
+    values = out.getArray().copy()
+    for obj in (scatter, out, wanted):
+        obj.destroy()
+    return values
+
+
 def gather_to_all(v):
     """Full copy (numpy, global order) of the distributed vector v on every rank."""
     PETSc = init()

@@ -8,7 +8,9 @@ projected formulation (FGMRES + fieldsplit, parallel/mixed.py):
     system.make_solver(rigid_body_modes)           KSP with the near-nullspace
     system.solve()                                 -> KSP info
     system.displacement()                          (N, dim) in solver order, every rank
-    system.cell_pressure(vol, vol_rows, vol_weights, u)   projected formulation
+    system.owned_displacement()                    (n_owned, dim) this rank's nodes
+    system.displacement_at(dofs)                   at any rank's solver DOFs (a scatter)
+    system.cell_pressure(vol, vol_rows, vol_weights)   projected formulation
     system.reactions(f_full)                       (constrained DOFs, R = K u - f) of this rank
 
 A nonlinear loop calls assemble, constrain and solve again on the same object: the
@@ -17,6 +19,7 @@ refilled.
 """
 
 import numpy as np
+import scipy.sparse as sp
 from . import bcs, linalg, mixed, solver
 from .comm import allgather
 
@@ -88,9 +91,22 @@ class DisplacementSystem:
         """(N, dim) nodal displacements in solver order, on every rank."""
         return linalg.gather_to_all(self.x).reshape(-1, self.dim)
 
-    def cell_pressure(self, vol, vol_rows, vol_weights, u):
-        """Pressure of this rank's volumetric cells, p = -kappa b_V u / W_V (condensed)."""
-        return -vol.kappa * (vol_rows @ u.ravel()) / vol_weights
+    def owned_displacement(self):
+        """(n_owned, dim) the displacements of this rank's nodes, in solver order."""
+        return self.x.getArray().copy().reshape(-1, self.dim)
+
+    def displacement_at(self, dofs):
+        """Displacements (len(dofs),) at solver DOFs of any rank (collective: every rank
+        calls it, with its own DOFs)."""
+        return linalg.values_at(self.x, self.row(np.asarray(dofs, dtype=np.int64)))
+
+    def cell_pressure(self, vol, vol_rows, vol_weights):
+        """Pressure of this rank's volumetric cells, p = -kappa b_V u / W_V (condensed;
+        collective: u at the columns of b_V, from their owners)."""
+        cols = np.unique(vol_rows.indices)
+        compact = sp.csr_matrix((vol_rows.data, np.searchsorted(cols, vol_rows.indices), vol_rows.indptr),
+                                shape=(vol_rows.shape[0], len(cols)))
+        return -vol.kappa * (compact @ self.displacement_at(cols)) / vol_weights
 
     def reactions(self, f_owned):
         """(this rank's constrained solver DOFs, R = K u - f there); f_owned (hi - lo,)
@@ -168,7 +184,10 @@ class MixedSystem(DisplacementSystem):
         u_local, _ = mixed.split_solution(self.layout, self.x)
         return np.concatenate(allgather(u_local)).reshape(-1, self.dim)
 
-    def cell_pressure(self, vol, vol_rows, vol_weights, u):
+    def owned_displacement(self):
+        return mixed.split_solution(self.layout, self.x)[0].reshape(-1, self.dim)
+
+    def cell_pressure(self, vol, vol_rows, vol_weights):
         """p = -(kappa / kappa_2) q from the solved pressure unknowns q."""
         _, q_local = mixed.split_solution(self.layout, self.x)
         return -(vol.kappa / self.k2) * q_local
