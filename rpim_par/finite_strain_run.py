@@ -28,20 +28,23 @@ class StepRecorder:
         pts = problem.nodes[self.owned]
         self.sup = disc.find(pts)
         self.sf = disc.shape_functions(pts, self.sup)
+        nl.need_displacements(problem.kin.dofs(part.order[self.sup.index[self.sup.index >= 0]]))
         self.iso = NeoHookean(problem.kin, problem.law.E, problem.law.nu, kappa_points=0.0)
         self.steps = []
 
     def on_step(self, t, X, info):
-        u_solver, q = self.nl.split(X)
+        u_solver, q = self.nl.split(X)  # set at the DOFs of this rank's supports
         u = u_solver.reshape(-1, self.problem.dim)[self.part.order]  # case order
         stress = linalg.gather_rows_to_zero(self._stress(u, u_solver, q))
+        u_all = linalg.gather_rows_to_zero(self.nl.owned_displacement(X))  # rank 0 writes the fields
         step = dict(info, reactions=self.reactions_of(X))
         if self.nl.contact is not None:  # active candidates, total forces on them, largest penetration
             step["contact"] = self.nl.contact_report(X)
         if comm.rank() == 0:
             full = np.empty_like(stress)
             full[self.part.node_of] = stress
-            step["fields"] = {"coordinates": self.problem.nodes, "displacement": u, "stress": full,
+            step["fields"] = {"coordinates": self.problem.nodes,
+                              "displacement": u_all.reshape(-1, self.problem.dim)[self.part.order], "stress": full,
                               "von_mises": materials.von_mises(self.problem.kin.stored_stress, full)}
         self.steps.append(step)
 

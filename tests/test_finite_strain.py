@@ -109,20 +109,25 @@ def test_small_strain_limit_is_the_linear_punch_force(small_punch):
     assert abs(f_nl / f_lin - 1.0) < 2e-4, (f_nl, f_lin)
 
 
-def test_one_and_two_ranks_give_the_same_finite_strain_force(tmp_path):
-    """4 load steps to a 2 mm indentation on 1 and 2 ranks: the same force per step (1e-8)."""
+def test_one_two_and_three_ranks_give_the_same_finite_strain_force(tmp_path):
+    """4 load steps to a 2 mm indentation on 1, 2 and 3 ranks: the same force per step
+    (1e-8), and the same displacement field (each rank's Newton residual fetches only
+    the displacements its supports need)."""
     data = variant(PUNCH, **{"displacement": [{"set": "bottom", "ux": 0.0, "uy": 0.0}, {"set": "axis", "ux": 0.0},
                                               {"set": "contact", "ux": 0.0, "uy": -2.0}],
                              "nonlinear.steps": 4})
     path = write_case(tmp_path, data)
-    forces = {}
-    for n in (1, 2):
+    forces, fields = {}, {}
+    for n in (1, 2, 3):
         proc = run_cli(path, n, ["--output", str(tmp_path / f"o{n}"), "--quiet"])
         assert proc.returncode == 0, proc.stderr
         with h5py.File(tmp_path / f"o{n}" / "fs_punch.h5") as f:
             forces[n] = np.array(f["steps/reaction_contact"])[:, 1]
+            fields[n] = np.array(f["fields/displacement"])
             assert np.allclose(np.array(f["steps/displacement"]), [-0.5, -1.0, -1.5, -2.0])
-    assert np.abs(forces[1] - forces[2]).max() < 1e-8 * np.abs(forces[1]).max(), forces
+    for n in (2, 3):
+        assert np.abs(forces[1] - forces[n]).max() < 1e-8 * np.abs(forces[1]).max(), forces
+        assert np.abs(fields[1] - fields[n]).max() < 1e-8 * np.abs(fields[1]).max()
 
 
 def test_a_step_that_does_not_converge_is_cut_back(tmp_path):

@@ -179,17 +179,33 @@ def vector_from_owned(A, owned_values, bsize):
     return v
 
 
+class GhostValues:
+    """The entries `indices` (global, any rank's) of distributed vectors laid out like
+    `like`, fetched by a PETSc scatter made once (collective, as is each call)."""
+
+    def __init__(self, like, indices):
+        PETSc = init()
+        self._wanted = PETSc.IS().createGeneral(np.asarray(indices, dtype=PETSc.IntType), comm=PETSc.COMM_SELF)
+        self._out = PETSc.Vec().createSeq(len(indices), comm=PETSc.COMM_SELF)
+        self._scatter = PETSc.Scatter().create(like, self._wanted, self._out, None)
+
+    def __call__(self, v):
+        """The values (len(indices),) of v."""
+        PETSc = init()
+        self._scatter.scatter(v, self._out, addv=PETSc.InsertMode.INSERT_VALUES, mode=PETSc.ScatterMode.FORWARD)
+        return self._out.getArray().copy()
+
+    def destroy(self):
+        for obj in (self._scatter, self._out, self._wanted):
+            obj.destroy()
+
+
 def values_at(v, indices):
     """Values (len(indices),) of the distributed vector v at its global `indices`
     (any rank's): a PETSc scatter of just those entries (collective)."""
-    PETSc = init()
-    wanted = PETSc.IS().createGeneral(np.asarray(indices, dtype=PETSc.IntType), comm=PETSc.COMM_SELF)
-    out = PETSc.Vec().createSeq(len(indices), comm=PETSc.COMM_SELF)
-    scatter = PETSc.Scatter().create(v, wanted, out, None)
-    scatter.scatter(v, out, addv=PETSc.InsertMode.INSERT_VALUES, mode=PETSc.ScatterMode.FORWARD)
-    values = out.getArray().copy()
-    for obj in (scatter, out, wanted):
-        obj.destroy()
+    fetch = GhostValues(v, indices)
+    values = fetch(v)
+    fetch.destroy()
     return values
 
 

@@ -31,8 +31,8 @@ from mpi4py import MPI
 from .. import errors
 from ..core import finite_strain
 from ..core.contact import ContactState
-from . import solver
-from .comm import COMM, allgather
+from . import linalg, solver
+from .comm import COMM
 from .options import PREFIX
 from .petsc import init
 
@@ -60,6 +60,8 @@ class FiniteStrainProblem:
         self.linear_iterations = 0
         self.atol = 1e-10  # SNES atol relative to the force scale of each step (make_snes sets it)
         self.contact = None  # core.contact.SideWallContact of this rank's owned candidates, with their DOFs
+        self._extra_dofs = []  # more solver DOFs whose displacements split fetches (need_displacements)
+        self._fetch = None  # (the DOFs split fills, their linalg.GhostValues), made at the first split
 
     def add_contact(self, contact, dofs):
         """Side-wall contact (core.contact.SideWallContact, augmented Lagrangian) of owned
@@ -96,12 +98,40 @@ class FiniteStrainProblem:
                 "penetration": float(COMM.allreduce(float(pen.max(initial=0.0)), op=MPI.MAX))}
 
     # -- state ---------------------------------------------------------------
+    def need_displacements(self, dofs):
+        """Let split also fetch the displacements at these solver DOFs (any rank's),
+        e.g. those of the owned nodes' supports (every rank calls it, or none)."""
+        self._extra_dofs.append(np.asarray(dofs, dtype=np.int64).ravel())
+        if self._fetch is not None:  # made before: made again at the next split
+            self._fetch[1].destroy()
+            self._fetch = None
+
+    def _needed_dofs(self):
+        """The solver DOFs split fills: the columns of this rank's operators, its own
+        DOFs and need_displacements'."""
+        cols = [ch.b.indices for ch in self.chunks] + [ch.volume_rows.indices for ch in self.chunks
+                                                        if ch.volume_rows is not None]
+        own = np.arange(self.system.lo, self.system.hi)
+        dofs = np.unique(np.concatenate([np.asarray(c, dtype=np.int64) for c in cols] + [own] + self._extra_dofs))
+        return dofs[(dofs >= 0) & (dofs < self.system.n_dofs)]
+
     def split(self, X):
-        """(full displacement (ndof,) in solver numbering on every rank, this rank's q or None)."""
+        """(displacement (ndof,) in solver numbering, set at the DOFs this rank uses
+        (_needed_dofs, fetched from their owners; zero elsewhere), this rank's q or
+        None); collective."""
+        if self._fetch is None:
+            dofs = self._needed_dofs()
+            self._fetch = (dofs, linalg.GhostValues(X, self.system.row(dofs)))
+        dofs, fetch = self._fetch
+        u = np.zeros(self.system.n_dofs)
+        u[dofs] = fetch(X)
         arr = X.getArray(readonly=True)
         n_u = self.system.hi - self.system.lo
-        u = np.concatenate(allgather(np.array(arr[:n_u])))
         return u, (np.array(arr[n_u:]) if self.mixed else None)
+
+    def owned_displacement(self, X):
+        """(hi - lo,) the displacements of this rank's own DOFs in X."""
+        return np.array(X.getArray(readonly=True)[:self.system.hi - self.system.lo])
 
     def _vol_args(self, q):
         if self.groups is None:
