@@ -51,6 +51,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STAGES = ["nodes", "partition", "support_search", "shape_functions", "local_matrices", "assembly",
@@ -294,6 +295,10 @@ def plot_memory(path, runs):
         no_data(ax_r, "no case run on 1 and on more ranks")
     ax_r.set(xlabel="ranks", ylabel="peak resident memory per rank (MB)", title="Memory per rank")
     ax_t.set(xlabel="ranks", ylabel="sum of the ranks' peaks / 1-rank peak", title="Total memory")
+    counts = sorted({r["ranks"] for r in ok(runs)})
+    for ax in (ax_r, ax_t):  # the rank counts as plain ticks on the log axis
+        ax.set_xticks(counts, [str(c) for c in counts])
+        ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
     ax_t.set_ylim(bottom=0)
     finish(fig, [ax_r, ax_t], path)
 
