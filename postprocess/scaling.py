@@ -11,7 +11,8 @@ keeping the fastest of --repeat K; a failed run is kept with its exit code and s
 and left out of plots and targets. DIR (--out, default postprocess/results/scaling) gets
 runs.json (the metrics of every run), runs.csv, bandwidth.json, five plots and targets.md
 (each target: measured value, pass/fail, the run it came from; a family of 3D cases gets
-the 3D targets of issue #10). Every number is measured:
+the 3D targets of issue #10; a case run on 1 and on more ranks also issue #14's memory
+targets). Every number is measured:
 run the study on an otherwise idle machine, and one solver run at a time (as it does).
 
   stage_times.png       time of each stage (max over ranks) against the DOFs, log-log, at the
@@ -355,6 +356,29 @@ def targets(runs, bandwidth):
     return rows
 
 
+def memory_targets(runs):
+    """Rows of issue #14's memory targets for the largest case run on 1 rank and on
+    the most ranks (the same case file), or none."""
+    one = {r["case_file"]: r for r in ok(runs, 1) if r.get("peak_rss_mb")}
+    many = [r for r in ok(runs) if r["ranks"] > 1 and r["case_file"] in one and r.get("peak_rss_mb")]
+    if not many:
+        return []
+    b = max(many, key=lambda r: (r["ranks"], r["n_nodes"]))
+    a, R, peaks = one[b["case_file"]], b["ranks"], b["peak_rss_mb"]
+    base = a["peak_rss_mb"][0]
+    ghosts = [h["ghost_nodes"] for h in b.get("holdings", [])]
+    ghost_share = base * max(ghosts) / b["n_nodes"] if ghosts else 0.0  # the ghost layer at the 1-rank cost per node
+    ideal = base / R + ghost_share
+    rows = [verdict(f"(#14) total peak on {R} ranks <= 1.25x the 1-rank peak",
+                    f"{sum(peaks) / base:.2f}x ({sum(peaks):,.0f} / {base:,.0f} MB)", sum(peaks) <= 1.25 * base, label(b)),
+            verdict(f"(#14) per-rank peak on {R} ranks within 15% of the 1-rank peak / {R} + the ghost layer's share",
+                    f"{max(peaks):,.0f} MB against {ideal:,.0f} MB ({base / R:,.0f} + {ghost_share:,.0f})",
+                    max(peaks) <= 1.15 * ideal, label(b)),
+            verdict(f"(#14) rank 0's peak <= 1.5x the other ranks' on {R} ranks",
+                    f"{peaks[0] / max(peaks[1:]):.2f}x", peaks[0] <= 1.5 * max(peaks[1:]), label(b))]
+    return rows
+
+
 def solid_targets(runs, bandwidth):
     """Rows of the 3D targets (issue #10): the first run of 10^6 DOFs or more (else the
     largest) end to end under 300 s and 20 GiB over all ranks, with its nonzeros per
@@ -505,7 +529,7 @@ def main():
         rows = solid_targets(sel, bandwidth)
     else:
         rows = targets(sel, bandwidth)
-    write_targets(out("targets.md"), rows, runs, bandwidth)
+    write_targets(out("targets.md"), rows + memory_targets(sel), runs, bandwidth)
     print(f"wrote {args.out}: runs.csv, 5 plots, targets.md (from runs.json, bandwidth.json)")
 
 
