@@ -4,6 +4,7 @@ whole tree, in the same relative order; and runs on 1, 3 and 4 ranks agree (refi
 smoothing cells with volumetric cells, tractions on smoothing cells and on Gauss
 points)."""
 
+import h5py
 import numpy as np
 import pytest
 
@@ -112,11 +113,16 @@ def test_one_three_and_four_ranks_agree(tmp_path, tmp_path_factory, name, make, 
     data = make()
     runs = cli_runs(write_case(tmp_path, data, name + ".toml"), tmp_path_factory, name, ranks=ranks)
     results = {n: read_results(d / (data["name"] + ".h5")) for n, (d, _) in runs.items()}
+    stress = {}
+    for n, (d, _) in runs.items():
+        with h5py.File(d / (data["name"] + ".h5")) as f:
+            stress[n] = np.array(f["fields/stress"])
     u1, attrs1 = results[1]
     for n in ranks[1:]:
         u, attrs = results[n]
         rel = np.abs(u - u1).max() / np.abs(u1).max()
-        print(f"{name}: 1 vs {n} ranks, relative displacement difference {rel:.2e}")
-        assert attrs["n_ranks"] == n and rel < 1e-8
+        rel_s = np.abs(stress[n] - stress[1]).max() / np.abs(stress[1]).max()
+        print(f"{name}: 1 vs {n} ranks, relative displacement difference {rel:.2e}, stress {rel_s:.2e}")
+        assert attrs["n_ranks"] == n and rel < 1e-8 and rel_s < 1e-8
         for key in (k for k in attrs1 if k.startswith("reaction_")):
             assert np.allclose(attrs[key], attrs1[key], rtol=1e-8, atol=1e-10 * np.abs(attrs1[key]).max()), key
