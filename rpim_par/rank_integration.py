@@ -99,6 +99,8 @@ def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
 
     def target(centres):
         """refine_to x the spacing at each centre (the same on every rank that refines it)."""
+        if len(centres) == 0:  # a rank that refines no level-0 cell
+            return np.zeros(0)
         d, _ = tree.query(centres, k=k)
         return refine_to * characteristic_length(d.reshape(len(centres), -1)[:, -1], k, dim)
 
