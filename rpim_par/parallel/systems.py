@@ -8,10 +8,11 @@ projected formulation (FGMRES + fieldsplit, parallel/mixed.py):
     system.make_solver(rigid_body_modes)           KSP with the near-nullspace
     system.solve()                                 -> KSP info
     system.displacement()                          (N, dim) in solver order, every rank
+                                                   (small runs and tests: O(N) per rank)
     system.owned_displacement()                    (n_owned, dim) this rank's nodes
     system.displacement_at(dofs)                   at any rank's solver DOFs (a scatter)
     system.cell_pressure(vol, vol_rows, vol_weights)   projected formulation
-    system.reactions(f_full)                       (constrained DOFs, R = K u - f) of this rank
+    system.reactions(f_owned)                      (constrained DOFs, R = K u - f) of this rank
 
 A nonlinear loop calls assemble, constrain and solve again on the same object: the
 matrix keeps its sparsity and preallocation (no new MatCreate), its values are
