@@ -34,6 +34,13 @@ def test_summary_reports_stages_iterations_and_reactions(cantilever_runs):
         assert word in text, word
 
 
+def test_no_option_goes_unused(cantilever_runs):
+    """The defaults set only options the configured solver reads (CG + block Jacobi /
+    ICC here: no GAMG, so none of GAMG's), so PETSc reports none unused."""
+    for n, (_, proc) in cantilever_runs.items():
+        assert "unused database option" not in proc.stdout + proc.stderr, n
+
+
 def test_hdf5_layout(cantilever_runs):
     import h5py
 

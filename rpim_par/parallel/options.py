@@ -83,6 +83,7 @@ GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0, "pc_mg_cycle_typ
 # added by the GAMG set-up 411 / 420 -> 207 / 189 MB per rank, peak 961 / 956 ->
 # 785 / 809 MB, set-up 3.2 / 3.1 s, the same 29 iterations and force to 1e-9.
 # (-matptap_via allatonce also saves memory, +180 MB, but its set-up took 18.4 s.)
+# Set only when a GAMG preconditioner is configured (otherwise PETSc reports them unused).
 UNPREFIXED_DEFAULTS = {"mat_product_clear": True}
 
 

@@ -38,8 +38,11 @@ def configure_options(spec, mixed=False, source="the case file", dim=2):
     case_opts.update({k: (v, f"the default {k} (parallel/options.py)") for k, v in defaults.items()})
     case_opts.update({k: (v, f"[solver] petsc_options {k}") for k, v in spec.petsc_options.items()})
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
-    wanted.update({name: (value, f"the default {name} (parallel/options.py)")
-                   for name, value in UNPREFIXED_DEFAULTS.items()})
+    effective = {**{k: str(v[0]) for k, v in wanted.items()},
+                 **{k: v for k, v in given.items() if k not in _from_case}}  # the command line wins
+    if any(k.endswith("pc_type") and v == "gamg" for k, v in effective.items()):  # else they go unused
+        wanted.update({name: (value, f"the default {name} (parallel/options.py)")
+                       for name, value in UNPREFIXED_DEFAULTS.items()})
     for key in set(_from_case) - set(wanted):
         opts.delValue(key)
         del _from_case[key]
