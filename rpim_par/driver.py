@@ -168,10 +168,7 @@ def run(case, output_dir=None, log=None, measure=False):
         sinfo = system.solve()
     say(f"KSP {sinfo['ksp_type']}+{sinfo['pc_type']}: {sinfo['iterations']} iterations, "
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
-    performance = {}
-    if measure:
-        performance = {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
-                       "holdings": holdings(problem, disc, part, integration, system)}
+    performance = performance_figures(problem, disc, part, integration, system, ksp) if measure else {}
     with stage("stress_recovery"):
         sigma_owned, cells = recover_stress(problem, disc, part, owned, system, groups, vol_rows, vol_weights)
         sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
@@ -187,10 +184,16 @@ def run(case, output_dir=None, log=None, measure=False):
         results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     with stage("output"):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
-    results.update(peak_rss_mb=metrics.peak_rss_mb(), peak_after_stage_mb=metrics.peak_after_stage_mb(),
-                   resident_after_stage_mb=metrics.resident_after_stage_mb())
+    results.update(metrics.memory_figures())
     system.destroy()
     return results
+
+
+def performance_figures(problem, disc, part, integration, system, ksp):
+    """--metrics' figures measured outside the timed stages (collective): one
+    stiffness MatMult, the bytes per solver iteration, what each rank holds."""
+    return {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
+            "holdings": holdings(problem, disc, part, integration, system)}
 
 
 def holdings(problem, disc, part, integration, system):

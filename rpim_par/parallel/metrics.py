@@ -34,6 +34,12 @@ def peak_after_stage_mb():
     return {name: [r.get(name, 0.0) for r in per_rank] for name in per_rank[0]}
 
 
+def memory_figures():
+    """{peak_rss_mb, peak_after_stage_mb, resident_after_stage_mb} of every rank (collective)."""
+    return {"peak_rss_mb": peak_rss_mb(), "peak_after_stage_mb": peak_after_stage_mb(),
+            "resident_after_stage_mb": resident_after_stage_mb()}
+
+
 def resident_after_stage_mb():
     """{stage: [resident memory of every rank when the stage ended (MB)]}: what each
     rank still holds after each stage (peak_after_stage_mb: the most it held)."""
