@@ -69,6 +69,10 @@ def read_run(path):
         if "steps" in f:
             run["steps_d"] = -np.array(f["steps/displacement"])  # punch travel (mm), positive down
             run["steps_f"] = -np.array(f["steps/reaction_contact"])[:, 1]
+            if "steps/contact_axial_force" in f:  # the punch force = bonded face + contact (edge and wall)
+                run["steps_f_contact"] = -np.array(f["steps/contact_axial_force"])
+                run["steps_radial_contact"] = np.array(f["steps/contact_radial_force"])
+                run["steps_f"] = run["steps_f"] + run["steps_f_contact"]
     a = run["attrs"]
     law = "neo-Hookean, " if a.get("law") == "neo_hookean" else ""
     run["label"] = f"{a['case']} ({law}{a.get('formulation', 'displacement')}, {int(a['n_nodes'])} nodes)"
@@ -116,13 +120,19 @@ def finite_strain_table(runs):
     for run in runs:
         if "steps_d" not in run:
             continue
-        lines += [f"## Force against punch displacement: {run['label']}", "",
-                  "| displacement (mm) | force (N) | Newton iterations |", "| ---: | ---: | ---: |"]
+        contact = run.get("steps_f_contact")
+        lines += [f"## Force against punch displacement: {run['label']}", ""]
+        if contact is None:
+            lines += ["| displacement (mm) | force (N) | Newton iterations |", "| ---: | ---: | ---: |"]
+        else:  # the contact's axial share (the rounded edge) and its radial ring force (edge and side wall)
+            lines += ["| displacement (mm) | force (N) | of it through contact (N) | radial contact force (N) | "
+                      "Newton iterations |", "| ---: | ---: | ---: | ---: | ---: |"]
         its = run["attrs"].get("newton_iterations", "")
-        for d, f in zip(run["steps_d"], run["steps_f"]):
+        for k, (d, f) in enumerate(zip(run["steps_d"], run["steps_f"])):
             if abs(d - round(d)) < 1e-9:
-                lines.append(f"| {d:.0f} | {f:.4f} | |")
-        lines += [f"| total Newton iterations | | {its} |", ""]
+                extra = "" if contact is None else f" {contact[k]:.4f} | {run['steps_radial_contact'][k]:.4f} |"
+                lines.append(f"| {d:.0f} | {f:.4f} |{extra} |")
+        lines += [f"| total Newton iterations | |{'' if contact is None else ' | |'} {its} |", ""]
         for other in runs:
             if "steps_d" not in other:
                 dev = outline_deviation(run, other)
@@ -205,7 +215,8 @@ def table(runs, series, a=5.0, delta=10.0):
     lines = [f"# Indentation report: {', '.join(r['label'] for r in runs)}", ""]
     lines += ["| quantity | force (N) |" + "".join(f" {r['label']} / it |" for r in runs),
               "| --- | ---: |" + " ---: |" * len(runs)]
-    forces = [-float(r["attrs"]["reaction_contact"][1]) for r in runs]
+    forces = [float(r["steps_f"][-1]) if "steps_f_contact" in r else -float(r["attrs"]["reaction_contact"][1])
+              for r in runs]  # with contact: the bonded face's and the contact's share of the last step
     for r, f in zip(runs, forces):
         a_ = r["attrs"]
         lines.append(f"| {r['label']}: punch force ({a_['ksp_type']} + {a_['pc_type']}, "

@@ -75,7 +75,7 @@ def _add_contact(case, problem, part, nl):
     ids = problem.sets[spec.set]
     ids = ids[(part.order[ids] >= lo) & (part.order[ids] < hi)]
     contact = SideWallContact(ids, problem.nodes[ids], spec.radius, spec.face_y, spec.travel,
-                              spec.penalty * nl.scale)
+                              spec.penalty * nl.scale, spec.edge_radius)
     nl.add_contact(contact, problem.kin.dofs(part.order[ids]))
 
 

@@ -36,6 +36,12 @@ BAD = {
     "bad list length": ({"nodes.n": [41]}, r"\[nodes\] n must have 2 entries"),
     "condensed bulk negative": ({"model": "plane_strain", "formulation": {"type": "projected", "solve": "mixed",
                                  "condensed_bulk": -1.0}}, r"\[formulation\] condensed_bulk must be >= 0"),
+    "contact in a linear case": ({"contact": {"set": "clamped", "radius": 5.0, "face_y": 0.0, "travel": -1.0}},
+                                 r"\[contact\] needs \[material\] law"),
+    "contact edge wider than the punch": (
+        {"model": "axisymmetric", "material.law": "neo_hookean", "exact": None, "traction": None,
+         "displacement": [{"set": "clamped", "ux": 0.0, "uy": 0.0}], "contact": {"set": "clamped", "radius": 5.0, "face_y": 0.0, "travel": -1.0, "edge_radius": 5.0}},
+        r"\[contact\] edge_radius must lie in \[0, radius\)"),
 }
 
 

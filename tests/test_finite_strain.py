@@ -189,6 +189,35 @@ def test_side_wall_contact_keeps_nodes_out_of_the_punch(tmp_path):
     assert np.all(x[lower, 0] + walled["fields"]["displacement"][lower, 0] < 5.2)
 
 
+def test_the_punch_with_a_rounded_edge_keeps_the_surface_out(tmp_path):
+    """The coarse punch with cases/indentation_neohookean_contact.toml's contact: the
+    flat face bonded to r = 4, the free top surface in frictionless contact with the
+    edge rounded to 1 mm, 1 mm of travel.  The surface nodes stay outside the rounded
+    punch (augmented Lagrangian: to 1e-4 of the radius), the edge pushes some of them,
+    and its axial share adds to the bonded face's force.  Catches a negative penalty:
+    it is in units of the mean diagonal of the displacement rows; taken over all rows,
+    the mixed form's pressure rows (-W_V / kappa_2, large for the big cells far from
+    the punch) made it negative and the edge pulled the nodes in."""
+    data = variant(PUNCH, **{"sets.contact.x_max": 4.0, "nonlinear.steps": 2})
+    data["sets"]["surface"] = {"y": 80.0, "x_min": 4.001}
+    data["displacement"][2]["uy"] = -1.0
+    data["contact"] = {"set": "surface", "radius": 5.0, "face_y": 80.0, "travel": -1.0, "edge_radius": 1.0,
+                       "penalty": 100.0}
+    res = run_in_process(write_case(tmp_path, data, "edge.toml"), tmp_path / "edge")
+    x, u = res["fields"]["coordinates"], res["fields"]["displacement"]
+    surface = res["sets"]["surface"]
+    p = x[surface] + u[surface]
+    centre = np.array([4.0, 79.0 + 1.0])  # the edge's centre at 1 mm of travel
+    beside = (p[:, 0] > centre[0]) & (p[:, 1] < centre[1])
+    depth = np.where(beside, 1.0 - np.linalg.norm(p - centre, axis=1), np.where(p[:, 1] >= centre[1], 5.0 - p[:, 0],
+                                                                                p[:, 1] - 79.0))
+    last = res["steps"][-1]["contact"]
+    print("largest depth", depth.max(), "contact", last)
+    assert depth.max() < 5e-4, depth.max()
+    assert last["active"] >= 1 and last["axial_force"] < 0.0 and last["penetration"] < 5e-4
+    assert len(res["steps"]) == 2  # no cut-back
+
+
 def test_the_force_is_proportional_to_the_modulus(tmp_path):
     """At a fixed nu the neo-Hookean energy is proportional to E, so with prescribed
     displacements every force is too, also far from the small-strain limit: the modulus

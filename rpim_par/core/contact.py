@@ -1,31 +1,35 @@
-"""Frictionless contact of surface nodes with the side wall of a rigid cylindrical punch
-(axisymmetric; pure numpy).
+"""Frictionless contact of surface nodes with a rigid cylindrical punch whose edge may be
+rounded (axisymmetric; pure numpy).
 
 The punch occupies r < radius above its face, which moves from face_y by travel * t
-(the prescribed displacement of the bonded face nodes).  A candidate node whose
-current position (R + u_r, Z + u_z) is inside (r < radius and z > face) is pushed out
-through the nearer of the punch's two surfaces (radially out of the side wall, or
-down out of the face: only at the corner, where a node dragged down with the bonded
-face sits at the face's level), by a force per node (a ring force, as every nodal
-force of the axisymmetric model).  The wall is frictionless, so its force is radial
-and adds nothing to the punch's axial force directly (it changes the deformation,
-hence the face force).
+(the prescribed displacement of the bonded face nodes).  Its edge is rounded with
+edge_radius rho: in the (r, z) plane the punch is the set of points within rho of the
+core r < radius - rho, z > face + rho, so its surface is the flat face up to
+r = radius - rho, a quarter circle of radius rho, and the side wall r = radius above
+z = face + rho.  A candidate node at the current position p = (R + u_r, Z + u_z) has the
+depth d(p) (the distance it is inside the punch; negative outside) and the outward
+normal n(p) of the closest surface point; both are continuous wherever rho > 0, the
+normal turning along the rounded edge.  rho = 0 is the sharp edge: then a node inside
+is pushed out through the nearer of the wall and the face.
+
+Force on an active node: (lambda + k d) n, a ring force like every nodal force of the
+axisymmetric model.  Frictionless: on the side wall the force is radial and adds
+nothing to the punch's axial force directly; on the rounded edge it has an axial part,
+which is part of the punch's force (the contact report gives both components).
 
 Method: augmented Lagrangian with the active set held fixed during each Newton solve
-(fixed_set_force: lambda + k d on the active nodes, a smooth problem for Newton), then
-Uzawa updates of lambda and of the active set (update) until the set holds and the
-penetration is below 1e-4 of the radius (parallel/newton.py).  Measured: a plain
-penalty k max(d, 0) inside Newton cycles between two active sets as soon as a node
-touches (squeezed tube; the punch at 2.7 mm: residuals alternating 1.8e-3 and 0.35,
-penalties 30 and 1000 mean diagonals, line searches l2 and bt); so did a
-variational-inequality solve (SNES vinewtonrsls, u_r >= radius - R) and a
-softplus-smoothed penalty (nodes resting up to 0.35 mm off the wall, or no
-convergence); starting an entering node's multiplier at k d overshoots and cycles,
-starting it at 0 does not.  Limit: at the punch (cases/indentation_neohookean_contact.toml,
-3,125 nodes) the step at 2.75 mm, where the first node touches, still fails: the
-Newton solve with the active set fixed does not converge in 12 iterations, with
-penalties of 10 and 1000 mean diagonals (not yet understood; the same step without
-contact converges in 3).
+(fixed_set_force: lambda + k d on the active nodes, whatever its sign, and its
+consistent derivative, so that Newton sees a smooth problem), then Uzawa updates of
+lambda and of the active set (update) until the set holds and every active node is
+within 1e-4 of the radius of the surface (parallel/newton.py).  A predicted state
+only activates the nodes it puts inside (enter), with lambda = 0.  Measured before
+(a plain penalty k max(d, 0) inside Newton, a variational-inequality solve with SNES
+vinewtonrsls and a softplus-smoothed penalty): each cycled between active sets or
+stalled as soon as a node touched; starting an entering node's multiplier at k d
+overshoots and cycles, starting it at 0 does not.  Two faults made the punch fail
+until 2026-12-21: the penalty's unit, the mean diagonal, was taken over the mixed
+form's pressure rows too and came out negative (parallel/newton.py now takes the
+displacement rows), and the predicted state's penetration went into lambda.
 """
 
 from dataclasses import dataclass
@@ -36,8 +40,8 @@ import numpy as np
 @dataclass(frozen=True)
 class SideWallContact:
     """nodes (n,) candidate node ids (case order) and their reference coordinates
-    points (n, 2); the punch radius, face_y and travel (length); k: the augmented
-    Lagrangian's penalty stiffness (force / length)."""
+    points (n, 2); the punch radius, face_y, travel and edge_radius (length); k: the
+    augmented Lagrangian's penalty stiffness (force / length)."""
 
     nodes: np.ndarray
     points: np.ndarray
@@ -45,61 +49,76 @@ class SideWallContact:
     face_y: float
     travel: float
     k: float
+    edge_radius: float = 0.0
 
     def face(self, t):
         return self.face_y + self.travel * t
 
-    def _gaps(self, u_nodes, t):
+    def closest(self, u_nodes, t):
+        """(depth (n,) inside the punch, negative outside; outward normal (n, 2) of the
+        closest surface point; curvature (n,): 1 / distance to the edge's centre on the
+        rounded edge, else 0) at the displacements u_nodes (n, 2)."""
+        rho = self.edge_radius
         r = self.points[:, 0] + u_nodes[:, 0]
         z = self.points[:, 1] + u_nodes[:, 1]
+        dr = r - (self.radius - rho)       # > 0: beside the core
+        dz = self.face(t) + rho - z         # > 0: below the core
         to_wall, to_face = self.radius - r, z - self.face(t)
-        return to_wall, to_face, to_face > 0, to_wall <= to_face
-
-    def depth(self, u_nodes, t, through_wall):
-        """Depth (n,) below the wall (through_wall) or the face, negative outside."""
-        to_wall, to_face, _, _ = self._gaps(u_nodes, t)
-        return np.where(through_wall, to_wall, to_face)
+        edge = (dr > 0) & (dz > 0)
+        dist = np.hypot(dr, dz)
+        safe = np.where(edge, dist, 1.0)
+        through_wall = (dz <= 0) & ((dr > 0) | (to_wall <= to_face))  # beside the wall, or nearer it in the core
+        depth = np.where(edge, rho - dist, np.where(through_wall, to_wall, to_face))
+        normal = np.where(through_wall[:, None], [1.0, 0.0], [0.0, -1.0])
+        normal = np.where(edge[:, None], np.stack([dr, -dz], axis=1) / safe[:, None], normal)
+        return depth, normal, np.where(edge, 1.0 / safe, 0.0)
 
     def fixed_set_force(self, u_nodes, t, state):
-        """Force (n, 2) and stiffness (n, 2) of an augmented-Lagrangian step with the
-        active set held fixed (state: ContactState): lambda + k d on the active nodes,
-        in the direction of their surface, whatever the sign (so that Newton sees a
-        smooth problem); zero elsewhere."""
-        d = self.depth(u_nodes, t, state.wall)
-        magnitude = np.where(state.active, state.lam + self.k * d, 0.0)
-        force = np.zeros((len(d), 2))
-        stiffness = np.zeros((len(d), 2))
-        force[:, 0] = np.where(state.wall, magnitude, 0.0)
-        force[:, 1] = np.where(state.wall, 0.0, -magnitude)
-        stiffness[:, 0] = np.where(state.active & state.wall, self.k, 0.0)
-        stiffness[:, 1] = np.where(state.active & ~state.wall, self.k, 0.0)
-        return force, stiffness
+        """Force (n, 2) on the candidates and its derivative dforce/du (n, 2, 2) in an
+        augmented-Lagrangian step with the active set held fixed (state: ContactState):
+        (lambda + k d) n on the active nodes whatever the sign, zero elsewhere;
+        dforce/du = -k n n^T + (lambda + k d) kappa (I - n n^T), the last term from the
+        normal turning along the rounded edge (curvature kappa; without it Newton
+        converges linearly, measured on the punch)."""
+        depth, normal, curvature = self.closest(u_nodes, t)
+        magnitude = np.where(state.active, state.lam + self.k * depth, 0.0)
+        force = magnitude[:, None] * normal
+        nn = normal[:, :, None] * normal[:, None, :]
+        tangential = np.eye(2)[None] - nn
+        derivative = -self.k * nn + (magnitude * curvature)[:, None, None] * tangential
+        derivative[~state.active] = 0.0
+        return force, derivative
+
+    def enter(self, u_nodes, t, state):
+        """state with the inactive nodes that are inside the punch made active (lambda = 0),
+        the others' multipliers kept: the active set of a predicted state, which is no
+        equilibrium, so no Uzawa update (that one took the predictor's penetration into
+        lambda: a node held 0.066 mm off the edge by a multiplier 600 times its force,
+        on the coarse punch of tests/test_finite_strain.py)."""
+        depth, _, _ = self.closest(u_nodes, t)
+        return ContactState(state.lam, state.active | (depth > 0))
 
     def update(self, u_nodes, t, state):
         """The next ContactState (Uzawa update): an active node keeps lambda <- lambda + k d
-        while that is positive (above the face); a node that enters the punch becomes
-        active with lambda = 0 (its first solve is the plain penalty: starting from
-        k d of the unconstrained state overshoots and the active set cycles, measured
-        on the squeezed tube); each node's surface is the nearer one when it enters."""
-        to_wall, to_face, above, wall = self._gaps(u_nodes, t)
-        wall = np.where(state.active, state.wall, wall)  # an active node keeps its surface
-        d = np.where(wall, to_wall, to_face)
-        trial = state.lam + self.k * d
-        stays = state.active & above & (trial > 0)
-        enters = ~state.active & above & (d > 0)
-        active = stays | enters
-        return ContactState(np.where(stays, trial, 0.0), active, wall)
+        while that is positive; a node that enters the punch (d > 0) becomes active with
+        lambda = 0 (its first solve is the plain penalty: starting from k d of the
+        unconstrained state overshoots and the active set cycles, measured on the
+        squeezed tube)."""
+        depth, _, _ = self.closest(u_nodes, t)
+        trial = state.lam + self.k * depth
+        stays = state.active & (trial > 0)
+        enters = ~state.active & (depth > 0)
+        return ContactState(np.where(stays, trial, 0.0), stays | enters)
 
 
 @dataclass(frozen=True)
 class ContactState:
-    """Augmented-Lagrangian state of the candidates: multipliers lam (n,) (force), the
-    active set (n,) and whether each pushes through the wall (else the face) (n,)."""
+    """Augmented-Lagrangian state of the candidates: multipliers lam (n,) (force) and the
+    active set (n,)."""
 
     lam: np.ndarray
     active: np.ndarray
-    wall: np.ndarray
 
     @classmethod
     def empty(cls, n):
-        return cls(np.zeros(n), np.zeros(n, dtype=bool), np.ones(n, dtype=bool))
+        return cls(np.zeros(n), np.zeros(n, dtype=bool))

@@ -207,12 +207,15 @@ def _material(r):
 
 def _contact(r, sets):
     spec = ContactSpec(set=r.get("set", str), radius=r.get("radius", float), face_y=r.get("face_y", float),
-                       travel=r.get("travel", float), penalty=r.get("penalty", float, 1e3))
+                       travel=r.get("travel", float), penalty=r.get("penalty", float, 1e3),
+                       edge_radius=r.get("edge_radius", float, 0.0))
     r.done()
     if spec.set not in sets:
         r.fail(f"[contact] set {spec.set!r} is not defined in [sets]")
     if spec.radius <= 0 or spec.penalty <= 0:
         r.fail("[contact] radius and penalty must be > 0")
+    if not 0.0 <= spec.edge_radius < spec.radius:
+        r.fail(f"[contact] edge_radius must lie in [0, radius) (got {spec.edge_radius})")
     return spec
 
 

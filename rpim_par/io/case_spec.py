@@ -119,13 +119,15 @@ class FormulationSpec:
 
 @dataclass(frozen=True)
 class ContactSpec:
-    """[contact]: frictionless side wall of a rigid cylindrical punch (core.contact)."""
+    """[contact]: frictionless contact with a rigid cylindrical punch, its edge rounded
+    or sharp (core.contact)."""
 
     set: str  # candidate nodes (the free surface around the punch)
     radius: float  # the side wall r = radius
     face_y: float  # the punch face at t = 0 ...
     travel: float  # ... moves by travel * t
     penalty: float = 1e3  # penalty stiffness in mean diagonals of the tangent
+    edge_radius: float = 0.0  # the punch edge rounded with this radius (0: sharp)
 
 
 @dataclass(frozen=True)

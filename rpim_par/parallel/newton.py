@@ -60,6 +60,7 @@ class FiniteStrainProblem:
         self.linear_iterations = 0
         self.atol = 1e-10  # SNES atol relative to the force scale of each step (make_snes sets it)
         self.contact = None  # core.contact.SideWallContact of this rank's owned candidates, with their DOFs
+        self.augmentations, self.gap = 0, 0.0  # of the last step's contact solve (progress output)
         self._extra_dofs = []  # more solver DOFs whose displacements split fetches (need_displacements)
         self._fetch = None  # (the DOFs split fills, their linalg.GhostValues), made at the first split
 
@@ -73,25 +74,36 @@ class FiniteStrainProblem:
     def penalty(self):
         return self.contact is not None
 
-    def contact_update(self, X):
-        """Uzawa update of the multipliers and the active set at X; returns (changed:
-        the active set changed on some rank, largest penetration of active nodes)."""
+    def contact_enter(self, X):
+        """Activate the candidates inside the punch at X (a predicted state; multipliers kept)."""
         contact, dofs = self.contact
         u, _ = self.split(X)
+        self.contact_fixed = contact.enter(u[dofs], self.t, self.contact_fixed)
+
+    def contact_update(self, X):
+        """Uzawa update of the multipliers and the active set at X (a converged solve with
+        the set fixed); returns (changed: the active set changed on some rank, the largest
+        gap |d| of the nodes that were active in that solve: inside or held outside)."""
+        contact, dofs = self.contact
+        u, _ = self.split(X)
+        was = self.contact_fixed.active
         new = contact.update(u[dofs], self.t, self.contact_fixed)
-        changed = bool(np.any(new.active != self.contact_fixed.active))
+        changed = bool(np.any(new.active != was))
         self.contact_fixed = new
-        pen = np.where(new.active, np.maximum(contact.depth(u[dofs], self.t, new.wall), 0.0), 0.0)
+        gap = np.where(was & new.active, np.abs(contact.closest(u[dofs], self.t)[0]), 0.0)
         return (bool(COMM.allreduce(changed, op=MPI.LOR)),
-                float(COMM.allreduce(float(pen.max(initial=0.0)), op=MPI.MAX)))
+                float(COMM.allreduce(float(gap.max(initial=0.0)), op=MPI.MAX)))
 
     def contact_report(self, X):
-        """{active, radial_force, axial_force, penetration} of the contact at X, summed over ranks."""
+        """{active, radial_force, axial_force, penetration} of the contact at X (after
+        contact_update), summed over ranks: the force of the last solve, lambda + k d,
+        which is the updated multiplier times the normal."""
         contact, dofs = self.contact
         u, _ = self.split(X)
-        force, _ = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
+        depth, normal, _ = contact.closest(u[dofs], self.t)
         active = self.contact_fixed.active
-        pen = np.where(active, np.maximum(contact.depth(u[dofs], self.t, self.contact_fixed.wall), 0.0), 0.0)
+        force = np.where(active, self.contact_fixed.lam, 0.0)[:, None] * normal
+        pen = np.where(active, np.maximum(depth, 0.0), 0.0)
         return {"active": int(COMM.allreduce(int(active.sum()))),
                 "radial_force": float(COMM.allreduce(float(force[:, 0].sum()))),
                 "axial_force": float(COMM.allreduce(float(force[:, 1].sum()))),
@@ -176,11 +188,12 @@ class FiniteStrainProblem:
     def assemble_jacobian(self, X):
         """Refill the system's matrix with the tangent at X (no prescribed rows yet)."""
         (rows, _, vol), u, _ = self._evaluate(X, tangent=True)
-        if self.penalty:  # k on the diagonal of the pushed component of active candidates
+        if self.penalty:  # -dforce/du in each active candidate's (u_r, u_z) block
             contact, dofs = self.contact
-            _, stiffness = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
-            d, k = dofs.ravel(), stiffness.ravel()
-            rows.add(d[k > 0], d[k > 0], k[k > 0])
+            _, derivative = contact.fixed_set_force(u[dofs], self.t, self.contact_fixed)
+            active = self.contact_fixed.active
+            block = dofs[active]
+            rows.add(np.repeat(block, 2, axis=1).ravel(), np.tile(block, (1, 2)).ravel(), -derivative[active].ravel())
         if vol is None:
             self.system.assemble(rows)
         else:
@@ -229,8 +242,9 @@ class FiniteStrainProblem:
         X = self.system.A.createVecRight()
         X.set(0.0)
         self.assemble_jacobian(X)
-        diag = self.system.A.getDiagonal()
-        self.scale = diag.sum() / max(diag.getSize(), 1)
+        diag = self.system.A.getDiagonal()  # its displacement rows (the mixed form's pressure rows are negative)
+        u_diag = diag.getArray(readonly=True)[:self.system.hi - self.system.lo]
+        self.scale = COMM.allreduce(float(u_diag.sum())) / max(COMM.allreduce(len(u_diag)), 1)
         diag.destroy()
         return X
 
@@ -305,12 +319,13 @@ AUGMENTATIONS = 12  # Uzawa updates of the contact multipliers per load step at 
 
 def _solve_step(problem, snes, X):
     """SNES on one load step; with contact, repeated with updated multipliers and active
-    set (augmented Lagrangian) until the active set holds and the penetration is below
-    1e-4 of the punch radius.  Returns (ok, reason, Newton iterations, norm, history)."""
+    set (augmented Lagrangian) until the active set holds and every active node is within
+    1e-4 of the punch radius of the surface (neither inside nor held outside).  Returns (ok, reason, Newton iterations, norm, history)."""
     PETSc = init()
     its_total, norms = 0, []
     if problem.contact is not None:
-        problem.contact_update(X)  # the active set of the predicted state
+        problem.contact_enter(X)  # the active set of the predicted state
+        problem.augmentations = 0
     for _ in range(AUGMENTATIONS if problem.contact is not None else 1):
         try:
             snes.solve(None, X)
@@ -324,8 +339,10 @@ def _solve_step(problem, snes, X):
             return False, reason, its_total, norm, norms
         if problem.contact is None:
             return True, reason, its_total, norm, norms
-        changed, pen = problem.contact_update(X)
-        if not changed and pen < 1e-4 * problem.contact[0].radius:
+        changed, gap = problem.contact_update(X)
+        problem.augmentations += 1
+        problem.gap = gap
+        if not changed and gap < 1e-4 * problem.contact[0].radius:
             return True, reason, its_total, norm, norms
     return False, reason, its_total, norm, norms
 
@@ -373,7 +390,10 @@ def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
                 "residual_history": norms, "reason": reason_name(reason), "seconds": time.perf_counter() - t0}
         history.append(info)
         on_step(t, X, info)
-        say(f"  step {step}: t = {t:.4g}, Newton {its}, |R| = {norm:.3e}, {info['seconds']:.1f} s")
+        contact = "" if problem.contact is None else \
+            f", contact: {int(COMM.allreduce(int(problem.contact_fixed.active.sum())))} nodes, " \
+            f"{problem.augmentations} multiplier updates, gap {problem.gap:.1e}"
+        say(f"  step {step}: t = {t:.4g}, Newton {its}, |R| = {norm:.3e}{contact}, {info['seconds']:.1f} s")
     for v in (X_prev, X_old):
         if v is not None:
             v.destroy()
