@@ -30,7 +30,7 @@ def configure_options(spec, mixed=False, source="the case file", dim=2):
     PETSc = init()
     opts = PETSc.Options()
     for name, value in opts.getAll().items():  # -ksp_monitor acts like -rpim_ksp_monitor
-        if name.startswith(ALIASED) and not opts.hasName(PREFIX + name):
+        if name.startswith(ALIASED) and not opts.hasName(PREFIX + name) and name not in _from_case:  # not ours
             opts[PREFIX + name] = value
     given = opts.getAll()
     case_opts = {name: (getattr(spec, field), f"[solver] {field}") for name, field in SPEC_OPTIONS.items()}
