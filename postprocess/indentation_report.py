@@ -69,6 +69,7 @@ def read_run(path):
         if "steps" in f:
             run["steps_d"] = -np.array(f["steps/displacement"])  # punch travel (mm), positive down
             run["steps_f"] = -np.array(f["steps/reaction_contact"])[:, 1]
+            run["steps_its"] = np.array(f["steps/newton_iterations"])
             if "steps/contact_axial_force" in f:  # the punch force = bonded face + contact (edge and wall)
                 run["steps_f_contact"] = -np.array(f["steps/contact_axial_force"])
                 run["steps_radial_contact"] = np.array(f["steps/contact_radial_force"])
@@ -123,15 +124,19 @@ def finite_strain_table(runs):
         contact = run.get("steps_f_contact")
         lines += [f"## Force against punch displacement: {run['label']}", ""]
         if contact is None:
-            lines += ["| displacement (mm) | force (N) | Newton iterations |", "| ---: | ---: | ---: |"]
+            lines += ["| displacement (mm) | force (N) | Newton iterations since the last row |", "| ---: | ---: | ---: |"]
         else:  # the contact's axial share (the rounded edge) and its radial ring force (edge and side wall)
             lines += ["| displacement (mm) | force (N) | of it through contact (N) | radial contact force (N) | "
-                      "Newton iterations |", "| ---: | ---: | ---: | ---: | ---: |"]
+                      "Newton iterations since the last row |", "| ---: | ---: | ---: | ---: | ---: |"]
         its = run["attrs"].get("newton_iterations", "")
+        done = 0  # Newton iterations of the steps since the last row
         for k, (d, f) in enumerate(zip(run["steps_d"], run["steps_f"])):
+            done += int(run["steps_its"][k])
             if abs(d - round(d)) < 1e-9:
-                extra = "" if contact is None else f" {contact[k]:.4f} | {run['steps_radial_contact'][k]:.4f} |"
-                lines.append(f"| {d:.0f} | {f:.4f} |{extra} |")
+                share = 0.0 if contact is None or abs(contact[k]) < 5e-5 else contact[k]
+                extra = "" if contact is None else f" {share:.4f} | {run['steps_radial_contact'][k]:.4f} |"
+                lines.append(f"| {d:.0f} | {f:.4f} |{extra} {done} |")
+                done = 0
         lines += [f"| total Newton iterations | |{'' if contact is None else ' | |'} {its} |", ""]
         for other in runs:
             if "steps_d" not in other:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from helpers import run_cli, run_in_process, variant, write_case
+from helpers import load_toml, run_cli, run_in_process, variant, write_case
 from rpim_par.core.hyperelastic import NeoHookean
 from rpim_par.core.kinematics import kinematics
 
@@ -194,10 +194,7 @@ def test_the_punch_with_a_rounded_edge_keeps_the_surface_out(tmp_path):
     flat face bonded to r = 4, the free top surface in frictionless contact with the
     edge rounded to 1 mm, 1 mm of travel.  The surface nodes stay outside the rounded
     punch (augmented Lagrangian: to 1e-4 of the radius), the edge pushes some of them,
-    and its axial share adds to the bonded face's force.  Catches a negative penalty:
-    it is in units of the mean diagonal of the displacement rows; taken over all rows,
-    the mixed form's pressure rows (-W_V / kappa_2, large for the big cells far from
-    the punch) made it negative and the edge pulled the nodes in."""
+    and its force has an axial part (it pushes the surface down)."""
     data = variant(PUNCH, **{"sets.contact.x_max": 4.0, "nonlinear.steps": 2})
     data["sets"]["surface"] = {"y": 80.0, "x_min": 4.001}
     data["displacement"][2]["uy"] = -1.0
@@ -216,6 +213,50 @@ def test_the_punch_with_a_rounded_edge_keeps_the_surface_out(tmp_path):
     assert depth.max() < 5e-4, depth.max()
     assert last["active"] >= 1 and last["axial_force"] < 0.0 and last["penetration"] < 5e-4
     assert len(res["steps"]) == 2  # no cut-back
+
+
+def test_the_sharp_punch_keeps_the_surface_out_of_its_side_wall(tmp_path):
+    """The coarse punch with cases/indentation_neohookean_contact.toml's contact as
+    shipped: the paper's sharp punch, its face bonded, the free top surface in contact
+    with the side wall r = 5 above the face, 6 mm of travel.  The surface wraps around
+    the edge: nodes that would enter the punch rest on the wall (to 1e-4 of the radius),
+    the wall's force is radial (frictionless), and no step is cut back."""
+    data = variant(PUNCH, **{"nonlinear.steps": 12})
+    data["sets"]["surface"] = {"y": 80.0, "x_min": 5.01}
+    data["displacement"][2]["uy"] = -6.0
+    data["contact"] = {"set": "surface", "radius": 5.0, "face_y": 80.0, "travel": -6.0, "penalty": 100.0}
+    res = run_in_process(write_case(tmp_path, data, "sharp.toml"), tmp_path / "sharp")
+    x, u = res["fields"]["coordinates"], res["fields"]["displacement"]
+    surface = res["sets"]["surface"]
+    p = x[surface] + u[surface]
+    above = p[:, 1] > 80.0 - 6.0
+    last = res["steps"][-1]["contact"]
+    print("contact", last, "smallest radius above the face", p[above, 0].min())
+    assert p[above, 0].min() > 5.0 - 5e-4
+    assert last["active"] >= 1 and last["radial_force"] > 0.0 and last["axial_force"] == 0.0
+    assert len(res["steps"]) == 12
+
+
+def test_the_shipped_contact_case_takes_the_first_touch_in_a_few_newton_steps(tmp_path):
+    """cases/indentation_neohookean_contact.toml (3,125 nodes) to 3 mm, its own 0.25 mm
+    steps, 2 ranks: the first node touches the side wall at 2.75 mm, and those steps
+    take at most 5 Newton iterations each without a cut-back (measured: 3), the
+    penetration below 1e-4 of the radius (the step of the first touch is where the
+    contact used to fail)."""
+    data = load_toml("indentation_neohookean_contact.toml")
+    data["displacement"][2]["uy"] = -3.0
+    data["contact"]["travel"] = -3.0
+    data["nonlinear"]["steps"] = 12
+    data["output"] = {"vtk": False}
+    proc = run_cli(write_case(tmp_path, data), 2, ["--output", str(tmp_path / "o"), "--quiet"], timeout=400)
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(tmp_path / "o" / "indentation_neohookean_contact.h5", "r") as f:
+        its = np.array(f["steps/newton_iterations"])
+        active = np.array(f["steps/contact_active"])
+        pen = np.array(f["steps/contact_penetration"])
+    print("Newton iterations per step", its, "active", active, "penetration", pen)
+    assert len(its) == 12 and active[-1] >= 1
+    assert its.max() <= 5 and pen.max() < 5e-4
 
 
 def test_the_force_is_proportional_to_the_modulus(tmp_path):
