@@ -193,8 +193,10 @@ def test_the_punch_with_a_rounded_edge_keeps_the_surface_out(tmp_path):
     """The coarse punch with cases/indentation_neohookean_contact.toml's contact: the
     flat face bonded to r = 4, the free top surface in frictionless contact with the
     edge rounded to 1 mm, 1 mm of travel.  The surface nodes stay outside the rounded
-    punch (augmented Lagrangian: to 1e-4 of the radius), the edge pushes some of them,
-    and its force has an axial part (it pushes the surface down)."""
+    punch (augmented Lagrangian: to 1e-4 of the radius), the edge pushes some of them
+    where they touch it, and its force has an axial part (it pushes the surface down).
+    Taking the predicted state's penetration into the multiplier with a one-sided
+    stopping test held a node 0.066 mm off the edge by a multiplier 600 times its force."""
     data = variant(PUNCH, **{"sets.contact.x_max": 4.0, "nonlinear.steps": 2})
     data["sets"]["surface"] = {"y": 80.0, "x_min": 4.001}
     data["displacement"][2]["uy"] = -1.0
@@ -211,6 +213,7 @@ def test_the_punch_with_a_rounded_edge_keeps_the_surface_out(tmp_path):
     last = res["steps"][-1]["contact"]
     print("largest depth", depth.max(), "contact", last)
     assert depth.max() < 5e-4, depth.max()
+    assert np.abs(depth).min() < 5e-4  # the edge pushes where it touches (no node held off the surface)
     assert last["active"] >= 1 and last["axial_force"] < 0.0 and last["penetration"] < 5e-4
     assert len(res["steps"]) == 2  # no cut-back
 
