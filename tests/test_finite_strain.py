@@ -141,6 +141,28 @@ def test_a_step_that_does_not_converge_is_cut_back(tmp_path):
     assert np.allclose(res["fields"]["displacement"][:, 0], (STRETCH - 1.0) * x[:, 0], atol=1e-9)
 
 
+def test_after_a_cut_back_the_steps_grow_back_to_the_nominal_grid():
+    """Nominal step 0.25, the step to 0.75 halved once: 0.625 and 0.75 at 0.125, then
+    0.25 again (1.0); halved twice at 0.5: 0.5625, 0.625 (grid of 0.125 regained), 0.75
+    (grid of 0.25 regained), 1.0."""
+    from rpim_par.parallel.newton import step_after_success
+
+    def schedule(cuts):
+        t, dt, ts = 0.0, 0.25, []
+        while t < 1.0 - 1e-12:
+            if round((t + dt) * 16) in cuts:  # the step to this t fails once per size: halve
+                cuts = cuts - {round((t + dt) * 16)}
+                dt *= 0.5
+                continue
+            t += dt
+            ts.append(t)
+            dt = step_after_success(t, dt, 0.25)
+        return ts
+
+    assert schedule({12}) == [0.25, 0.5, 0.625, 0.75, 1.0]
+    assert schedule({12, 10}) == [0.25, 0.5, 0.5625, 0.625, 0.75, 1.0]
+
+
 def test_a_load_that_cannot_be_rescued_ends_in_exit_4(tmp_path):
     data = variant(PATCH, **{"nonlinear": {"steps": 1, "max_it": 1, "max_cutbacks": 1}})
     proc = run_cli(write_case(tmp_path, data), 2, ["--output", str(tmp_path / "o")])
@@ -238,6 +260,15 @@ def test_the_sharp_punch_keeps_the_surface_out_of_its_side_wall(tmp_path):
     assert p[above, 0].min() > 5.0 - 5e-4
     assert last["active"] >= 1 and last["radial_force"] > 0.0 and last["axial_force"] == 0.0
     assert len(res["steps"]) == 12
+    # 2 ranks (each holds its own candidates): the same forces of every step to 1e-8
+    proc = run_cli(write_case(tmp_path, data, "sharp2.toml"), 2, ["--output", str(tmp_path / "two"), "--quiet"])
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(tmp_path / "two" / "fs_punch.h5", "r") as f:
+        face, wall = np.array(f["steps/reaction_contact"]), np.array(f["steps/contact_radial_force"])
+    one_face = np.array([s["reactions"]["contact"] for s in res["steps"]])
+    one_wall = np.array([s["contact"]["radial_force"] for s in res["steps"]])
+    print("1 vs 2 ranks: face", np.abs(face - one_face).max(), "wall", np.abs(wall - one_wall).max())
+    assert np.allclose(face, one_face, rtol=1e-8, atol=1e-12) and np.allclose(wall, one_wall, rtol=1e-8, atol=1e-12)
 
 
 def test_the_shipped_contact_case_takes_the_first_touch_in_a_few_newton_steps(tmp_path):

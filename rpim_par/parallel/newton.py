@@ -347,10 +347,21 @@ def _solve_step(problem, snes, X):
     return False, reason, its_total, norm, norms
 
 
+def step_after_success(t, dt, nominal):
+    """The load step after a converged step to t with step dt: doubled (at most to the
+    nominal step) once t lies on the doubled step's grid, else unchanged, so that a
+    cut-back run returns to the nominal steps and to their grid."""
+    half = t / (2.0 * dt)
+    if dt < nominal and abs(half - round(half)) < 1e-9:
+        return min(nominal, 2.0 * dt)
+    return dt
+
+
 def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
-    """Load steps t = 1/steps, 2/steps, ... 1 with cut-backs; on_step(t, X, info) after
-    each converged step.  Raises SolverError (exit 4) naming the step and the residual
-    when a step cannot be rescued."""
+    """Load steps t = 1/steps, 2/steps, ... 1 with cut-backs (a failed step is halved; the
+    step doubles again, up to 1/steps, once t is back on the doubled step's grid, so
+    the 1/steps grid is kept); on_step(t, X, info) after each converged step.  Raises
+    SolverError (exit 4) naming the step and the residual when a step cannot be rescued."""
     dt = 1.0 / spec.steps
     t, t_old, step, history = 0.0, None, 0, []
     X_prev = X.duplicate()
@@ -382,6 +393,7 @@ def solve_steps(problem, snes, X, spec, on_step, say=lambda msg: None):
                 f": cut back to dt = {dt:.4g}")
             continue
         step += 1
+        dt = step_after_success(t_new, dt, 1.0 / spec.steps)
         if X_old is None:
             X_old = X.duplicate()
         X_prev.copy(X_old)
