@@ -320,7 +320,8 @@ AUGMENTATIONS = 12  # Uzawa updates of the contact multipliers per load step at 
 def _solve_step(problem, snes, X):
     """SNES on one load step; with contact, repeated with updated multipliers and active
     set (augmented Lagrangian) until the active set holds and every active node is within
-    1e-4 of the punch radius of the surface (neither inside nor held outside).  Returns (ok, reason, Newton iterations, norm, history)."""
+    1e-4 of the punch radius of the surface (neither inside nor held outside).
+    Returns (ok, reason, Newton iterations, norm, history)."""
     PETSc = init()
     its_total, norms = 0, []
     if problem.contact is not None:
