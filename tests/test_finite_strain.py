@@ -272,8 +272,8 @@ def test_the_sharp_punch_keeps_the_surface_out_of_its_side_wall(tmp_path):
 
 
 def test_the_shipped_contact_case_takes_the_first_touch_in_a_few_newton_steps(tmp_path):
-    """cases/indentation_neohookean_contact.toml (3,125 nodes) to 3 mm, its own 0.25 mm
-    steps, 2 ranks: the first node touches the side wall at 2.75 mm, and those steps
+    """cases/indentation_neohookean_contact.toml (3,125 nodes) to 3 mm in steps of 0.25 mm
+    (half the case's), 2 ranks: the first node touches the side wall at 2.75 mm, and those steps
     take at most 5 Newton iterations each without a cut-back (measured: 3), the
     penetration below 1e-4 of the radius (the step of the first touch is where the
     contact used to fail)."""
