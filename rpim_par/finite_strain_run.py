@@ -12,13 +12,13 @@ from .core.hyperelastic import NeoHookean, voigt_stress
 from .core.volumetric import nodal_pressure
 from . import errors
 from .io import output
-from .parallel import comm, linalg, metrics, newton
+from .parallel import comm, linalg, load_steps, metrics, newton
 from .problem import owned_loads
 
 
 class StepRecorder:
     """Per converged step: the load factor, the reactions of every constrained set and
-    (rank 0) the nodal fields; on_step is the callback of newton.solve_steps."""
+    (rank 0) the nodal fields; on_step is the callback of load_steps.solve_steps."""
 
     def __init__(self, case, problem, disc, part, nl, groups, reactions_of):
         self.case, self.problem, self.disc, self.part, self.nl = case, problem, disc, part, nl
@@ -112,7 +112,7 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
     failure = None
     try:
         with comm.Stage("solve", timings):
-            history = newton.solve_steps(nl, snes, X, case.nonlinear, recorder.on_step, say)
+            history = load_steps.solve_steps(nl, snes, X, case.nonlinear, recorder.on_step, say)
     except errors.SolverError as e:  # keep the converged steps (marked incomplete), then fail
         if not recorder.steps:
             raise

@@ -145,7 +145,7 @@ def test_after_a_cut_back_the_steps_grow_back_to_the_nominal_grid():
     """Nominal step 0.25, the step to 0.75 halved once: 0.625 and 0.75 at 0.125, then
     0.25 again (1.0); halved twice at 0.5: 0.5625, 0.625 (grid of 0.125 regained), 0.75
     (grid of 0.25 regained), 1.0."""
-    from rpim_par.parallel.newton import step_after_success
+    from rpim_par.parallel.load_steps import step_after_success
 
     def schedule(cuts):
         t, dt, ts = 0.0, 0.25, []

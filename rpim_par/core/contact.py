@@ -21,7 +21,7 @@ Method: augmented Lagrangian with the active set held fixed during each Newton s
 (fixed_set_force: lambda + k d on the active nodes, whatever its sign, and its
 consistent derivative, so that Newton sees a smooth problem), then Uzawa updates of
 lambda and of the active set (update) until the set holds and every active node is
-within 1e-4 of the radius of the surface (parallel/newton.py).  A predicted state
+within 1e-4 of the radius of the surface (parallel/load_steps.py).  A predicted state
 only activates the nodes it puts inside (enter), with lambda = 0.  Measured before
 (a plain penalty k max(d, 0) inside Newton, a variational-inequality solve with SNES
 vinewtonrsls and a softplus-smoothed penalty): each cycled between active sets or
