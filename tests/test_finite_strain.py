@@ -305,3 +305,24 @@ def test_the_force_is_proportional_to_the_modulus(tmp_path):
         res = run_in_process(write_case(tmp_path, variant(base, **{"material.E": E}), f"e{k}.toml"), tmp_path / f"e{k}")
         forces.append(res["reactions"]["contact"][1])
     assert abs(forces[1] / forces[0] - 2.5) < 2.5e-9, forces
+
+
+def test_without_the_side_wall_the_surface_wraps_into_the_punch(tmp_path):
+    """The coarse punch without [contact], 5 mm: the free surface next to the bonded
+    edge turns past the vertical and its nodes enter the punch (r < 5 above the face),
+    which is why cases/indentation_neohookean.toml has no force at 10 mm and the
+    contact case is the physical model (benchmarks/bonded_edge.py: the first segment's
+    rotation grows with refinement, 102.7 / 114.0 / 138.7 degrees at 4 mm)."""
+    data = variant(PUNCH, **{"nonlinear.steps": 10})
+    data["displacement"][2]["uy"] = -5.0
+    res = run_in_process(write_case(tmp_path, data), tmp_path / "o")
+    x, u = res["fields"]["coordinates"], res["fields"]["displacement"]
+    p = x + u
+    top = np.where(np.abs(x[:, 1] - 80.0) < 1e-9)[0]
+    edge = top[np.argmin(np.abs(x[top, 0] - 5.0))]
+    free = top[x[top, 0] > 5.0 + 1e-9]
+    first = free[np.argmin(x[free, 0])]
+    rotation = np.degrees(np.arctan2(*(p[first] - p[edge])[::-1]))
+    above = free[p[free, 1] > p[edge, 1]]
+    print("first surface segment at", rotation, "deg; smallest radius above the face", p[above, 0].min())
+    assert rotation > 90.0 and p[above, 0].min() < 5.0 - 0.05

@@ -1,0 +1,136 @@
+"""Why the bonded punch without side-wall contact has no force at 10 mm (issue #11).
+
+Runs cases/indentation_neohookean.toml (bonded face, no contact) and
+cases/indentation_neohookean_contact.toml (the same with the side wall) at node
+refinement levels (the quadtree's h0 and slope halved together) to a punch travel,
+on 2 ranks, and prints per level:
+
+- the travel reached (the last converged load step) and the force every mm;
+- the rotation of the free surface's first segment, from the bonded edge node
+  (r = 5, z = 80) to the nearest free top node, in the deformed state (degrees from
+  the +r direction: 0 flat, 90 lying on the punch's side wall, 180 folded back onto the
+  face).  At a singular corner this grows as the spacing shrinks;
+- the smallest deformed radius of the free top nodes above the punch face
+  (below 5 mm: inside the punch).
+
+    .venv/bin/python benchmarks/bonded_edge.py                          # both cases, 3 levels, 4 mm
+    .venv/bin/python benchmarks/bonded_edge.py --travel 10 --steps 20 --levels "0.5 0.1"
+    .venv/bin/python benchmarks/bonded_edge.py --cases indentation_neohookean
+
+Results are appended to benchmarks/results/bonded_edge.csv (one row per run).
+"""
+
+import argparse
+import csv
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+
+import h5py
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from rpim_par.io.case_writer import dumps  # noqa: E402
+
+RESULTS = os.path.join(ROOT, "benchmarks", "results", "bonded_edge.csv")
+EDGE = np.array([5.0, 80.0])
+
+
+def case_data(name, h0, slope, travel, steps):
+    with open(os.path.join(ROOT, "cases", name + ".toml"), "rb") as f:
+        data = tomllib.load(f)
+    data["nodes"]["h0"], data["nodes"]["slope"] = h0, slope
+    for bc in data["displacement"]:
+        if bc["set"] == "contact":
+            bc["uy"] = -travel
+    if "contact" in data:
+        data["contact"]["travel"] = -travel
+    data["nonlinear"]["steps"] = steps
+    data["output"] = {"vtk": False}
+    return data
+
+
+def edge_metrics(h5):
+    """(rotation of the first free surface segment (degrees), smallest deformed radius of
+    the free top nodes above the punch face (mm), deformed height of the face (mm))."""
+    with h5py.File(h5, "r") as f:
+        x = np.array(f["nodes/coordinates"])
+        u = np.array(f["fields/displacement"])
+    p = x + u
+    top = np.where(np.abs(x[:, 1] - EDGE[1]) < 1e-9)[0]
+    edge = top[np.argmin(np.abs(x[top, 0] - EDGE[0]))]
+    free = top[x[top, 0] > EDGE[0] + 1e-9]
+    first = free[np.argmin(x[free, 0])]
+    d = p[first] - p[edge]
+    rotation = np.degrees(np.arctan2(d[1], d[0]))
+    face = p[edge, 1]
+    above = free[p[free, 1] > face]
+    r_min = float(p[above, 0].min()) if len(above) else float("nan")
+    return float(rotation), r_min, float(face)
+
+
+def run(name, h0, slope, travel, steps, tmp):
+    path = os.path.join(tmp, f"{name}_{h0}.toml")
+    with open(path, "w") as f:
+        f.write(dumps(case_data(name, h0, slope, travel, steps)))
+    out = os.path.join(tmp, f"o_{name}_{h0}")
+    start = time.perf_counter()
+    proc = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-m", "rpim_par", path, "--output", out, "--quiet"],
+                          cwd=ROOT, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    h5 = os.path.join(out, name + ".h5")
+    if not os.path.exists(h5):
+        raise SystemExit(f"{name} h0 {h0}: no output (exit {proc.returncode}): {proc.stderr.strip()}")
+    with h5py.File(h5, "r") as f:
+        st = f["steps"]
+        travel_per_step = -np.array(st["displacement"])
+        force = -np.array(st["reaction_contact"])[:, 1]
+        if "contact_axial_force" in st:
+            force = force - np.array(st["contact_axial_force"])
+        n_nodes = len(f["nodes/coordinates"])
+        newton = int(np.sum(st["newton_iterations"]))
+    rotation, r_min, face = edge_metrics(h5)
+    per_mm = {mm: float(np.interp(mm, travel_per_step, force)) for mm in range(1, int(travel_per_step[-1]) + 1)}
+    return {"case": name, "h0": h0, "slope": slope, "nodes": n_nodes, "travel_asked": travel,
+            "travel_reached": float(travel_per_step[-1]), "exit": proc.returncode, "newton": newton,
+            "steps": len(force), "rotation_deg": rotation, "r_min_above_face": r_min,
+            "force_at_reached": float(force[-1]), "seconds": seconds,
+            "force_per_mm": " ".join(f"{per_mm[k]:.4f}" for k in sorted(per_mm))}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", nargs="+", default=["indentation_neohookean", "indentation_neohookean_contact"])
+    ap.add_argument("--levels", nargs="+", default=["0.5 0.1", "0.25 0.05", "0.125 0.025"],
+                    help="'h0 slope' pairs (mm, -)")
+    ap.add_argument("--travel", type=float, default=4.0, help="punch travel (mm)")
+    ap.add_argument("--steps", type=int, default=8, help="load steps")
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.cases:
+            for level in args.levels:
+                h0, slope = (float(v) for v in level.split())
+                row = run(name, h0, slope, args.travel, args.steps, tmp)
+                rows.append(row)
+                print(f"{name} h0 {h0}: {row['nodes']} nodes, reached {row['travel_reached']:.3f} of "
+                      f"{args.travel} mm (exit {row['exit']}), force {row['force_at_reached']:.4f} N, "
+                      f"first surface segment at {row['rotation_deg']:.1f} deg, smallest radius above the face "
+                      f"{row['r_min_above_face']:.3f} mm, Newton {row['newton']}, {row['seconds']:.0f} s; "
+                      f"force per mm {row['force_per_mm']}", flush=True)
+    new = not os.path.exists(RESULTS)
+    with open(RESULTS, "a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        if new:
+            w.writeheader()
+        w.writerows(rows)
+    print("appended to", os.path.relpath(RESULTS, ROOT))
+
+
+if __name__ == "__main__":
+    main()
