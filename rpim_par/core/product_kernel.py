@@ -423,9 +423,9 @@ class _Scratch:
 _SCRATCH = _Scratch()
 
 
-def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks=False):
-    """B^T (W (x) D) B of a chunk as COO (rows, cols, vals) (int64, int64, float64)
-    in global DOF numbering, duplicates summed, exact zeros and the dummy row and
+def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks=False, index_dtype=np.int64):
+    """B^T (W (x) D) B of a chunk as COO (rows, cols, vals) (index_dtype, index_dtype,
+    float64; int32 only where ndof < 2**31) in global DOF numbering, duplicates summed, exact zeros and the dummy row and
     column ndof dropped; rows ascending, columns sorted within a row.
 
     b: CSR (k npoints, ndof + 1); weights (npoints,); D: (1, k, k) the same at every
@@ -486,8 +486,8 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     row_start[0] = 0
     np.cumsum(row_start, out=row_start)
     n = int(row_start[-1])
-    rows = np.empty(n, dtype=np.int64)
-    cols = np.empty(n, dtype=np.int64)
+    rows = np.empty(n, dtype=index_dtype)
+    cols = np.empty(n, dtype=index_dtype)
     vals = np.empty(n)
     _global_coo(first, row_ptr, out_col, out_val, ndof, group, symmetric, whole_blocks, *low, row_start, rows,
                 cols, vals)
@@ -496,14 +496,13 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
 
 @njit(cache=True)
 def split_owned(rows, cols, vals, lo, hi, own_rows, own_cols, own_vals, counts):
-    """The entries of rows [lo, hi) as (rows - lo, cols, vals) into the own_* arrays
-    (int32, int32, float64, as long as rows), counted by row into counts[row - lo + 1];
-    returns their number."""
+    """The entries of rows [lo, hi) as (rows, cols, vals) into the own_* arrays (as
+    long as rows), counted by row into counts[row - lo + 1]; returns their number."""
     n = 0
     for e in range(len(rows)):
         r = rows[e]
         if lo <= r < hi:
-            own_rows[n] = r - lo
+            own_rows[n] = r
             own_cols[n] = cols[e]
             own_vals[n] = vals[e]
             counts[r - lo + 1] += 1
@@ -512,8 +511,9 @@ def split_owned(rows, cols, vals, lo, hi, own_rows, own_cols, own_vals, counts):
 
 
 @njit(cache=True)
-def count_rows(rows, counts):
-    """counts[r + 1] += number of entries of row r in rows (runs of one row at once)."""
+def count_rows(rows, counts, offset=0):
+    """counts[r - offset + 1] += number of entries of row r in rows (runs of one row at
+    once)."""
     e = 0
     n = len(rows)
     while e < n:
@@ -521,15 +521,15 @@ def count_rows(rows, counts):
         stop = e + 1
         while stop < n and rows[stop] == r:
             stop += 1
-        counts[r + 1] += stop - e
+        counts[r - offset + 1] += stop - e
         e = stop
 
 
 @njit(cache=True)
-def _scatter_rows(rows, cols, vals, fill, out_cols, out_vals):
-    """Place the COO entries at fill[row] (then advanced) in out_cols, out_vals: a
-    stable counting-sort pass by row, copying runs of one row at once (a product of
-    chunk_product is one run per row)."""
+def _scatter_rows(rows, cols, vals, offset, fill, out_cols, out_vals):
+    """Place the COO entries at fill[row - offset] (then advanced) in out_cols,
+    out_vals: a stable counting-sort pass by row, copying runs of one row at once (a
+    product of chunk_product is one run per row)."""
     e = 0
     n = len(rows)
     while e < n:
@@ -537,11 +537,11 @@ def _scatter_rows(rows, cols, vals, fill, out_cols, out_vals):
         stop = e + 1
         while stop < n and rows[stop] == r:
             stop += 1
-        x = fill[r]
+        x = fill[r - offset]
         for y in range(stop - e):
             out_cols[x + y] = cols[e + y]
             out_vals[x + y] = vals[e + y]
-        fill[r] = x + stop - e
+        fill[r - offset] = x + stop - e
         e = stop
 
 
@@ -625,17 +625,18 @@ def _sum_rows(indptr, cols, vals, out_ptr):
         out_ptr[r + 1] = n
 
 
-def csr_from_pieces(pieces, shape, counts=None):
+def csr_from_pieces(pieces, shape, counts=None, row_offset=0):
     """CSR `shape` with sorted columns and duplicates summed of the COO pieces, a list
-    of (rows, cols, vals) in local rows (int32, int32, float64); the list is emptied
-    as the pieces are placed (their memory freed on the way).  counts: the entries
-    of each row r of all the pieces at r + 1 ((nrows + 1,), e.g. from split_owned;
-    modified), else counted here."""
+    of (rows, cols, vals) (integer, integer, float64), the rows numbered from
+    row_offset (the first owned row); the list is emptied as the pieces are placed
+    (their memory freed on the way).  counts: the entries of each row r of all the
+    pieces at r - row_offset + 1 ((nrows + 1,), e.g. from split_owned; modified),
+    else counted here."""
     nrows, ncols = shape
     if counts is None:
         counts = np.zeros(nrows + 1, dtype=np.int64)
         for rows, _, _ in pieces:
-            count_rows(rows, counts)
+            count_rows(rows, counts, row_offset)
     indptr = np.cumsum(counts, out=counts)
     total = int(indptr[-1])
     index_type = np.int32 if max(total, ncols) < 2**31 else np.int64
@@ -646,7 +647,7 @@ def csr_from_pieces(pieces, shape, counts=None):
     placed = 0
     while pieces:
         rows, cols, vals = pieces.pop(0)
-        _scatter_rows(rows, cols, vals, fill, cols_out, vals_out)
+        _scatter_rows(rows, cols, vals, row_offset, fill, cols_out, vals_out)
         del rows, cols, vals
         placed += 1
         if placed % release_every == 0:  # the placed pieces' memory back to the system

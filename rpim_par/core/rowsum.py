@@ -101,11 +101,11 @@ def _float_array(a):
     return np.require(a, dtype=np.float64, requirements=["C", "W"])
 
 
-def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False):
+def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, index_dtype=np.int64):
     """compressed_product by core.product_kernel (same arguments and result; rows
     ascending, columns sorted within a row); whole_blocks: every COLUMN_GROUP x
     COLUMN_GROUP block with a nonzero entry whole, its exact zeros kept (whole_node_blocks
-    of the result, in 2D)."""
+    of the result, in 2D); index_dtype: of the rows and columns (int32 where ndof < 2**31)."""
     if workspace is None:
         workspace = np.empty(ndof + 1, dtype=np.int64)
     D = np.asarray(D)
@@ -118,7 +118,7 @@ def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False):
     if b.data.dtype != np.float64 or not b.data.flags.writeable:
         b = sp.csr_matrix((_float_array(b.data), b.indices, b.indptr), shape=b.shape)
     return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace,
-                                          whole_blocks)
+                                          whole_blocks, index_dtype)
 
 
 def compressed_product(b, weights, D, ndof, workspace=None, kernels=None):
@@ -177,7 +177,9 @@ class OwnedRows:
     `kernels` (use_kernels(ndof, dim)): split and sum them, and form the products of
     add_product, with core.product_kernel.  In 2D the products are padded to whole
     node blocks of dim DOFs (WHOLE_BLOCK_DIMS; the kernel product writes its node
-    blocks whole, the numpy path pads the summed rows instead: the same pattern)."""
+    blocks whole, the numpy path pads the summed rows instead: the same pattern).
+    The kernels' pieces keep global row numbers of ghost_index_type: a product's rows
+    ascend, so its owned rows are one slice of it, kept without a copy."""
 
     def __init__(self, lo, hi, ndof, dim=2):
         self.lo, self.hi, self.ndof, self.dim = lo, hi, ndof, dim
@@ -185,7 +187,7 @@ class OwnedRows:
         self.kernels = use_kernels(ndof, dim)
         self._own = []
         self._ghost = []
-        self._counts = None  # entries of each owned row r at r + 1 (kernels)
+        self._counts = None  # entries of each owned row r at r - lo + 1 (kernels)
         self._pad_summed = False  # whole node blocks made in owned_csr (numpy path)
 
     def add(self, rows, cols, vals):
@@ -194,10 +196,9 @@ class OwnedRows:
             n = len(rows)
             if n == 0:
                 return
-            if self._counts is None:
-                self._counts = np.zeros(self.hi - self.lo + 1, dtype=np.int64)
-            own = np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n)
-            n_own = _kernel_module().split_owned(rows, cols, vals, self.lo, self.hi, *own, self._counts)
+            index = ghost_index_type(self.ndof)
+            own = np.empty(n, dtype=index), np.empty(n, dtype=index), np.empty(n)
+            n_own = _kernel_module().split_owned(rows, cols, vals, self.lo, self.hi, *own, self._row_counts())
             if n_own == n:
                 self._own.append(own)
                 return
@@ -209,17 +210,32 @@ class OwnedRows:
             index = ghost_index_type(self.ndof)
             self._ghost.append((rows[~mine].astype(index), cols[~mine].astype(index), vals[~mine]))
 
+    def _row_counts(self):
+        if self._counts is None:
+            self._counts = np.zeros(self.hi - self.lo + 1, dtype=np.int64)
+        return self._counts
+
     def add_product(self, b, weights, D):
         """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
         whole = self.dim in WHOLE_BLOCK_DIMS
-        if self.kernels:
-            if whole and COLUMN_GROUP != self.dim:
-                raise ValueError(f"whole node blocks of {self.dim} DOFs need the column group {self.dim}")
-            coo = kernel_product(b, weights, D, self.ndof, self.workspace, whole)
-        else:
-            coo = scipy_product(b, weights, D, self.ndof, self.workspace)
+        if not self.kernels:
             self._pad_summed = whole  # the numpy path pads the summed rows (owned_csr)
-        self.add(*coo)
+            self.add(*scipy_product(b, weights, D, self.ndof, self.workspace))
+            return
+        if whole and COLUMN_GROUP != self.dim:
+            raise ValueError(f"whole node blocks of {self.dim} DOFs need the column group {self.dim}")
+        index = ghost_index_type(self.ndof)
+        rows, cols, vals = kernel_product(b, weights, D, self.ndof, self.workspace, whole, index)
+        if len(rows) == 0:
+            return
+        start, stop = np.searchsorted(rows, (self.lo, self.hi))  # the rows ascend
+        if start < stop:
+            own = rows[start:stop], cols[start:stop], vals[start:stop]
+            _kernel_module().count_rows(own[0], self._row_counts(), self.lo)
+            self._own.append(own)
+        for a, b in ((0, start), (stop, len(rows))):
+            if a < b:
+                self._ghost.append((rows[a:b].copy(), cols[a:b].copy(), vals[a:b].copy()))
 
     def ghosts(self):
         """(rows, cols, vals) of the contributions to rows of other ranks, global DOF
@@ -245,13 +261,17 @@ class OwnedRows:
         Frees the pieces."""
         if extra is not None and len(extra[0]):
             r, c, v = extra
-            self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32, copy=False), v))
-            if self.kernels and self._counts is not None:
-                _kernel_module().count_rows(self._own[-1][0], self._counts)
+            if self.kernels:
+                index = ghost_index_type(self.ndof)
+                self._own.append((r.astype(index, copy=False), c.astype(index, copy=False), v))
+                if self._counts is not None:
+                    _kernel_module().count_rows(self._own[-1][0], self._counts, self.lo)
+            else:
+                self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32, copy=False), v))
         if self.kernels:
             pieces, self._own = self._own, []
             counts, self._counts = self._counts, None
-            return _kernel_module().csr_from_pieces(pieces, (self.hi - self.lo, self.ndof), counts)
+            return _kernel_module().csr_from_pieces(pieces, (self.hi - self.lo, self.ndof), counts, self.lo)
         rows, cols, vals = _concat(self._own)
         self._own = []
         m = sp.coo_matrix((vals, (rows, cols)), shape=(self.hi - self.lo, self.ndof)).tocsr()
