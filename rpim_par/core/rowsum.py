@@ -228,7 +228,8 @@ class OwnedRows:
         rows, cols, vals = kernel_product(b, weights, D, self.ndof, self.workspace, whole, index)
         if len(rows) == 0:
             return
-        start, stop = np.searchsorted(rows, (self.lo, self.hi))  # the rows ascend
+        # the rows ascend; bounds of their own type (mixed types would copy the rows)
+        start, stop = np.searchsorted(rows, np.array((self.lo, self.hi), dtype=rows.dtype))
         if start < stop:
             own = rows[start:stop], cols[start:stop], vals[start:stop]
             _kernel_module().count_rows(own[0], self._row_counts(), self.lo)
