@@ -2,7 +2,8 @@
 
 A rank integrates its own cells (or Gauss points) in chunks.  Each chunk yields a
 small sparse matrix B^T (W D) B; its rows that this rank owns are kept as COO
-pieces (local row, global column, value), the few rows owned by another rank
+pieces (row, global column, value; the numpy path numbers the rows locally, the
+kernels globally), the few rows owned by another rank
 (cells at the partition interface) are set aside as ghost triplets, to be sent to
 their owner (parallel.linalg).  At the end the pieces are summed into one CSR
 matrix of the owned rows: about the size of the assembled matrix, because chunks
