@@ -161,6 +161,13 @@ MUTANTS = [
     ("partition-owner", "rpim_par/rank_integration.py",
      "return part.owner_of_points(group_centres)[groups]", "return part.owner_of_points(points)",
      "volumetric groups split across ranks (each rank averages only its part of a cell)"),
+    ("finite-hoop-stretch", "rpim_par/core/kinematics.py",
+     "            F[:, i, j] += h[:, row]\n",
+     "            F[:, i, j] += h[:, row] * (0.5 if (i, j) == (2, 2) else 1.0)\n",
+     "finite-strain F with half the axisymmetric hoop stretch u_r / R"),
+    ("finite-tangent-pressure", "rpim_par/core/hyperelastic.py",
+     "+ p[:, None, None, None, None] * d2J", "+ 0.0 * p[:, None, None, None, None] * d2J",
+     "neo-Hookean tangent without the pressure's d2J/dF2 term (no longer the derivative of P)"),
 ]
 
 

@@ -1,12 +1,14 @@
 """Finite-strain runs end to end ([material] law = "neo_hookean"): the homogeneous
 50% stretch reproduced exactly (finite-strain patch test, against the closed-form
-plane-strain uniaxial state), quadratic Newton convergence, the small-strain limit of
-the punch force equal to the linear model's, 1 vs 2 ranks, cut-back of a step that
-does not converge and exit 4 for one that cannot be rescued."""
+plane-strain uniaxial state), quadratic Newton convergence, the inflation of a thick
+cylinder against Rivlin's closed form with its convergence rate, the small-strain
+limit of the punch force equal to the linear model's, 1 vs 2 ranks, cut-back of a step
+that does not converge and exit 4 for one that cannot be rescued."""
 
 import h5py
 import numpy as np
 import pytest
+from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from helpers import load_toml, run_cli, run_in_process, variant, write_case
@@ -88,6 +90,66 @@ def test_homogeneous_stretch_is_reproduced_exactly(tmp_path):
         print("Newton residuals", ["%.2e" % r for r in step["residual_history"]])
     orders = [o for s in res["steps"] for o in _newton_order(s["residual_history"])]
     assert len(orders) == 5 and min(orders) > 1.5, orders
+
+
+# A thick-walled cylinder r in [A, B] (plane strain: u_z = 0 on both ends) inflated by
+# moving its inner face from A to a = 1.5 A (50% hoop stretch there).
+A, B, H, A_NEW = 1.0, 2.0, 0.5, 1.5
+INFLATION = {
+    "name": "fs_inflation",
+    "model": "axisymmetric",
+    "geometry": {"type": "rectangle", "x": [A, B], "y": [0.0, H]},
+    "nodes": {"generator": "grid", "n": [17, 5]},
+    "material": {"E": 1.0, "nu": 0.49999, "law": "neo_hookean"},
+    "rpim": {"support": "nearest", "n_support": 12},
+    "quadrature": {"cells": [16, 4], "scheme": "smoothed", "subcells": 2, "edge_order": 2},
+    "formulation": {"type": "projected", "solve": "mixed", "cells": [8, 2]},
+    "sets": {"inner": {"side": "left"}, "bottom": {"side": "bottom"}, "top": {"side": "top"}},
+    "displacement": [{"set": "inner", "ux": A_NEW - A}, {"set": "bottom", "uy": 0.0}, {"set": "top", "uy": 0.0}],
+    "nonlinear": {"steps": 5},
+    "solver": {"rtol": 1e-10},
+    "output": {"vtk": False},
+}
+
+
+def _rivlin_inflation(mu):
+    """Incompressible neo-Hookean thick cylinder in plane strain (Rivlin; e.g. Ogden,
+    Non-linear elastic deformations, 1984, section 5.3): volume kept, r^2 = R^2 + a^2 - A^2;
+    the stretches lambda_t = r / R, lambda_r = R / r, and equilibrium with a free outer
+    face give the inner pressure p = mu int_a^b (lambda_t^2 - lambda_r^2) / r dr.
+    Returns (u_r(R), the radial force on the inner face 2 pi a H p)."""
+    def R2(r):
+        return r * r - A_NEW ** 2 + A ** 2
+
+    b = np.sqrt(B * B + A_NEW ** 2 - A ** 2)
+    p = mu * quad(lambda r: r / R2(r) - R2(r) / r ** 3, A_NEW, b, epsabs=1e-14, epsrel=1e-13)[0]
+    return (lambda R: np.sqrt(R * R + A_NEW ** 2 - A ** 2) - R), 2.0 * np.pi * A_NEW * H * p
+
+
+def test_inflated_thick_cylinder_converges_to_rivlins_solution(tmp_path):
+    """50% hoop stretch at the inner face of a nearly incompressible (nu = 0.49999)
+    neo-Hookean cylinder, locking-free (projected, mixed), nodes 17 x 5, 33 x 9, 65 x 17:
+    nodal displacement errors against the incompressible closed form 8.1e-4, 2.3e-4,
+    5.7e-5 (rate 1.9 in the spacing), the inner-face force within 1.2e-4, 1.4e-5,
+    6.7e-6 of it (the compressibility of nu = 0.49999 alone is of order mu / kappa =
+    2e-5)."""
+    u_exact, force_exact = _rivlin_inflation(1.0 / (2.0 * 1.49999))
+    h, err, force_err = [], [], []
+    for k, nx in enumerate((17, 33, 65)):
+        ny = (nx - 1) // 4 + 1
+        data = variant(INFLATION, **{"nodes.n": [nx, ny], "quadrature.cells": [nx - 1, ny - 1],
+                                     "formulation.cells": [(nx - 1) // 2, (ny - 1) // 2]})
+        res = run_in_process(write_case(tmp_path, data, f"i{k}.toml"), tmp_path / f"i{k}")
+        x, u = res["fields"]["coordinates"], res["fields"]["displacement"]
+        want = np.column_stack([u_exact(x[:, 0]), np.zeros(len(x))])
+        h.append((B - A) / (nx - 1))
+        err.append(np.linalg.norm(u - want) / np.linalg.norm(want))
+        force_err.append(abs(res["reactions"]["inner"][0] / force_exact - 1.0))
+        assert len(res["steps"]) == 5  # no cut-back
+    rate = np.polyfit(np.log(h), np.log(err), 1)[0]
+    print("inflation: displacement errors", err, "rate", rate, "force errors", force_err)
+    assert err[0] > err[1] > err[2] and rate > 1.5, (err, rate)
+    assert force_err[-1] < 2e-5 and force_err[0] > force_err[-1], force_err
 
 
 @pytest.fixture(scope="module")
