@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 pytest.importorskip("numba")
 
 from rpim_par.core import nodes as gen  # noqa: E402
-from rpim_par.core import product_kernel, rowsum  # noqa: E402
+from rpim_par.core import product_kernel, rowsum, summation_kernel  # noqa: E402
 from rpim_par.core.discretisation import Discretisation  # noqa: E402
 from rpim_par.core.geometry import Rectangle  # noqa: E402
 from rpim_par.core.integration import GaussIntegration, SmoothedIntegration  # noqa: E402
@@ -216,7 +216,7 @@ def test_summation_of_long_rows_with_many_runs():
     want = sp.coo_matrix((np.concatenate([p[2] for p in pieces]),
                           (np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces]))),
                          shape=(1, ndof)).tocsr()
-    got = product_kernel.csr_from_pieces(list(pieces), (1, ndof))
+    got = summation_kernel.csr_from_pieces(list(pieces), (1, ndof))
     np.testing.assert_array_equal(got.indices, want.indices)
     np.testing.assert_allclose(got.data, want.data, rtol=1e-13, atol=1e-13)
 

@@ -89,6 +89,11 @@ def _kernel_module():
     return kernel_choice.load("product_kernel")
 
 
+def _summation_module():
+    """core.summation_kernel (loaded where _kernel_module is in use)."""
+    return kernel_choice.load("summation_kernel")
+
+
 def use_kernels(ndof, dim=2):
     """Whether the products and summations of a problem of ndof DOFs in `dim`
     dimensions use the compiled kernels (core.kernel_choice; unset: in 3D always, in
@@ -199,7 +204,7 @@ class OwnedRows:
                 return
             index = ghost_index_type(self.ndof)
             own = np.empty(n, dtype=index), np.empty(n, dtype=index), np.empty(n)
-            n_own = _kernel_module().split_owned(rows, cols, vals, self.lo, self.hi, *own, self._row_counts())
+            n_own = _summation_module().split_owned(rows, cols, vals, self.lo, self.hi, *own, self._row_counts())
             if n_own == n:
                 self._own.append(own)
                 return
@@ -233,7 +238,7 @@ class OwnedRows:
         start, stop = np.searchsorted(rows, np.array((self.lo, self.hi), dtype=rows.dtype))
         if start < stop:
             own = rows[start:stop], cols[start:stop], vals[start:stop]
-            _kernel_module().count_rows(own[0], self._row_counts(), self.lo)
+            _summation_module().count_rows(own[0], self._row_counts(), self.lo)
             self._own.append(own)
         for a, b in ((0, start), (stop, len(rows))):
             if a < b:
@@ -267,13 +272,13 @@ class OwnedRows:
                 index = ghost_index_type(self.ndof)
                 self._own.append((r.astype(index, copy=False), c.astype(index, copy=False), v))
                 if self._counts is not None:
-                    _kernel_module().count_rows(self._own[-1][0], self._counts, self.lo)
+                    _summation_module().count_rows(self._own[-1][0], self._counts, self.lo)
             else:
                 self._own.append(((r - self.lo).astype(np.int32), c.astype(np.int32, copy=False), v))
         if self.kernels:
             pieces, self._own = self._own, []
             counts, self._counts = self._counts, None
-            return _kernel_module().csr_from_pieces(pieces, (self.hi - self.lo, self.ndof), counts, self.lo)
+            return _summation_module().csr_from_pieces(pieces, (self.hi - self.lo, self.ndof), counts, self.lo)
         rows, cols, vals = _concat(self._own)
         self._own = []
         m = sp.coo_matrix((vals, (rows, cols)), shape=(self.hi - self.lo, self.ndof)).tocsr()

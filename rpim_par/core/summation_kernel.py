@@ -1,0 +1,191 @@
+"""Compiled (numba) summation of COO pieces into the CSR rows a rank owns (the scipy
+reference is core.rowsum.OwnedRows; the pieces come from core.product_kernel).
+
+csr_from_pieces: COO pieces (rows, columns, values) -> CSR with sorted
+columns and duplicates summed: a counting sort by row, piece after piece (no
+concatenated copy; a piece's runs of one row are copied at once), then each row
+sorted in place by merging its ascending runs (pieces of chunk_product are sorted
+within their rows: a row is one run per piece that touches it; insertion sort,
+quadratic in the inversions, took 4x longer on indentation_0050k) and its adjacent
+duplicates summed.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit
+
+from . import allocator
+
+# csr_from_pieces hands the placed pieces' memory back this many times on the way
+# (core/allocator.py), so that they and the CSR rows are not resident at once
+RELEASES = 32
+
+
+@njit(cache=True)
+def split_owned(rows, cols, vals, lo, hi, own_rows, own_cols, own_vals, counts):
+    """The entries of rows [lo, hi) as (rows, cols, vals) into the own_* arrays (as
+    long as rows), counted by row into counts[row - lo + 1]; returns their number."""
+    n = 0
+    for e in range(len(rows)):
+        r = rows[e]
+        if lo <= r < hi:
+            own_rows[n] = r
+            own_cols[n] = cols[e]
+            own_vals[n] = vals[e]
+            counts[r - lo + 1] += 1
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def count_rows(rows, counts, offset=0):
+    """counts[r - offset + 1] += number of entries of row r in rows (runs of one row at
+    once)."""
+    e = 0
+    n = len(rows)
+    while e < n:
+        r = rows[e]
+        stop = e + 1
+        while stop < n and rows[stop] == r:
+            stop += 1
+        counts[r - offset + 1] += stop - e
+        e = stop
+
+
+@njit(cache=True)
+def _scatter_rows(rows, cols, vals, offset, fill, out_cols, out_vals):
+    """Place the COO entries at fill[row - offset] (then advanced) in out_cols,
+    out_vals: a stable counting-sort pass by row, copying runs of one row at once (a
+    product of chunk_product is one run per row)."""
+    e = 0
+    n = len(rows)
+    while e < n:
+        r = rows[e]
+        stop = e + 1
+        while stop < n and rows[stop] == r:
+            stop += 1
+        x = fill[r - offset]
+        for y in range(stop - e):
+            out_cols[x + y] = cols[e + y]
+            out_vals[x + y] = vals[e + y]
+        fill[r - offset] = x + stop - e
+        e = stop
+
+
+@njit(cache=True)
+def _merge_runs(cols, vals, start, stop, tmp_cols, tmp_vals):
+    """Sort cols[start:stop] (vals along) by merging its ascending runs pairwise
+    (natural merge sort; a row of the summation is a few runs, one per piece)."""
+    while True:
+        # one pass: merge runs 1+2, 3+4, ... into tmp, then copy back
+        merged_any = False
+        a = start
+        while a < stop:
+            mid = a + 1
+            while mid < stop and cols[mid] >= cols[mid - 1]:
+                mid += 1
+            if mid == stop:
+                for x in range(a, stop):
+                    tmp_cols[x - start] = cols[x]
+                    tmp_vals[x - start] = vals[x]
+                break
+            end = mid + 1
+            while end < stop and cols[end] >= cols[end - 1]:
+                end += 1
+            i, j, o = a, mid, a - start
+            while i < mid and j < end:
+                if cols[j] < cols[i]:
+                    tmp_cols[o] = cols[j]
+                    tmp_vals[o] = vals[j]
+                    j += 1
+                else:
+                    tmp_cols[o] = cols[i]
+                    tmp_vals[o] = vals[i]
+                    i += 1
+                o += 1
+            while i < mid:
+                tmp_cols[o] = cols[i]
+                tmp_vals[o] = vals[i]
+                i += 1
+                o += 1
+            while j < end:
+                tmp_cols[o] = cols[j]
+                tmp_vals[o] = vals[j]
+                j += 1
+                o += 1
+            merged_any = True
+            a = end
+        for x in range(start, stop):
+            cols[x] = tmp_cols[x - start]
+            vals[x] = tmp_vals[x - start]
+        if not merged_any:
+            return
+
+
+@njit(cache=True)
+def _sum_rows(indptr, cols, vals, out_ptr):
+    """Sort each row cols/vals[indptr[r]:indptr[r+1]] by column in place, sum its
+    duplicates and move it down to out_ptr[r] (filled, (nrows + 1,)): the first
+    out_ptr[-1] entries of cols, vals are then the CSR arrays."""
+    nrows = len(indptr) - 1
+    longest = 0
+    for r in range(nrows):
+        longest = max(longest, indptr[r + 1] - indptr[r])
+    tmp_cols = np.empty(longest, dtype=cols.dtype)
+    tmp_vals = np.empty(longest)
+    out_ptr[0] = 0
+    n = 0
+    for r in range(nrows):
+        start, stop = indptr[r], indptr[r + 1]
+        for x in range(start + 1, stop):
+            if cols[x] < cols[x - 1]:
+                _merge_runs(cols, vals, start, stop, tmp_cols, tmp_vals)
+                break
+        row_start = n
+        for x in range(start, stop):
+            if n > row_start and cols[n - 1] == cols[x]:
+                vals[n - 1] += vals[x]
+            else:
+                cols[n] = cols[x]
+                vals[n] = vals[x]
+                n += 1
+        out_ptr[r + 1] = n
+
+
+def csr_from_pieces(pieces, shape, counts=None, row_offset=0):
+    """CSR `shape` with sorted columns and duplicates summed of the COO pieces, a list
+    of (rows, cols, vals) (integer, integer, float64), the rows numbered from
+    row_offset (the first owned row); the list is emptied as the pieces are placed
+    (their memory freed on the way).  counts: the entries of each row r of all the
+    pieces at r - row_offset + 1 ((nrows + 1,), e.g. from split_owned; modified),
+    else counted here."""
+    nrows, ncols = shape
+    if counts is None:
+        counts = np.zeros(nrows + 1, dtype=np.int64)
+        for rows, _, _ in pieces:
+            count_rows(rows, counts, row_offset)
+    indptr = np.cumsum(counts, out=counts)
+    total = int(indptr[-1])
+    index_type = np.int32 if max(total, ncols) < 2**31 else np.int64
+    cols_out = np.empty(total, dtype=index_type)
+    vals_out = np.empty(total)
+    fill = indptr[:-1].copy()
+    release_every = max(1, len(pieces) // RELEASES)
+    placed = 0
+    while pieces:
+        rows, cols, vals = pieces.pop(0)
+        _scatter_rows(rows, cols, vals, row_offset, fill, cols_out, vals_out)
+        del rows, cols, vals
+        placed += 1
+        if placed % release_every == 0:  # the placed pieces' memory back to the system
+            allocator.release_free_heap()
+    del fill
+    out_ptr = np.empty(nrows + 1, dtype=np.int64)
+    _sum_rows(indptr, cols_out, vals_out, out_ptr)
+    nnz = int(out_ptr[-1])
+    allocator.release_tail(cols_out, nnz)  # the duplicates' room: not needed any more
+    allocator.release_tail(vals_out, nnz)
+    m = sp.csr_matrix((vals_out[:nnz], cols_out[:nnz], out_ptr.astype(index_type)), shape=shape, copy=False)
+    m.has_sorted_indices = True
+    m.has_canonical_format = True
+    return m
