@@ -38,17 +38,22 @@ def split_owned(rows, cols, vals, lo, hi, own_rows, own_cols, own_vals, counts):
 
 
 @njit(cache=True)
+def _run_end(rows, e):
+    """The end of the run of entries of row rows[e] that starts at e."""
+    stop = e + 1
+    while stop < len(rows) and rows[stop] == rows[e]:
+        stop += 1
+    return stop
+
+
+@njit(cache=True)
 def count_rows(rows, counts, offset=0):
     """counts[r - offset + 1] += number of entries of row r in rows (runs of one row at
     once)."""
     e = 0
-    n = len(rows)
-    while e < n:
-        r = rows[e]
-        stop = e + 1
-        while stop < n and rows[stop] == r:
-            stop += 1
-        counts[r - offset + 1] += stop - e
+    while e < len(rows):
+        stop = _run_end(rows, e)
+        counts[rows[e] - offset + 1] += stop - e
         e = stop
 
 
@@ -58,12 +63,9 @@ def _scatter_rows(rows, cols, vals, offset, fill, out_cols, out_vals):
     out_vals: a stable counting-sort pass by row, copying runs of one row at once (a
     product of chunk_product is one run per row)."""
     e = 0
-    n = len(rows)
-    while e < n:
+    while e < len(rows):
         r = rows[e]
-        stop = e + 1
-        while stop < n and rows[stop] == r:
-            stop += 1
+        stop = _run_end(rows, e)
         x = fill[r - offset]
         for y in range(stop - e):
             out_cols[x + y] = cols[e + y]
