@@ -17,7 +17,9 @@ on 2 ranks, and prints per level:
     .venv/bin/python benchmarks/bonded_edge.py --travel 10 --steps 20 --levels "0.5 0.1"
     .venv/bin/python benchmarks/bonded_edge.py --cases indentation_neohookean
 
-Results are appended to benchmarks/results/bonded_edge.csv (one row per run).
+Results are appended to benchmarks/results/bonded_edge.csv (one row per run); the
+deformed top surface near the edge, one panel per case and travel, one line per level,
+is drawn in benchmarks/results/bonded_edge.png.
 """
 
 import argparse
@@ -38,6 +40,7 @@ sys.path.insert(0, ROOT)
 from rpim_par.io.case_writer import dumps  # noqa: E402
 
 RESULTS = os.path.join(ROOT, "benchmarks", "results", "bonded_edge.csv")
+PICTURE = os.path.join(ROOT, "benchmarks", "results", "bonded_edge.png")
 EDGE = np.array([5.0, 80.0])
 
 
@@ -55,13 +58,21 @@ def case_data(name, h0, slope, travel, steps):
     return data
 
 
-def edge_metrics(h5):
-    """(rotation of the first free surface segment (degrees), smallest deformed radius of
-    the free top nodes above the punch face (mm), deformed height of the face (mm))."""
+def top_surface(h5):
+    """Deformed positions (n, 2) of the top face's nodes, by their initial radius, and
+    (all nodes' initial positions, deformed positions)."""
     with h5py.File(h5, "r") as f:
         x = np.array(f["nodes/coordinates"])
         u = np.array(f["fields/displacement"])
-    p = x + u
+    top = np.where(np.abs(x[:, 1] - EDGE[1]) < 1e-9)[0]
+    top = top[np.argsort(x[top, 0])]
+    return (x + u)[top], x, x + u
+
+
+def edge_metrics(h5):
+    """(rotation of the first free surface segment (degrees), smallest deformed radius of
+    the free top nodes above the punch face (mm), deformed height of the face (mm))."""
+    _, x, p = top_surface(h5)
     top = np.where(np.abs(x[:, 1] - EDGE[1]) < 1e-9)[0]
     edge = top[np.argmin(np.abs(x[top, 0] - EDGE[0]))]
     free = top[x[top, 0] > EDGE[0] + 1e-9]
@@ -95,12 +106,13 @@ def run(name, h0, slope, travel, steps, tmp):
         n_nodes = len(f["nodes/coordinates"])
         newton = int(np.sum(st["newton_iterations"]))
     rotation, r_min, face = edge_metrics(h5)
+    surface = top_surface(h5)[0]
     per_mm = {mm: float(np.interp(mm, travel_per_step, force)) for mm in range(1, int(travel_per_step[-1]) + 1)}
     return {"case": name, "h0": h0, "slope": slope, "nodes": n_nodes, "travel_asked": travel,
             "travel_reached": float(travel_per_step[-1]), "exit": proc.returncode, "newton": newton,
             "steps": len(force), "rotation_deg": rotation, "r_min_above_face": r_min,
             "force_at_reached": float(force[-1]), "seconds": seconds,
-            "force_per_mm": " ".join(f"{per_mm[k]:.4f}" for k in sorted(per_mm))}
+            "force_per_mm": " ".join(f"{per_mm[k]:.4f}" for k in sorted(per_mm))}, surface
 
 
 def main():
@@ -111,13 +123,14 @@ def main():
     ap.add_argument("--travel", type=float, default=4.0, help="punch travel (mm)")
     ap.add_argument("--steps", type=int, default=8, help="load steps")
     args = ap.parse_args()
-    rows = []
+    rows, surfaces = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.cases:
             for level in args.levels:
                 h0, slope = (float(v) for v in level.split())
-                row = run(name, h0, slope, args.travel, args.steps, tmp)
+                row, surface = run(name, h0, slope, args.travel, args.steps, tmp)
                 rows.append(row)
+                surfaces.append((row, surface))
                 print(f"{name} h0 {h0}: {row['nodes']} nodes, reached {row['travel_reached']:.3f} of "
                       f"{args.travel} mm (exit {row['exit']}), force {row['force_at_reached']:.4f} N, "
                       f"first surface segment at {row['rotation_deg']:.1f} deg, smallest radius above the face "
@@ -130,6 +143,39 @@ def main():
             w.writeheader()
         w.writerows(rows)
     print("appended to", os.path.relpath(RESULTS, ROOT))
+    draw(surfaces)
+
+
+def draw(surfaces):
+    """The deformed top surface near the punch edge of each run (see the docstring)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = sorted({(row["case"], row["travel_reached"]) for row, _ in surfaces},
+                    key=lambda p: ("contact" in p[0], -p[1]))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), squeeze=False)
+    for ax, (name, travel) in zip(axes[0], panels):
+        for row, p in surfaces:
+            if (row["case"], row["travel_reached"]) == (name, travel):
+                ax.plot(p[:, 0], p[:, 1], ".-", ms=3, lw=1,
+                        label=f"{row['nodes']:,} nodes: {row['rotation_deg']:.0f} deg")
+        face = EDGE[1] - travel
+        ax.fill([0.0, EDGE[0], EDGE[0], 0.0], [face, face, EDGE[1] + 1.0, EDGE[1] + 1.0], color="0.85",
+                zorder=0, label="punch")
+        ax.set_xlim(3.0, 9.0)
+        ax.set_ylim(face - 1.5, EDGE[1] + 0.5)
+        ax.set_aspect("equal")
+        wall = "with the side wall" if "contact" in name else "no side wall"
+        ax.set_title(f"{wall}, {travel:.2f} mm")
+        ax.set_xlabel("r (mm)")
+        ax.legend(fontsize=7, loc="upper right")
+    axes[0][0].set_ylabel("z (mm)")
+    fig.suptitle("Top surface at the bonded punch edge (first segment's rotation in the legend)")
+    fig.tight_layout()
+    fig.savefig(PICTURE, dpi=120)
+    print("drew", os.path.relpath(PICTURE, ROOT))
 
 
 if __name__ == "__main__":
