@@ -212,6 +212,24 @@ def plot_convergence(series, path, snd):
     plt.close(fig)
 
 
+def implied_modulus(runs, forces, delta):
+    """Markdown lines: for each run that reached the punch travel delta, the Young's modulus
+    that would give the measured force there.  At a fixed nu the force is proportional to
+    E (linear and neo-Hookean alike, prescribed displacements; tests/test_finite_strain.py),
+    so it is E * MEASURED_N / F."""
+    lines = []
+    for r, f in zip(runs, forces):
+        a_ = r["attrs"]
+        if "E" not in a_ or abs(r.get("depth", 0.0) - delta) > 1e-6 or f <= 0.0:
+            continue
+        E, nu = float(a_["E"]), float(a_["nu"])
+        implied = E * MEASURED_N / f
+        lines.append(f"{r['label']}: the measured {MEASURED_N} N at {delta:g} mm needs E = {1e3 * implied:.1f} kPa "
+                     f"(shear modulus {1e3 * implied / (2.0 * (1.0 + nu)):.2f} kPa) at nu = {nu:g}, against the "
+                     f"case's {1e3 * E:.2f} kPa: the force is proportional to E at a fixed nu.")
+    return lines + [""] if lines else []
+
+
 def table(runs, series, a=5.0, delta=10.0):
     attrs = runs[0]["attrs"]
     E = float(attrs["E"]) if "E" in attrs else 6.96e-3
@@ -230,6 +248,7 @@ def table(runs, series, a=5.0, delta=10.0):
                         (snd, f"Sneddon, half-space, nu = {nu:g}")):
         lines.append(f"| {text} | {value:.4f} |" + "".join(f" {f / value:.3f} |" for f in forces))
     lines.append("")
+    lines += implied_modulus(runs, forces, delta)
     for label, rows in series.items():
         lines += [f"## Node convergence of the punch force: {label}", "",
                   "| nodes | nu | force (N) | Sneddon (N) | iterations | wall (s) |",

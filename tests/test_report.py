@@ -35,3 +35,4 @@ def test_report_writes_pngs_and_table(tmp_path):
     sneddon = 2 * 5.0 * 6.96e-3 * 10.0 / (1 - 0.4999**2)
     assert f"| Sneddon, half-space, nu = 0.4999 | {sneddon:.4f} | {force / sneddon:.3f} |" in text
     assert f"| paper, measured | 2.7100 | {force / 2.71:.3f} |" in text
+    assert f"needs E = {6.96 * 2.71 / force:.1f} kPa" in text  # 19.3 kPa for this linear run
