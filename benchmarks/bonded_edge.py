@@ -19,7 +19,8 @@ on 2 ranks, and prints per level:
 
 Results are appended to benchmarks/results/bonded_edge.csv (one row per run); the
 deformed top surface near the edge, one panel per case and travel, one line per level,
-is drawn in benchmarks/results/bonded_edge.png.
+is drawn in benchmarks/results/bonded_edge.png (the committed picture is of the default
+run: --picture none keeps it when another set of runs is made).
 """
 
 import argparse
@@ -122,6 +123,7 @@ def main():
                     help="'h0 slope' pairs (mm, -)")
     ap.add_argument("--travel", type=float, default=4.0, help="punch travel (mm)")
     ap.add_argument("--steps", type=int, default=8, help="load steps")
+    ap.add_argument("--picture", default=PICTURE, help="PNG of the surfaces ('none': no picture)")
     args = ap.parse_args()
     rows, surfaces = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -143,10 +145,11 @@ def main():
             w.writeheader()
         w.writerows(rows)
     print("appended to", os.path.relpath(RESULTS, ROOT))
-    draw(surfaces)
+    if args.picture != "none":
+        draw(surfaces, args.picture)
 
 
-def draw(surfaces):
+def draw(surfaces, path):
     """The deformed top surface near the punch edge of each run (see the docstring)."""
     import matplotlib
 
@@ -174,8 +177,8 @@ def draw(surfaces):
     axes[0][0].set_ylabel("z (mm)")
     fig.suptitle("Top surface at the bonded punch edge (first segment's rotation in the legend)")
     fig.tight_layout()
-    fig.savefig(PICTURE, dpi=120)
-    print("drew", os.path.relpath(PICTURE, ROOT))
+    fig.savefig(path, dpi=120)
+    print("drew", path)
 
 
 if __name__ == "__main__":
