@@ -14,7 +14,7 @@ on 2 ranks, and prints per level:
   (below 5 mm: inside the punch).
 
     .venv/bin/python benchmarks/bonded_edge.py                          # both cases, 3 levels, 4 mm
-    .venv/bin/python benchmarks/bonded_edge.py --travel 10 --steps 20 --levels "0.5 0.1"
+    .venv/bin/python benchmarks/bonded_edge.py --cases indentation_neohookean --travel 10 --steps 20 --picture none
     .venv/bin/python benchmarks/bonded_edge.py --cases indentation_neohookean
 
 Results are appended to benchmarks/results/bonded_edge.csv (one row per run); the
