@@ -41,6 +41,15 @@ def test_no_option_goes_unused(cantilever_runs):
         assert "unused database option" not in proc.stdout + proc.stderr, n
 
 
+def test_a_preconditioner_given_on_the_command_line_leaves_no_default_unused(tmp_path):
+    """-rpim_pc_type bjacobi replaces a case's GAMG, and GAMG's defaults are then not set
+    (PETSc used to warn that three of them went unused)."""
+    proc = run_cli(f"{CASES}/scaling/indentation_0012k.toml", 1, ["--output", str(tmp_path), "--quiet", "-rpim_pc_type",
+                                                                   "bjacobi"])
+    assert proc.returncode == 0, proc.stderr
+    assert "were not used" not in proc.stdout + proc.stderr and "Option left" not in proc.stdout + proc.stderr
+
+
 def test_hdf5_layout(cantilever_runs):
     import h5py
 

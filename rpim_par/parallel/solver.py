@@ -34,12 +34,13 @@ def configure_options(spec, mixed=False, source="the case file", dim=2):
             opts[PREFIX + name] = value
     given = opts.getAll()
     case_opts = {name: (getattr(spec, field), f"[solver] {field}") for name, field in SPEC_OPTIONS.items()}
-    defaults = MIXED_DEFAULTS if mixed else gamg_defaults(dim) if spec.pc_type == "gamg" else {}
+    on_command_line = {k: v for k, v in given.items() if k not in _from_case}
+    pc_type = on_command_line.get(PREFIX + "pc_type", spec.pc_type)  # the command line wins
+    defaults = MIXED_DEFAULTS if mixed else gamg_defaults(dim) if pc_type == "gamg" else {}
     case_opts.update({k: (v, f"the default {k} (parallel/options.py)") for k, v in defaults.items()})
     case_opts.update({k: (v, f"[solver] petsc_options {k}") for k, v in spec.petsc_options.items()})
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
-    effective = {**{k: str(v[0]) for k, v in wanted.items()},
-                 **{k: v for k, v in given.items() if k not in _from_case}}  # the command line wins
+    effective = {**{k: str(v[0]) for k, v in wanted.items()}, **on_command_line}
     if any(k.endswith("pc_type") and v == "gamg" for k, v in effective.items()):  # else they go unused
         wanted.update({name: (value, f"the default {name} (parallel/options.py)")
                        for name, value in UNPREFIXED_DEFAULTS.items()})
