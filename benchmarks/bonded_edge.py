@@ -60,30 +60,26 @@ def case_data(name, h0, slope, travel, steps):
 
 
 def top_surface(h5):
-    """Deformed positions (n, 2) of the top face's nodes, by their initial radius, and
-    (all nodes' initial positions, deformed positions)."""
+    """Deformed positions (n, 2) of the top face's nodes in the order of their initial
+    radius, and those initial radii (n,)."""
     with h5py.File(h5, "r") as f:
         x = np.array(f["nodes/coordinates"])
         u = np.array(f["fields/displacement"])
     top = np.where(np.abs(x[:, 1] - EDGE[1]) < 1e-9)[0]
     top = top[np.argsort(x[top, 0])]
-    return (x + u)[top], x, x + u
+    return (x + u)[top], x[top, 0]
 
 
-def edge_metrics(h5):
+def edge_metrics(p, r0):
     """(rotation of the first free surface segment (degrees), smallest deformed radius of
-    the free top nodes above the punch face (mm), deformed height of the face (mm))."""
-    _, x, p = top_surface(h5)
-    top = np.where(np.abs(x[:, 1] - EDGE[1]) < 1e-9)[0]
-    edge = top[np.argmin(np.abs(x[top, 0] - EDGE[0]))]
-    free = top[x[top, 0] > EDGE[0] + 1e-9]
-    first = free[np.argmin(x[free, 0])]
-    d = p[first] - p[edge]
-    rotation = np.degrees(np.arctan2(d[1], d[0]))
-    face = p[edge, 1]
-    above = free[p[free, 1] > face]
-    r_min = float(p[above, 0].min()) if len(above) else float("nan")
-    return float(rotation), r_min, float(face)
+    the free top nodes above the punch face (mm)) of the top surface p (n, 2), initial
+    radii r0 (n,) ascending (top_surface)."""
+    edge = int(np.argmin(np.abs(r0 - EDGE[0])))
+    free = np.arange(len(r0)) > edge  # the free surface beyond the bonded edge node
+    d = p[edge + 1] - p[edge]
+    above = free & (p[:, 1] > p[edge, 1])
+    r_min = float(p[above, 0].min()) if above.any() else float("nan")
+    return float(np.degrees(np.arctan2(d[1], d[0]))), r_min
 
 
 def run(name, h0, slope, travel, steps, tmp):
@@ -106,8 +102,8 @@ def run(name, h0, slope, travel, steps, tmp):
             force = force - np.array(st["contact_axial_force"])
         n_nodes = len(f["nodes/coordinates"])
         newton = int(np.sum(st["newton_iterations"]))
-    rotation, r_min, face = edge_metrics(h5)
-    surface = top_surface(h5)[0]
+    surface, r0 = top_surface(h5)
+    rotation, r_min = edge_metrics(surface, r0)
     per_mm = {mm: float(np.interp(mm, travel_per_step, force)) for mm in range(1, int(travel_per_step[-1]) + 1)}
     return {"case": name, "h0": h0, "slope": slope, "nodes": n_nodes, "travel_asked": travel,
             "travel_reached": float(travel_per_step[-1]), "exit": proc.returncode, "newton": newton,
