@@ -23,7 +23,7 @@ from .core.shape import interpolate
 from .core.support import find_supports
 from . import finite_strain_run
 from .io import output
-from .parallel import comm, linalg, metrics
+from .parallel import comm, halo, linalg, metrics
 from .parallel.systems import DisplacementSystem, MixedSystem
 from .problem import make_problem, owned_loads
 from .rank_integration import rank_integration
@@ -113,15 +113,15 @@ def nodal_strain(kin, disc, part, pts, nodes, system):
 def recover_stress(problem, disc, part, owned, system, groups, vol_rows, vol_weights):
     """Stored stress (len(owned), k) at the owned nodes from the nodal strain; in the
     projected formulation the pressure comes from the volumetric cells, interpolated
-    to the nodes.  Returns (stress, (cell centres, cell pressures) of all ranks or None)."""
+    to the nodes (from the cells near the owned nodes only: parallel.halo).  Returns
+    (stress, (cell centres, cell pressures) of all ranks on rank 0, or None)."""
     law, pts = problem.law, problem.nodes
     eps = nodal_strain(problem.kin, disc, part, pts, owned, system)
     if problem.vol is None:
         return law.stored_stress(law.evaluate(eps)[0]), None
     p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights)
-    gathered = comm.allgather((groups.centres, p_cells))
-    cells = (np.concatenate([g[0] for g in gathered]), np.concatenate([g[1] for g in gathered]))
-    p_nodes = volumetric.nodal_pressure(pts[owned], *cells)
+    p_nodes = volumetric.nodal_pressure(pts[owned], *halo.nearby_cells(groups.centres, p_cells, pts[owned], 4))
+    cells = (linalg.gather_rows_to_zero(groups.centres), linalg.gather_rows_to_zero(p_cells))  # rank 0 writes them
     return volumetric.recovered_stress(problem.vol, law, eps, p_nodes), cells
 
 
@@ -233,7 +233,7 @@ def _results(case, problem, disc, part, integration, n_units, n_evaluations, min
         "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": problem.sets, "stress_components": problem.kin.stored_stress,
         "fields": _fields(problem, part, u, sigma_solver) if rank == 0 else None,
     }
-    if cells is not None:
+    if cells is not None and rank == 0:
         results["cell_centres"], results["cell_pressure"] = cells
     if rank == 0 and problem.exact is not None:
         results.update(_errors(problem.kin, problem.exact, pts, u, results["fields"]["stress"]))

@@ -12,7 +12,7 @@ from .core.hyperelastic import NeoHookean, voigt_stress
 from .core.volumetric import nodal_pressure
 from . import errors
 from .io import output
-from .parallel import comm, linalg, load_steps, metrics, newton
+from .parallel import comm, halo, linalg, load_steps, metrics, newton
 from .problem import owned_loads
 
 
@@ -59,9 +59,8 @@ class StepRecorder:
             return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0]))
         theta, _, _ = finite_strain.cell_dilatation(kin, self.nl.chunks, u_solver, self.groups.of_unit, len(self.groups))
         p_cells = law.kappa_points * (theta - 1.0) + self.nl.condense * (theta - 1.0) + (0.0 if q is None else q)
-        gathered = comm.allgather((self.groups.centres, p_cells))
-        centres = np.concatenate([g[0] for g in gathered])
-        p_nodes = nodal_pressure(self.problem.nodes[self.owned], centres, np.concatenate([g[1] for g in gathered]))
+        x = self.problem.nodes[self.owned]
+        p_nodes = nodal_pressure(x, *halo.nearby_cells(self.groups.centres, p_cells, x, 4))
         sigma = self.iso.cauchy(F, self.iso.evaluate(F)[0]) + p_nodes[:, None, None] * np.eye(3)
         return voigt_stress(kin, sigma)
 

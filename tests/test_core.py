@@ -183,3 +183,25 @@ def test_owned_rows_sum_equals_the_global_sum():
     np.testing.assert_allclose(sp.coo_matrix((g[2], (g[0], g[1])), shape=(10, 10)).toarray(), outside, atol=1e-14)
     assert len(acc.ghosts()[0]) == 0  # handed over once
     np.testing.assert_allclose(acc.owned_csr().toarray(), full[3:7], atol=1e-14)
+
+
+def test_nodal_pressure_takes_every_cell_at_the_kth_distance():
+    """A point at the middle of a cell edge on a grid of cell centres has two cells at
+    distance 0.5 and four tied at the next distance: the average takes all six, so it
+    does not depend on the order of the cells, nor on far cells given or not (what the
+    halo exchange relies on: parallel.halo.nearby_cells)."""
+    from rpim_par.core.volumetric import nodal_pressure
+
+    g = np.arange(6) + 0.5
+    centres = np.column_stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")])
+    pressure = np.random.default_rng(0).uniform(size=len(centres))
+    point = np.array([[3.0, 2.5]])  # between the cells at (2.5, 2.5) and (3.5, 2.5)
+    d = np.linalg.norm(centres - point, axis=1)
+    near = d <= np.sort(d)[3]
+    assert near.sum() == 6  # the 4th distance is shared by 4 cells
+    w = 1.0 / d[near]
+    want = np.sum(w * pressure[near]) / np.sum(w)
+    shuffle = np.random.default_rng(1).permutation(len(centres))
+    nearby = np.flatnonzero(d < 2.0)
+    for c, p in ((centres, pressure), (centres[shuffle], pressure[shuffle]), (centres[nearby], pressure[nearby])):
+        assert nodal_pressure(point, c, p)[0] == pytest.approx(want, rel=1e-14)

@@ -126,12 +126,24 @@ def background_cell_centres(box, cells):
 
 
 def nodal_pressure(points, centres, pressure, k=4):
-    """Pressure at points: inverse-distance average of the k nearest cell values."""
+    """Pressure at points (npoints, dim): inverse-distance average of the values of
+    the k nearest cells (centres (ncells, dim), pressure (ncells,)), every cell at
+    the k-th distance included, so that the average does not depend on how a
+    k-d tree breaks ties, nor on which other cells are given (halo.nearby_cells)."""
     from scipy.spatial import cKDTree
 
+    if len(points) == 0:
+        return np.zeros(0)
     k = min(k, len(centres))
-    dist, idx = cKDTree(centres).query(points, k=k)
-    dist = dist.reshape(len(points), k)
-    idx = idx.reshape(len(points), k)
-    w = 1.0 / np.maximum(dist, 1e-12 * max(1.0, float(dist.max(initial=0.0))))
+    tree = cKDTree(centres)
+    width = min(k + 2 ** points.shape[1], len(centres))
+    while True:  # widen the query until no row's last column still ties its k-th
+        dist, idx = tree.query(points, k=width)
+        dist, idx = dist.reshape(len(points), width), idx.reshape(len(points), width)
+        kth = dist[:, k - 1:k]
+        if width == len(centres) or not np.any(dist[:, -1:] == kth):
+            break
+        width = min(2 * width, len(centres))
+    w = 1.0 / np.maximum(dist, 1e-12 * max(1.0, float(kth.max(initial=0.0))))
+    w = np.where(dist <= kth, w, 0.0)
     return np.sum(w * pressure[idx], axis=1) / np.sum(w, axis=1)
