@@ -50,6 +50,16 @@ def test_a_preconditioner_given_on_the_command_line_leaves_no_default_unused(tmp
     assert "were not used" not in proc.stdout + proc.stderr and "Option left" not in proc.stdout + proc.stderr
 
 
+def test_a_direct_solve_leaves_no_tolerance_unused(tmp_path):
+    """-rpim_ksp_type preonly -rpim_pc_type lu: PETSc reads no tolerances for preonly,
+    so the case's rtol, atol and max_it are not set (PETSc used to warn that all three
+    went unused)."""
+    proc = run_cli(f"{CASES}/lame.toml", 1, ["--output", str(tmp_path), "--quiet", "-rpim_ksp_type", "preonly",
+                                             "-rpim_pc_type", "lu"])
+    assert proc.returncode == 0, proc.stderr
+    assert "Option left" not in proc.stdout + proc.stderr
+
+
 def test_hdf5_layout(cantilever_runs):
     import h5py
 

@@ -41,6 +41,9 @@ def configure_options(spec, mixed=False, source="the case file", dim=2):
     case_opts.update({k: (v, f"[solver] petsc_options {k}") for k, v in spec.petsc_options.items()})
     wanted = {PREFIX + name: value for name, value in case_opts.items()}
     effective = {**{k: str(v[0]) for k, v in wanted.items()}, **on_command_line}
+    if effective.get(PREFIX + "ksp_type") == "preonly":  # a direct solve: PETSc reads no tolerances
+        for name in ("ksp_rtol", "ksp_atol", "ksp_max_it"):
+            wanted.pop(PREFIX + name, None)
     if any(k.endswith("pc_type") and v == "gamg" for k, v in effective.items()):  # else they go unused
         wanted.update({name: (value, f"the default {name} (parallel/options.py)")
                        for name, value in UNPREFIXED_DEFAULTS.items()})
