@@ -73,6 +73,20 @@ GAMG_DEFAULTS = {
 # 33 iterations, 29.6 / 28.2 s: ties.
 GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0, "pc_mg_cycle_type": "w"}
 
+# 2D single-field: the aggressive first level coarsened by MIS-2 on the graph of A
+# instead of MIS on its square (PETSc's default, kept in 3D, where no squared graph
+# took 53 against 49 iterations above, and on the mixed system's displacement block,
+# where it took 58 against 48 FGMRES iterations, 4.0-4.3 s against 4.5-6.3 s of solve,
+# with the same memory: indentation_0050k_nu4999, 2 ranks).  The square of an RPIM
+# graph (~60 neighbours per node) is large, and in parallel each rank also squares its
+# ghost rows.  Measured, benchmarks/gamg_memory.py (results/gamg_memory.csv),
+# scaling/indentation_1000k, peak resident memory summed over ranks and (iterations):
+# 1 rank 4,440 -> 4,159 MB (29 -> 30); 2 ranks 6,119 -> 5,594 MB (28 -> 31), set-up
+# 33.2 -> 25.9 s, solve 28.9 -> 23.3 s; 8 ranks 8,046 -> 7,474 MB (29 -> 31); at
+# 200,000 nodes on 2 ranks 1,594 -> 1,452 MB (29 -> 30), set-up 5.6 -> 4.6 s; at
+# 50,002 nodes a tie (32 -> 33 iterations, 1.3 s of set-up and of solve either way).
+GAMG_DEFAULTS_2D = {**GAMG_DEFAULTS, "pc_gamg_aggressive_square_graph": False}
+
 
 # Options of the PETSc objects that PETSc makes itself, without our prefix: GAMG's
 # coarse operators (P^T A P) and smoothed prolongators are matrix products, and a
@@ -89,7 +103,7 @@ UNPREFIXED_DEFAULTS = {"mat_product_clear": True}
 
 def gamg_defaults(dim):
     """The GAMG defaults of a problem in `dim` dimensions (2 or 3)."""
-    return GAMG_DEFAULTS_3D if dim == 3 else GAMG_DEFAULTS
+    return GAMG_DEFAULTS_3D if dim == 3 else GAMG_DEFAULTS_2D
 
 
 # The mixed u-p system of the projected formulation (parallel/mixed.py): FGMRES +
