@@ -168,6 +168,14 @@ MUTANTS = [
     ("finite-tangent-pressure", "rpim_par/core/hyperelastic.py",
      "+ p[:, None, None, None, None] * d2J", "+ 0.0 * p[:, None, None, None, None] * d2J",
      "neo-Hookean tangent without the pressure's d2J/dF2 term (no longer the derivative of P)"),
+    ("halo-no-reach", "rpim_par/parallel/halo.py",
+     "        box = (targets.min(axis=0) - reach, targets.max(axis=0) + reach)\n",
+     "        box = (targets.min(axis=0), targets.max(axis=0))\n",
+     "halo exchange without the reach: a node near a rank boundary misses its nearest cells"),
+    ("pressure-ties-dropped", "rpim_par/core/volumetric.py",
+     "    w = np.where(dist <= kth, w, 0.0)\n",
+     "    w = np.where(np.arange(dist.shape[1]) < k, w, 0.0)\n",
+     "nodal pressure from the first k cells only: which of the tied cells enter depends on the tree"),
 ]
 
 
