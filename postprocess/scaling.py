@@ -376,6 +376,14 @@ def memory_targets(runs):
                     max(peaks) <= 1.15 * ideal, label(b)),
             verdict(f"(#14) rank 0's peak <= 1.5x the other ranks' on {R} ranks",
                     f"{peaks[0] / max(peaks[1:]):.2f}x", peaks[0] <= 1.5 * max(peaks[1:]), label(b))]
+    shared = b.get("shared_mb") or []
+    if len(shared) == R and None not in shared:  # the pages R processes share, counted once
+        physical = sum(peaks) - sum(shared) + max(shared)
+        rows.append(verdict(f"(#14, physical) total peak on {R} ranks, the pages shared between processes counted "
+                            "once, <= 1.25x the 1-rank peak",
+                            f"{physical / base:.2f}x ({physical:,.0f} / {base:,.0f} MB; {sum(shared) - max(shared):,.0f}"
+                            f" MB of shared pages counted {R - 1} more times in the sum)",
+                            physical <= 1.25 * base, label(b)))
     return rows
 
 

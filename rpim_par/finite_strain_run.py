@@ -121,7 +121,7 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
     results["incomplete"] = None if failure is None else str(failure)
     with comm.Stage("output", timings):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
-    results["peak_rss_mb"] = metrics.peak_rss_mb()
+    results.update(metrics.memory_figures())
     if failure is not None:
         raise failure
     for obj in (snes, F, X):

@@ -35,6 +35,8 @@ def test_metrics_file_matches_the_run(tmp_path):
     assert all(h["bytes"]["nodes (all)"] == 697 * 2 * 8 for h in held)
     assert sum(h["bytes"]["matrix"] for h in held) >= 12 * m["nonzeros"]
     assert all(len(v) == 2 and 0 < min(v) for v in m["resident_after_stage_mb"].values())
+    # the pages shared with the other processes (libraries): part of each rank's peak
+    assert len(m["shared_mb"]) == 2 and all(10 < s < p for s, p in zip(m["shared_mb"], m["peak_rss_mb"]))
 
 
 def test_metrics_in_a_missing_directory_is_refused(tmp_path):

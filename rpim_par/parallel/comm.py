@@ -107,6 +107,18 @@ def resident_mb():
     return None
 
 
+def shared_mb():
+    """This rank's resident pages that it shares with other processes (MB: Shared_Clean
+    + Shared_Dirty of /proc/self/smaps_rollup: library code, MPI's shared memory), which
+    the resident sizes of R processes count R times; None where the file is missing."""
+    try:
+        with open("/proc/self/smaps_rollup") as f:
+            kb = sum(int(line.split()[1]) for line in f if line.startswith(("Shared_Clean:", "Shared_Dirty:")))
+        return kb / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 class Stage:
     """Context manager: `with Stage("assembly", timings):` (collective).  Also notes
     this rank's peak memory at its end in PEAK_AFTER_STAGE (where the peak grows)."""

@@ -1,6 +1,6 @@
 """Performance figures of a run, for scaling studies (`--metrics FILE`).
 
-- peak resident memory of every rank;
+- peak resident memory of every rank, and the pages it shares with other processes;
 - the throughput of one stiffness MatMult (best of a few, in GB/s of the bytes
   it must move);
 - a model of the bytes one CG + GAMG iteration must move: the operator and the
@@ -35,9 +35,11 @@ def peak_after_stage_mb():
 
 
 def memory_figures():
-    """{peak_rss_mb, peak_after_stage_mb, resident_after_stage_mb} of every rank (collective)."""
+    """{peak_rss_mb, peak_after_stage_mb, resident_after_stage_mb, shared_mb} of every
+    rank (collective); shared_mb: the resident pages each rank shares with other
+    processes at the end of the run (comm.shared_mb)."""
     return {"peak_rss_mb": peak_rss_mb(), "peak_after_stage_mb": peak_after_stage_mb(),
-            "resident_after_stage_mb": resident_after_stage_mb()}
+            "resident_after_stage_mb": resident_after_stage_mb(), "shared_mb": COMM.allgather(comm.shared_mb())}
 
 
 def resident_after_stage_mb():
