@@ -12,7 +12,8 @@ and left out of plots and targets. DIR (--out, default postprocess/results/scali
 runs.json (the metrics of every run), runs.csv, bandwidth.json, five plots and targets.md
 (each target: measured value, pass/fail, the run it came from; a family of 3D cases gets
 the 3D targets of issue #10; a case run on 1 and on more ranks also issue #14's memory
-targets). Every number is measured:
+targets, and the total once more with the pages the processes share (libraries, MPI's
+shared memory: --metrics' shared_mb) counted once, not once per rank). Every number is measured:
 run the study on an otherwise idle machine, and one solver run at a time (as it does).
 
   stage_times.png       time of each stage (max over ranks) against the DOFs, log-log, at the
