@@ -24,7 +24,6 @@ run: --picture none keeps it when another set of runs is made).
 """
 
 import argparse
-import csv
 import os
 import subprocess
 import sys
@@ -39,6 +38,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from rpim_par.io.case_writer import dumps  # noqa: E402
+from results_csv import append_rows  # noqa: E402 (benchmarks/results_csv.py)
 
 RESULTS = os.path.join(ROOT, "benchmarks", "results", "bonded_edge.csv")
 PICTURE = os.path.join(ROOT, "benchmarks", "results", "bonded_edge.png")
@@ -134,12 +134,7 @@ def main():
                       f"first surface segment at {row['rotation_deg']:.1f} deg, smallest radius above the face "
                       f"{row['r_min_above_face']:.3f} mm, Newton {row['newton']}, {row['seconds']:.0f} s; "
                       f"force per mm {row['force_per_mm']}", flush=True)
-    new = not os.path.exists(RESULTS)
-    with open(RESULTS, "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        if new:
-            w.writeheader()
-        w.writerows(rows)
+    append_rows(RESULTS, rows)
     print("appended to", os.path.relpath(RESULTS, ROOT))
     if args.picture != "none":
         draw(surfaces, args.picture)

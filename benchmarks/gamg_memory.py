@@ -11,13 +11,14 @@ and appended to benchmarks/results/gamg_memory.csv.
 """
 
 import argparse
-import csv
 import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
+
+from results_csv import append_rows
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "benchmarks", "results", "gamg_memory.csv")
@@ -81,12 +82,7 @@ def main():
             rows.append(row)
             print(", ".join(f"{k} {v}" for k, v in row.items()), flush=True)
     if rows:
-        new = not os.path.exists(RESULTS)
-        with open(RESULTS, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
-            if new:
-                w.writeheader()
-            w.writerows(rows)
+        append_rows(RESULTS, rows)
         print("appended to", RESULTS)
 
 
