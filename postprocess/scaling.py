@@ -275,6 +275,15 @@ def plot_matvec(path, runs, bandwidth):
     finish(fig, [ax], path)
 
 
+def physical_total(run):
+    """The sum of a run's peaks with the pages its processes share (--metrics'
+    shared_mb) counted once, not once per rank (MB), or None without shared_mb."""
+    shared = run.get("shared_mb") or []
+    if len(shared) != run["ranks"] or None in shared:
+        return None
+    return sum(run["peak_rss_mb"]) - sum(shared) + max(shared)
+
+
 def plot_memory(path, runs):
     fig, (ax_r, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
     drawn = False
@@ -292,6 +301,9 @@ def plot_memory(path, runs):
         ax_r.loglog(ranks, [min(r["peak_rss_mb"]) for r in sel], "v--", color=f"C{i}", label="smallest rank")
         ax_r.loglog(ranks, [base / R for R in ranks], ":", color=f"C{i}", label="ideal: 1-rank peak / R")
         ax_t.semilogx(ranks, [sum(r["peak_rss_mb"]) / base for r in sel], "o-", color=f"C{i}", label=name)
+        counted_once = [(r["ranks"], physical_total(r) / base) for r in sel if physical_total(r) is not None]
+        if counted_once:
+            ax_t.semilogx(*zip(*counted_once), "s:", color=f"C{i}", label=f"{name}, shared pages counted once")
     ax_t.axhline(1.25, ls="--", color="gray", label="target 1.25x (issue #14)")
     if not drawn:
         no_data(ax_r, "no case run on 1 and on more ranks")
@@ -377,9 +389,9 @@ def memory_targets(runs):
                     max(peaks) <= 1.15 * ideal, label(b)),
             verdict(f"(#14) rank 0's peak <= 1.5x the other ranks' on {R} ranks",
                     f"{peaks[0] / max(peaks[1:]):.2f}x", peaks[0] <= 1.5 * max(peaks[1:]), label(b))]
-    shared = b.get("shared_mb") or []
-    if len(shared) == R and None not in shared:  # the pages R processes share, counted once
-        physical = sum(peaks) - sum(shared) + max(shared)
+    physical = physical_total(b)
+    if physical is not None:  # the pages R processes share, counted once
+        shared = b["shared_mb"]
         rows.append(verdict(f"(#14, physical) total peak on {R} ranks, the pages shared between processes counted "
                             "once, <= 1.25x the 1-rank peak",
                             f"{physical / base:.2f}x ({physical:,.0f} / {base:,.0f} MB; {sum(shared) - max(shared):,.0f}"
