@@ -160,7 +160,7 @@ def run(case, output_dir=None, log=None, measure=False):
         del rows
     say(f"{integration.label}: {n_units}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
     with stage("boundary_conditions"):
-        f_owned = owned_loads(case, disc, integration, problem.exact, dof_rows)
+        f_owned = owned_loads(case, disc, integration, problem.exact, dim * part.ranges)
         system.constrain(f_owned, *owned_constraints(problem, part, rank))
     with stage("solver_setup"):  # rigid-body modes also in axisymmetry (see linalg)
         ksp = system.make_solver(lambda like: linalg.rigid_body_modes(like, pts[owned]))

@@ -87,7 +87,7 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
                                        volume_rows=groups is not None)
     say(f"cached gradient operators: {comm.sum_over_ranks(assembly.chunk_bytes(chunks)) / 2**20:.1f} MiB")
     with comm.Stage("boundary_conditions", timings):
-        f_ext = owned_loads(case, disc, integration, problem.exact, (system.lo, system.hi))
+        f_ext = owned_loads(case, disc, integration, problem.exact, system.dof_ranges)
         c_dofs, c_vals = owned_constraints
         nl = newton.FiniteStrainProblem(system, disc, chunks, problem.law, groups, problem.vol, f_ext, c_dofs, c_vals)
     owned = part.owned_nodes(rank)

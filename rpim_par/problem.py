@@ -14,7 +14,7 @@ from .core.hyperelastic import NeoHookean
 from .core.kinematics import Kinematics, kinematics
 from .errors import CaseError
 from .io import node_files
-from .parallel import comm
+from .parallel import comm, linalg
 
 
 @dataclass(frozen=True)
@@ -165,26 +165,25 @@ def prescribed_dofs(case, pts, sets, exact, dim):
     return dofs[keep], vals[keep]
 
 
-def owned_loads(case, disc, integration, exact, dof_rows):
-    """This rank's rows dof_rows = (lo, hi) of the load vector (hi - lo,): each rank
-    integrates the tractions on its share of the boundary rule (traction_loads), and
-    the entries it touched are summed on their owners, in rank order (collective)."""
-    partial = comm.collectively(traction_loads, case, disc, integration, exact)
-    touched = np.flatnonzero(partial)
-    lo, hi = dof_rows
+def owned_loads(case, disc, integration, exact, dof_ranges):
+    """This rank's rows of the load vector (hi - lo,), dof_ranges (nranks + 1,) the DOF
+    offsets of the ranks: each rank integrates the tractions on its share of the
+    boundary rule (traction_loads), and sends the entries it touched to their
+    owners, who sum them in rank order (collective)."""
+    dofs, values = comm.collectively(traction_loads, case, disc, integration, exact)
+    lo, hi = (int(x) for x in dof_ranges[comm.rank():comm.rank() + 2])
+    mine, received = linalg.entries_to_owners(dofs, values, np.asarray(dof_ranges))
     f = np.zeros(hi - lo)
-    for dofs, values in comm.allgather((touched, partial[touched])):
-        inside = (dofs >= lo) & (dofs < hi)
-        np.add.at(f, dofs[inside] - lo, values[inside])
+    np.add.at(f, mine - lo, received)
     return f
 
 
 def traction_loads(case, disc, integration, exact):
-    """Load vector f (ndof,) in solver numbering from the [[traction]] conditions, on
+    """The loads from the [[traction]] conditions, as (sorted solver DOFs, values): on
     the integration's own boundary rule (core.integration: with smoothing cells their
     edge points, so that a linear field balances exactly: the patch test); a rank's
     integration gives that rank's share (owned_loads sums them)."""
-    f = np.zeros(disc.ndof)
+    parts = [(np.zeros(0, dtype=np.int64), np.zeros(0))]
     for tr in case.tractions:
         quad = integration.boundary(tr.side)
         if len(quad) == 0:  # none of this side's rule is this rank's
@@ -193,5 +192,5 @@ def traction_loads(case, disc, integration, exact):
             t = np.einsum("pab,pb->pa", disc.kin.tensor(exact.stress(quad.points)), quad.normals)
         else:
             t = np.tile(np.asarray(tr.value, dtype=float), (len(quad), 1))
-        f += assembly.load_vector(disc, quad, disc.find(quad.points), t)
-    return f
+        parts.append(assembly.load_entries(disc, quad, disc.find(quad.points), t))
+    return assembly.summed_entries(np.concatenate([d for d, _ in parts]), np.concatenate([v for _, v in parts]))

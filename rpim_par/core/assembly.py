@@ -170,13 +170,34 @@ def internal_force(b, weights, stress, ndof):
     return np.asarray(f).ravel()[:ndof]
 
 
-def load_vector(disc, quad, supports, traction):
-    """Nodal load f (ndof,) in solver DOF numbering from tractions (npoints, dim) at
-    boundary quadrature points: f_i = sum_q w_q phi_i(x_q) t(x_q) (w_q times the ring
-    weight, so that f holds total forces)."""
-    f = np.zeros(disc.ndof)
+def load_entries(disc, quad, supports, traction):
+    """The nodal load f_i = sum_q w_q phi_i(x_q) t(x_q) from tractions (npoints, dim) at
+    boundary quadrature points (w_q times the ring weight, so that f holds total
+    forces), as (dofs (m,) sorted solver DOFs that the points' supports touch, values
+    (m,)): no array of all DOFs."""
     if len(quad) == 0:
-        return f
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    sf = disc.shape_functions(quad.points, supports)
+    dofs = disc.local_dofs(supports.index).reshape(len(quad), -1, disc.dim)
+    w = quad.weights * disc.kin.ring_weight(quad.points)
+    contrib = sf.phi[:, :, None] * (w[:, None] * traction)[:, None, :]
+    keep = dofs >= 0
+    return summed_entries(dofs[keep], contrib[keep])
+
+
+def summed_entries(indices, values):
+    """(the distinct indices, sorted; the sum of the values of each), summed in the
+    order given."""
+    distinct, inverse = np.unique(np.asarray(indices, dtype=np.int64), return_inverse=True)
+    return distinct, np.bincount(inverse, weights=values, minlength=len(distinct))
+
+
+def load_vector(disc, quad, supports, traction):
+    """Nodal load f (ndof,) in solver DOF numbering (load_entries, as one dense vector)."""
+    f = np.zeros(disc.ndof)
+    dofs, values = load_entries(disc, quad, supports, traction)
+    f[dofs] += values
+    return f
     sf = disc.shape_functions(quad.points, supports)
     dofs = disc.local_dofs(supports.index).reshape(len(quad), -1, disc.dim)
     w = quad.weights * disc.kin.ring_weight(quad.points)

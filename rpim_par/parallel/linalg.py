@@ -43,6 +43,14 @@ def exchange_ghosts(ghosts, dof_ranges):
     return tuple(out)
 
 
+def entries_to_owners(indices, values, ranges):
+    """(indices, values) of the entries that all ranks hold for this rank's range of
+    indices (offsets ranges (nranks + 1,)), in rank order (collective): each entry
+    travels to its owner only."""
+    rows, _, vals = exchange_ghosts((np.asarray(indices, dtype=np.int64),) * 2 + (values,), ranges)
+    return rows, vals
+
+
 def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
     """MPIAIJ matrix (block size bsize = dim), exactly preallocated, from this rank's
     core.rowsum.OwnedRows: the ghost contributions go to their owners, every rank
