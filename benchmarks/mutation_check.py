@@ -176,6 +176,10 @@ MUTANTS = [
      "    w = np.where(dist <= kth, w, 0.0)\n",
      "    w = np.where(np.arange(dist.shape[1]) < k, w, 0.0)\n",
      "nodal pressure from the first k cells only: which of the tied cells enter depends on the tree"),
+    ("loads-kept-at-home", "rpim_par/problem.py",
+     "    mine, received = linalg.entries_to_owners(dofs, values, np.asarray(dof_ranges))\n",
+     "    inside = (dofs >= lo) & (dofs < hi)\n    mine, received = dofs[inside], values[inside]\n",
+     "a rank's load entries on another rank's rows dropped instead of sent to their owner"),
 ]
 
 
