@@ -213,10 +213,9 @@ def holdings(problem, disc, part, integration, system):
 
 def gathered_reactions(case, problem, part, dofs, values):
     """{set: reaction (dim,)} from every rank's constrained solver DOFs and their
-    reactions (collective)."""
-    gathered = comm.allgather((dofs, values))
-    return _reactions(case, problem.sets, part.order, np.concatenate([g[0] for g in gathered]),
-                      np.concatenate([g[1] for g in gathered]), problem.dim)
+    reactions: each rank sums its own per set, then the sums are added (collective)."""
+    names, mine = _reactions(case, problem.sets, part.order, dofs, values, problem.dim)
+    return dict(zip(names, comm.sum_over_ranks(mine)))
 
 
 def _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
@@ -259,16 +258,19 @@ def _probes(case, disc, u):
 
 
 def _reactions(case, sets, order, r_dofs, r_vals, dim):
-    """{set: reaction (dim,)} summed over the set's constrained DOFs (N)."""
-    lookup = dict(zip(r_dofs.tolist(), r_vals.tolist()))
-    out = {}
-    for name in sorted({bc.set for bc in case.displacements}):
-        total = np.zeros(dim)
-        for node in sets[name]:
-            for c in range(dim):
-                total[c] += lookup.get(dim * int(order[node]) + c, 0.0)
-        out[name] = total
-    return out
+    """(the names of the sets with prescribed displacements, sorted; (nsets, dim) the
+    reactions summed over each set's DOFs among the constrained solver DOFs r_dofs
+    with reactions r_vals)."""
+    names = sorted({bc.set for bc in case.displacements})
+    sort = np.argsort(r_dofs)
+    r_dofs = np.append(np.asarray(r_dofs, dtype=np.int64)[sort], -1)  # -1: no DOF matches past the end
+    r_vals = np.append(np.asarray(r_vals, dtype=float)[sort], 0.0)
+    totals = np.zeros((len(names), dim))
+    for row, name in enumerate(names):
+        dofs = (dim * order[sets[name]])[:, None] + np.arange(dim)
+        at = np.searchsorted(r_dofs[:-1], dofs)
+        totals[row] = np.where(r_dofs[at] == dofs, r_vals[at], 0.0).sum(axis=0)
+    return names, totals
 
 
 def _errors(kin, exact, pts, u, stress):
