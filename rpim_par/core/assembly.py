@@ -198,10 +198,3 @@ def load_vector(disc, quad, supports, traction):
     dofs, values = load_entries(disc, quad, supports, traction)
     f[dofs] += values
     return f
-    sf = disc.shape_functions(quad.points, supports)
-    dofs = disc.local_dofs(supports.index).reshape(len(quad), -1, disc.dim)
-    w = quad.weights * disc.kin.ring_weight(quad.points)
-    contrib = sf.phi[:, :, None] * (w[:, None] * traction)[:, None, :]
-    keep = dofs >= 0
-    f += np.bincount(dofs[keep], weights=contrib[keep], minlength=disc.ndof)
-    return f

@@ -21,11 +21,26 @@ def exchange_ghosts(ghosts, dof_ranges):
     rank's rows, with the index type of the rows sent.  Only partition-interface rows
     travel; triplets already in the order of their owners are sent without a copy."""
     rows, cols, vals = ghosts
-    vals = np.asarray(vals, dtype=np.float64)
-    dest = np.searchsorted(dof_ranges, rows, side="right") - 1
+    return to_owners(rows, (cols, np.asarray(vals, dtype=np.float64)), dof_ranges)
+
+
+def entries_to_owners(indices, values, ranges):
+    """(indices, values) of the entries that all ranks hold for this rank's range of
+    indices (offsets ranges (nranks + 1,)), in rank order (collective): each entry
+    travels to its owner only."""
+    return to_owners(np.asarray(indices, dtype=np.int64), (np.asarray(values, dtype=np.float64),), ranges)
+
+
+def to_owners(rows, columns, ranges):
+    """Entry i of rows (m,) and of each array in columns goes to the rank whose offsets
+    ranges (nranks + 1,) hold rows[i]; returns (rows, *columns) that all ranks sent
+    this rank, in rank order (collective; arrays of int32, int64 or float64).  Entries
+    already in the order of their owners are sent without a copy."""
+    arrays = [rows, *columns]
+    dest = np.searchsorted(ranges, rows, side="right") - 1
     if np.any(dest[1:] < dest[:-1]):
         sort = np.argsort(dest, kind="stable")
-        rows, cols, vals, dest = rows[sort], cols[sort], vals[sort], dest[sort]
+        arrays, dest = [a[sort] for a in arrays], dest[sort]
         del sort
     send_counts = np.bincount(dest, minlength=COMM.size).astype(np.int64)
     del dest
@@ -34,21 +49,13 @@ def exchange_ghosts(ghosts, dof_ranges):
     send_displ = np.concatenate([[0], np.cumsum(send_counts)[:-1]])
     recv_displ = np.concatenate([[0], np.cumsum(recv_counts)[:-1]])
     out = []
-    for arr in (rows, cols, vals):
+    for arr in arrays:
         arr = np.ascontiguousarray(arr)
         mpi_type = MPI_TYPES[arr.dtype.type]
         got = np.empty(int(recv_counts.sum()), dtype=arr.dtype)
         COMM.Alltoallv([arr, send_counts, send_displ, mpi_type], [got, recv_counts, recv_displ, mpi_type])
         out.append(got)
     return tuple(out)
-
-
-def entries_to_owners(indices, values, ranges):
-    """(indices, values) of the entries that all ranks hold for this rank's range of
-    indices (offsets ranges (nranks + 1,)), in rank order (collective): each entry
-    travels to its owner only."""
-    rows, _, vals = exchange_ghosts((np.asarray(indices, dtype=np.int64),) * 2 + (values,), ranges)
-    return rows, vals
 
 
 def create_matrix_from_rows(owned, n_dofs, dof_ranges, bsize):
