@@ -171,7 +171,8 @@ def owned_loads(case, disc, integration, exact, dof_ranges):
     boundary rule (traction_loads), and sends the entries it touched to their
     owners, who sum them in rank order (collective)."""
     dofs, values = comm.collectively(traction_loads, case, disc, integration, exact)
-    lo, hi = (int(x) for x in dof_ranges[comm.rank():comm.rank() + 2])
+    rank = comm.rank()
+    lo, hi = int(dof_ranges[rank]), int(dof_ranges[rank + 1])
     mine, received = linalg.entries_to_owners(dofs, values, np.asarray(dof_ranges))
     f = np.zeros(hi - lo)
     np.add.at(f, mine - lo, received)
