@@ -1,11 +1,14 @@
-"""How often a nearest-node support has a tie at its k-th node (issue #14's design
-for rank-local trees, docs/architecture.md "Next: rank-local nodes"): on the
-smoothing-cell edge points of a case (one rank), the share of points whose k-th and
-(k+1)-th nearest nodes are equally far (to the last bit), and the share whose
+"""Ties in nearest-node supports (core.support's tie rule; issue #14, rank-local trees):
+on the smoothing-cell edge points of a case (one rank), the share of points whose k-th
+and (k+1)-th nearest nodes are equally far (to the last bit), and the share whose
 support set changes when the k-d tree is built with another leaf size (what a tree
-over a rank's own nodes would also do).
+over a rank's own nodes would also do), for cKDTree's own k nearest and for the tie
+rule (core.support.nearest_nodes: zero by construction).  Then the mean offset of the
+support's centroid from the point, in units of the k-th distance, on the midpoints of
+nearest node pairs, for three ways of breaking the ties: cKDTree's, the smaller node
+number first, and core.support.tie_order (the one used).
 
-    .venv/bin/python benchmarks/support_ties.py [CASE.toml ...]   (default: two shipped cases)
+    .venv/bin/python benchmarks/support_ties.py [CASE.toml ...]   (default: three shipped cases)
 """
 
 import os
@@ -19,11 +22,13 @@ sys.path.insert(0, ROOT)
 
 from rpim_par.core.partition import make_partition  # noqa: E402
 from rpim_par.core.smoothing import segment_points  # noqa: E402
+from rpim_par.core.support import nearest_nodes, tie_order  # noqa: E402
 from rpim_par.io.case import load_case  # noqa: E402
 from rpim_par.problem import make_problem  # noqa: E402
 from rpim_par.rank_integration import rank_integration  # noqa: E402
 
-DEFAULT_CASES = ["cases/indentation_projected.toml", "cases/scaling/indentation_0050k.toml"]
+DEFAULT_CASES = ["cases/indentation_projected.toml", "cases/scaling/indentation_0050k.toml",
+                 "cases/indentation_3d.toml"]
 
 
 def edge_points(case, nodes):
@@ -35,25 +40,45 @@ def edge_points(case, nodes):
     return pts.reshape(-1, nodes.shape[1])
 
 
+def changed_by_leaf_size(nodes, points, k, search):
+    """Share of points whose support set differs between trees of leaf size 16 and 8."""
+    sets = [np.sort(search(cKDTree(nodes, leafsize=leafsize), points, k), axis=1) for leafsize in (16, 8)]
+    return np.mean(np.any(sets[0] != sets[1], axis=1))
+
+
+def centroid_offsets(nodes, k):
+    """{rule: mean (support centroid - point) / d_k, (dim,)} on nearest-pair midpoints."""
+    tree = cKDTree(nodes)
+    points = 0.5 * (nodes + nodes[tree.query(nodes, k=2)[1][:, 1]])
+    dist, index = tree.query(points, k=k + 12)
+    keys = {"cKDTree": np.broadcast_to(np.arange(k + 12), index.shape), "smaller number": index,
+            "tie_order": tie_order(index)}
+    offsets = {}
+    for rule, key in keys.items():
+        chosen = np.take_along_axis(index, np.lexsort((key, dist), axis=1)[:, :k], 1)
+        offsets[rule] = ((nodes[chosen].mean(axis=1) - points) / dist[:, k - 1:k]).mean(axis=0)
+    return offsets
+
+
 def main():
     for path in sys.argv[1:] or DEFAULT_CASES:
         case = load_case(os.path.join(ROOT, path) if not os.path.isabs(path) else path)
-        if case.rpim.support != "nearest" or case.quadrature.scheme != "smoothed":
-            print(f"{path}: not a nearest-node support on smoothing cells; skipped")
+        if case.rpim.support != "nearest":
+            print(f"{path}: not a nearest-node support; skipped")
             continue
         nodes = make_problem(case).nodes
-        points = edge_points(case, nodes)
         k = case.rpim.n_support
-        dist, _ = cKDTree(nodes).query(points, k=k + 1)
-        tied = dist[:, k - 1] == dist[:, k]
-        sets = []
-        for leafsize in (16, 8):
-            _, index = cKDTree(nodes, leafsize=leafsize).query(points, k=k)
-            sets.append(np.sort(index, axis=1))
-        changed = np.any(sets[0] != sets[1], axis=1)
-        print(f"{path}: {len(nodes):,} nodes, {len(points):,} edge points, k = {k}: "
-              f"tie at the k-th node {tied.mean():.1%} of points; support set changed by leaf size 8 "
-              f"instead of 16 {changed.mean():.1%} ({changed.sum():,} points)")
+        if case.quadrature.scheme == "smoothed":
+            points = edge_points(case, nodes)
+            dist, _ = cKDTree(nodes).query(points, k=k + 1)
+            raw = changed_by_leaf_size(nodes, points, k, lambda tree, x, k: tree.query(x, k=k)[1])
+            rule = changed_by_leaf_size(nodes, points, k, lambda tree, x, k: nearest_nodes(tree, x, k)[1])
+            print(f"{path}: {len(nodes):,} nodes, {len(points):,} edge points, k = {k}: tie at the k-th node "
+                  f"{np.mean(dist[:, k - 1] == dist[:, k]):.1%} of points; support set changed by leaf size 8 "
+                  f"instead of 16: cKDTree's k nearest {raw:.1%}, the tie rule {rule:.1%}")
+        offsets = centroid_offsets(nodes, k)
+        print(f"{path}: support centroid offset / d_k, mean over nearest-pair midpoints: " +
+              "; ".join(f"{rule} {np.array2string(v, precision=4)}" for rule, v in offsets.items()))
 
 
 if __name__ == "__main__":

@@ -32,6 +32,9 @@ CASE = {
     "output": {"vtk": True, "hdf5": True, "mirror": ["left", "front"]},
 }
 OCTREE = {"generator": "octree", "h0": 0.3, "slope": 0.5, "focus": [[0.0, 0.0, 1.5]]}
+# graded nodes need cells graded with them: on the 2 x 1 x 2 cells the octree's 32 Gauss
+# points left the stiffness singular (LU failed) once the supports' ties changed
+OCTREE_CELLS = dict(CASE["quadrature"], refine_to=1.0)
 
 
 def _run(tmp_path, nodes):
@@ -39,7 +42,8 @@ def _run(tmp_path, nodes):
     import pyvista as pv
 
     out = tmp_path / "out"
-    run_in_process(write_case(tmp_path, variant(CASE, nodes=nodes)), out)
+    quadrature = OCTREE_CELLS if nodes["generator"] == "octree" else CASE["quadrature"]
+    run_in_process(write_case(tmp_path, variant(CASE, nodes=nodes, quadrature=quadrature)), out)
     assert not any(".tmp" in name for name in os.listdir(out))
     u, _ = read_results(out / "body.h5")
     return pv.read(str(out / "body.vtu")), pv.read(str(out / "body_full.vtu")), u

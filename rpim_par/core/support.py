@@ -10,6 +10,14 @@ d_c = sqrt(A_s) / (sqrt(n) - 1), with A_s = pi r_s^2 the area of the support cir
 in 3D its analogue d_c = V_s^(1/3) / (n^(1/3) - 1), V_s = 4/3 pi r_s^3 the support
 ball's volume (n nodes spread evenly over a cube of that volume are 1/(n^(1/3) - 1)
 of its side apart, as the 2D rule is for a square).
+
+Ties: nodes equally far from a point (to the last bit: common on lattices, where half
+of the smoothing-cell edge points have their 8th and 9th nearest nodes at the same
+distance) are taken in a fixed order of their node numbers (tie_order), and every
+support lists its nodes by (distance, that order).  A k-d tree alone breaks ties by its internal
+layout, so its leaf size, or a tree over a rank's own nodes, would change the
+supports; with this rule any tree over a node set that holds a point's support
+gives the same support (tests/test_support_ties.py).
 """
 
 from dataclasses import dataclass
@@ -18,6 +26,7 @@ import numpy as np
 
 SPACING_NEIGHBOURS = 9  # in 2D; 3D: SPACING_NEIGHBOURS_3D (a 3 x 3 (x 3) block of lattice nodes)
 SPACING_NEIGHBOURS_3D = 27
+TIE_MARGIN = 4  # neighbours queried beyond the k-th to see whether it ties; doubled where it does
 
 
 def spacing_neighbours(dim):
@@ -58,15 +67,45 @@ def characteristic_length(radius, count, dim=2):
     return np.sqrt(np.pi) * radius / (np.sqrt(count) - 1.0)
 
 
-def find_supports(tree, points, rule, n_support, alpha_s=None):
-    """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`."""
+def tie_order(numbers):
+    """The key that orders equally far nodes: a fixed scramble of their node numbers
+    (Knuth's multiplicative hash, a one-to-one map of 32-bit numbers), not the numbers
+    themselves, which follow the generator's sweep: the smaller number first would take
+    the tied nodes on one side (measured on the 3D block: supports 9% of d_k off
+    centre toward -x, against 0.5-0.7% for the k-d tree's and this order;
+    benchmarks/support_ties.py)."""
+    return (np.asarray(numbers).astype(np.uint64) * np.uint64(2654435761)) & np.uint64(0xFFFFFFFF)
+
+
+def nearest_nodes(tree, points, k, numbers=None, margin=TIE_MARGIN):
+    """(dist, index), each (npoints, k): the k nearest nodes of each point among the
+    cKDTree `tree`'s nodes, a tie at the k-th distance broken by tie_order of the node
+    numbers, each row in (distance, tie_order) order.  numbers (tree.n,) int: each
+    tree node's number (a tree over part of the nodes passes their global numbers);
+    default the tree's own index.  k + margin neighbours are
+    queried; points whose k-th distance ties the last of them are queried again with
+    the margin doubled, until a farther node (or every node) closes the tie."""
+    nnodes, npoints = tree.n, len(points)
+    kq = min(k + margin, nnodes)
+    dist, index = tree.query(points, k=kq)
+    dist, index = dist.reshape(npoints, kq), index.reshape(npoints, kq).astype(np.int64)
+    order = np.lexsort((tie_order(index if numbers is None else numbers[index]), dist), axis=1)[:, :k]
+    near_dist, near_index = np.take_along_axis(dist, order, 1), np.take_along_axis(index, order, 1)
+    if kq < nnodes:
+        open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
+        if open_tie.size:
+            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, numbers, 2 * kq)
+    return near_dist, near_index
+
+
+def find_supports(tree, points, rule, n_support, alpha_s=None, numbers=None):
+    """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`;
+    numbers as in nearest_nodes (ties), the indices returned are the tree's."""
     points = np.asarray(points, dtype=float)
     nnodes, dim = tree.n, tree.m
     k_min = min(n_support, nnodes)
     if rule == "nearest":
-        dist, index = tree.query(points, k=k_min)
-        dist = dist.reshape(len(points), -1)
-        index = index.reshape(len(points), -1).astype(np.int64)
+        dist, index = nearest_nodes(tree, points, k_min, numbers)
         count = np.full(len(points), index.shape[1], dtype=np.int64)
         radius = dist[:, -1]
     elif rule == "radius":
@@ -76,9 +115,7 @@ def find_supports(tree, points, rule, n_support, alpha_s=None):
         r_s = alpha_s * spacing
         inside = tree.query_ball_point(points, r_s, return_length=True)
         k = int(min(max(int(np.max(inside, initial=0)), k_min), nnodes))
-        dist, index = tree.query(points, k=k)
-        dist = dist.reshape(len(points), -1)
-        index = index.reshape(len(points), -1).astype(np.int64)
+        dist, index = nearest_nodes(tree, points, k, numbers)
         keep = (dist <= r_s[:, None]) | (np.arange(k)[None, :] < k_min)
         index = np.where(keep, index, -1)
         count = keep.sum(axis=1)

@@ -12,6 +12,7 @@ import traceback
 from mpi4py import MPI
 
 from .. import errors
+from ..core import allocator
 from .petsc import init
 
 COMM = MPI.COMM_WORLD
@@ -120,8 +121,11 @@ def shared_mb():
 
 
 class Stage:
-    """Context manager: `with Stage("assembly", timings):` (collective).  Also notes
-    this rank's peak memory at its end in PEAK_AFTER_STAGE (where the peak grows)."""
+    """Context manager: `with Stage("assembly", timings):` (collective).  At its end
+    the memory the stage freed goes back to the system (core.allocator; the node
+    generator's work arrays, 64 MB per rank at 10^6 nodes, stayed resident before),
+    and this rank's peak and resident memory are noted in PEAK_AFTER_STAGE and
+    RESIDENT_AFTER_STAGE."""
 
     def __init__(self, name, timings):
         self.name, self.timings = name, timings
@@ -135,6 +139,7 @@ class Stage:
 
     def __exit__(self, exc_type, exc, tb):
         self._log.pop()
+        allocator.release_free_heap()
         elapsed = MPI.Wtime() - self._t0
         PEAK_AFTER_STAGE[self.name] = peak_rss_mb()
         RESIDENT_AFTER_STAGE[self.name] = resident_mb()

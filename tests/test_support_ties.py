@@ -1,0 +1,80 @@
+"""Supports that do not depend on the k-d tree (core.support's tie rule): on a lattice,
+where many nodes are equally far from a point to the last bit, every tree over the
+nodes (any leaf size, balanced or not) and a tree over only the nodes near the points
+give the same supports, in the same order, as the rule's definition computed from
+every node's distance."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from rpim_par.core.support import find_supports, nearest_nodes, tie_order
+
+# a 2D lattice and query points on its cell edges, centres and corners: shells of 4
+# and 8 equally far nodes
+LATTICE_2D = np.stack(np.meshgrid(np.arange(20.0), np.arange(15.0), indexing="ij"), -1).reshape(-1, 2)
+GRID = np.stack(np.meshgrid(np.arange(4.0, 14.0, 0.5), np.arange(4.0, 10.0, 0.5), indexing="ij"), -1)
+POINTS_2D = GRID.reshape(-1, 2)
+LATTICE_3D = np.stack(np.meshgrid(*[np.arange(8.0)] * 3, indexing="ij"), -1).reshape(-1, 3)
+POINTS_3D = np.stack(np.meshgrid(*[np.arange(2.5, 5.0, 0.5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+TREES = [dict(leafsize=1), dict(leafsize=7), dict(leafsize=16), dict(leafsize=64),
+         dict(leafsize=16, balanced_tree=False, compact_nodes=False)]
+
+
+def by_definition(nodes, points, k):
+    """The k nearest by (distance, tie_order of the node number) from every node's
+    distance (the distances as the tree computes them)."""
+    dist, index = cKDTree(nodes).query(points, k=len(nodes))
+    order = np.lexsort((tie_order(index), dist), axis=1)[:, :k]
+    return np.take_along_axis(dist, order, 1), np.take_along_axis(index, order, 1)
+
+
+@pytest.mark.parametrize("nodes, points, k", [(LATTICE_2D, POINTS_2D, 8), (LATTICE_2D, POINTS_2D, 12),
+                                              (LATTICE_2D, POINTS_2D, 6), (LATTICE_3D, POINTS_3D, 16),
+                                              (LATTICE_3D, POINTS_3D, 20)])
+def test_every_tree_gives_the_supports_of_the_definition(nodes, points, k):
+    want_dist, want_index = by_definition(nodes, points, k)
+    raw = set()
+    for options in TREES:
+        tree = cKDTree(nodes, **options)
+        dist, index = nearest_nodes(tree, points, k)
+        assert np.array_equal(index, want_index), options
+        assert np.array_equal(dist, want_dist), options
+        raw.add(np.sort(tree.query(points, k=k)[1], axis=1).tobytes())
+    # the check has teeth: the trees' own k nearest differ among them on these points
+    assert len(raw) > 1
+
+
+def test_k_reaching_into_a_shell_of_ties_wider_than_the_margin():
+    """The 6th nearest of a cell centre sits in a shell of 8 equally far nodes: the
+    first query (k + 4) ends inside the shell and must be widened."""
+    centre = np.array([[9.5, 7.5]])
+    dist, _ = cKDTree(LATTICE_2D).query(centre, k=12)
+    assert dist[0, 5] == dist[0, 4 + 6 - 1]  # the tie runs past k + margin
+    want = by_definition(LATTICE_2D, centre, 6)[1]
+    for options in TREES:
+        assert np.array_equal(nearest_nodes(cKDTree(LATTICE_2D, **options), centre, 6)[1], want)
+
+
+@pytest.mark.parametrize("rule, n_support, alpha_s", [("nearest", 8, None), ("radius", 9, 2.0)])
+def test_a_tree_over_the_nearby_nodes_gives_the_same_supports(rule, n_support, alpha_s):
+    """What a rank-local tree needs: a tree over only the nodes within reach of the
+    points, in another order, with their global numbers for the ties, gives the
+    supports of the tree over all nodes."""
+    full = find_supports(cKDTree(LATTICE_2D), POINTS_2D, rule, n_support, alpha_s)
+    lo, hi = POINTS_2D.min(axis=0) - 4.0, POINTS_2D.max(axis=0) + 4.0
+    near = np.flatnonzero(np.all((LATTICE_2D >= lo) & (LATTICE_2D <= hi), axis=1))
+    near = np.random.default_rng(3).permutation(near)  # a local numbering that is not the global order
+    local = find_supports(cKDTree(LATTICE_2D[near], leafsize=5), POINTS_2D, rule, n_support, alpha_s, numbers=near)
+    index = np.where(local.index >= 0, near[np.maximum(local.index, 0)], -1)
+    assert np.array_equal(index, full.index)
+    assert np.array_equal(local.count, full.count)
+    assert np.array_equal(local.radius, full.radius)
+    assert np.array_equal(local.dc, full.dc)
+
+
+def test_the_tie_order_is_one_to_one_and_not_the_numbers_order():
+    numbers = np.arange(200_000)
+    key = tie_order(numbers)
+    assert len(np.unique(key)) == len(numbers)
+    assert np.mean(np.diff(key.astype(np.int64)) > 0) < 0.6  # scrambled, not increasing
