@@ -9,10 +9,14 @@ nearest node pairs, for three ways of breaking the ties: cKDTree's, the smaller 
 number first, and core.support.tie_order (the one used).
 
     .venv/bin/python benchmarks/support_ties.py [CASE.toml ...]   (default: three shipped cases)
+    .venv/bin/python benchmarks/support_ties.py --time cases/scaling/indentation_0200k.toml
+        (the cost of the rule: cKDTree's k nearest against nearest_nodes on the edge
+        points, alternately, best of 3)
 """
 
 import os
 import sys
+import time
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -52,7 +56,7 @@ def centroid_offsets(nodes, k):
     points = 0.5 * (nodes + nodes[tree.query(nodes, k=2)[1][:, 1]])
     dist, index = tree.query(points, k=k + 12)
     keys = {"cKDTree": np.broadcast_to(np.arange(k + 12), index.shape), "smaller number": index,
-            "tie_order": tie_order(index)}
+            "tie_order": tie_order(nodes[index])}
     offsets = {}
     for rule, key in keys.items():
         chosen = np.take_along_axis(index, np.lexsort((key, dist), axis=1)[:, :k], 1)
@@ -60,7 +64,26 @@ def centroid_offsets(nodes, k):
     return offsets
 
 
+def time_rule(path):
+    """Seconds of cKDTree.query(k) and of nearest_nodes(k) on the case's edge points."""
+    case = load_case(path)
+    nodes = make_problem(case).nodes
+    points, k, tree = edge_points(case, nodes), case.rpim.n_support, cKDTree(nodes)
+    best = {"cKDTree k nearest": np.inf, "tie rule": np.inf}
+    for _ in range(3):
+        for name, search in (("cKDTree k nearest", lambda: tree.query(points, k=k)),
+                             ("tie rule", lambda: nearest_nodes(tree, points, k))):
+            t0 = time.perf_counter()
+            search()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    print(f"{path}: {len(points):,} edge points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
+
+
 def main():
+    if sys.argv[1:2] == ["--time"]:
+        for path in sys.argv[2:]:
+            time_rule(path)
+        return
     for path in sys.argv[1:] or DEFAULT_CASES:
         case = load_case(os.path.join(ROOT, path) if not os.path.isabs(path) else path)
         if case.rpim.support != "nearest":

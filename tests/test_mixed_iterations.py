@@ -34,15 +34,15 @@ def test_outer_iterations_stay_bounded_as_nu_tends_to_one_half(tmp_path):
     print("outer iterations by nu:", its, "forces:", {nu: -m["reactions"]["contact"][1] for nu, m in runs.items()})
     assert all(m["converged_reason"] == "CONVERGED_RTOL" and m["n_nodes"] == 12505 for m in runs.values())
     assert all(m["ksp_type"] == "fgmres" and m["pc_type"] == "fieldsplit" for m in runs.values())
-    # measured 12, 37, 36 (12, 38, 38 before the supports' tie rule; 10, 37, 37 with
-    # [formulation] condensed_bulk = 2; the nested
+    # measured 12, 38, 38 (the same with cKDTree's own ties at the 8th node; 10, 37, 37
+    # with [formulation] condensed_bulk = 2; the nested
     # inner GMRES used before: 8 outer, ~50 inner each; a diagonal Schur factorisation:
     # 67; two Chebyshev sweeps per level: 47)
     assert its[0.3] <= 15
     assert its[0.4999] <= 45
     assert its[0.49999] <= its[0.4999] + 3
-    # the locking-free force approaches the incompressible limit (measured 0.78353, 0.903719,
-    # 0.90381 N; 0.78342, 0.903938, 0.90403 N with cKDTree's own ties, core/support.py)
+    # the locking-free force approaches the incompressible limit (measured 0.78363, 0.904005,
+    # 0.90410 N; 0.78342, 0.903938, 0.90403 N with cKDTree's own ties, core/support.py)
     f = {nu: -m["reactions"]["contact"][1] for nu, m in runs.items()}
-    assert abs(f[0.4999] - 0.903719) < 5e-6
+    assert abs(f[0.4999] - 0.904005) < 5e-6
     assert 0 < f[0.49999] - f[0.4999] < 2e-4

@@ -201,7 +201,7 @@ def test_the_3d_block_case_runs_and_reports_the_full_block(tmp_path):
     """cases/indentation_3d.toml (the quarter block, nu = 0.4999, mixed) on 2 ranks:
     the full block's force (4 x the quarter's) is printed and stored, the whole block
     is written as a VTU.  The force is a regression value of this coarse node set
-    (measured 0.9007 N, 380 FGMRES iterations; 0.9022 N with cKDTree's own ties at the
+    (measured 0.8992 N, 389 FGMRES iterations; 0.9022 N with cKDTree's own ties at the
     16th node, core/support.py; finer levels: README "3D solids")."""
     import os
 
@@ -214,7 +214,7 @@ def test_the_3d_block_case_runs_and_reports_the_full_block(tmp_path):
     assert np.allclose(attrs["reaction_full_contact"], 4.0 * attrs["reaction_contact"])
     force = -attrs["reaction_full_contact"][2]
     print("3D block force", force, attrs["iterations"])
-    assert abs(force - 0.9007) < 0.01 * 0.9007
+    assert abs(force - 0.8992) < 0.01 * 0.8992
     assert attrs["iterations"] < 600
     assert (tmp_path / "indentation_3d_full.vtu").exists()
 

@@ -1,6 +1,7 @@
-"""Supports that do not depend on the k-d tree (core.support's tie rule): on a lattice,
-where many nodes are equally far from a point to the last bit, every tree over the
-nodes (any leaf size, balanced or not) and a tree over only the nodes near the points
+"""Supports that do not depend on the k-d tree nor on the nodes' numbering
+(core.support's tie rule): on a lattice, where many nodes are equally far from a
+point to the last bit, every tree over the nodes (any leaf size, balanced or not), a
+tree over the nodes in another order and a tree over only the nodes near the points
 give the same supports, in the same order, as the rule's definition computed from
 every node's distance."""
 
@@ -22,10 +23,10 @@ TREES = [dict(leafsize=1), dict(leafsize=7), dict(leafsize=16), dict(leafsize=64
 
 
 def by_definition(nodes, points, k):
-    """The k nearest by (distance, tie_order of the node number) from every node's
-    distance (the distances as the tree computes them)."""
+    """The k nearest by (distance, tie_order of the node's coordinates) from every
+    node's distance (the distances as the tree computes them)."""
     dist, index = cKDTree(nodes).query(points, k=len(nodes))
-    order = np.lexsort((tie_order(index), dist), axis=1)[:, :k]
+    order = np.lexsort((tie_order(nodes[index]), dist), axis=1)[:, :k]
     return np.take_along_axis(dist, order, 1), np.take_along_axis(index, order, 1)
 
 
@@ -57,24 +58,26 @@ def test_k_reaching_into_a_shell_of_ties_wider_than_the_margin():
 
 
 @pytest.mark.parametrize("rule, n_support, alpha_s", [("nearest", 8, None), ("radius", 9, 2.0)])
-def test_a_tree_over_the_nearby_nodes_gives_the_same_supports(rule, n_support, alpha_s):
+def test_a_tree_over_the_nearby_nodes_in_another_order_gives_the_same_supports(rule, n_support, alpha_s):
     """What a rank-local tree needs: a tree over only the nodes within reach of the
-    points, in another order, with their global numbers for the ties, gives the
-    supports of the tree over all nodes."""
+    points, numbered in another order, gives the supports of the tree over all nodes;
+    and so does the whole node set reordered (a reordered input file)."""
     full = find_supports(cKDTree(LATTICE_2D), POINTS_2D, rule, n_support, alpha_s)
     lo, hi = POINTS_2D.min(axis=0) - 4.0, POINTS_2D.max(axis=0) + 4.0
     near = np.flatnonzero(np.all((LATTICE_2D >= lo) & (LATTICE_2D <= hi), axis=1))
-    near = np.random.default_rng(3).permutation(near)  # a local numbering that is not the global order
-    local = find_supports(cKDTree(LATTICE_2D[near], leafsize=5), POINTS_2D, rule, n_support, alpha_s, numbers=near)
-    index = np.where(local.index >= 0, near[np.maximum(local.index, 0)], -1)
-    assert np.array_equal(index, full.index)
-    assert np.array_equal(local.count, full.count)
-    assert np.array_equal(local.radius, full.radius)
-    assert np.array_equal(local.dc, full.dc)
+    rng = np.random.default_rng(3)
+    for ids in (rng.permutation(near), rng.permutation(len(LATTICE_2D))):
+        local = find_supports(cKDTree(LATTICE_2D[ids], leafsize=5), POINTS_2D, rule, n_support, alpha_s)
+        index = np.where(local.index >= 0, ids[np.maximum(local.index, 0)], -1)
+        assert np.array_equal(index, full.index)
+        assert np.array_equal(local.count, full.count)
+        assert np.array_equal(local.radius, full.radius)
+        assert np.array_equal(local.dc, full.dc)
 
 
-def test_the_tie_order_is_one_to_one_and_not_the_numbers_order():
-    numbers = np.arange(200_000)
-    key = tie_order(numbers)
-    assert len(np.unique(key)) == len(numbers)
-    assert np.mean(np.diff(key.astype(np.int64)) > 0) < 0.6  # scrambled, not increasing
+def test_the_tie_order_is_a_function_of_the_coordinates_alone():
+    keys = tie_order(LATTICE_3D)
+    assert len(np.unique(keys)) == len(LATTICE_3D)  # no two lattice nodes share a key
+    assert np.mean(np.diff(keys.astype(np.float64)) > 0) < 0.6  # not the generator's sweep
+    assert np.array_equal(tie_order(LATTICE_3D[::-1]), keys[::-1])
+    assert tie_order(np.array([[-0.0, 1.0]]))[0] == tie_order(np.array([[0.0, 1.0]]))[0]

@@ -13,11 +13,12 @@ of its side apart, as the 2D rule is for a square).
 
 Ties: nodes equally far from a point (to the last bit: common on lattices, where half
 of the smoothing-cell edge points have their 8th and 9th nearest nodes at the same
-distance) are taken in a fixed order of their node numbers (tie_order), and every
-support lists its nodes by (distance, that order).  A k-d tree alone breaks ties by its internal
-layout, so its leaf size, or a tree over a rank's own nodes, would change the
-supports; with this rule any tree over a node set that holds a point's support
-gives the same support (tests/test_support_ties.py).
+distance) are taken in a fixed order made from their coordinates (tie_order), and
+every support lists its nodes by (distance, that order).  A k-d tree alone breaks
+ties by its internal layout, so its leaf size, or a tree over a rank's own nodes,
+would change the supports; with this rule any tree over a node set that holds a
+point's support gives the same support, whatever the nodes' numbering
+(tests/test_support_ties.py).
 """
 
 from dataclasses import dataclass
@@ -67,45 +68,51 @@ def characteristic_length(radius, count, dim=2):
     return np.sqrt(np.pi) * radius / (np.sqrt(count) - 1.0)
 
 
-def tie_order(numbers):
-    """The key that orders equally far nodes: a fixed scramble of their node numbers
-    (Knuth's multiplicative hash, a one-to-one map of 32-bit numbers), not the numbers
-    themselves, which follow the generator's sweep: the smaller number first would take
-    the tied nodes on one side (measured on the 3D block: supports 9% of d_k off
-    centre toward -x, against 0.5-0.7% for the k-d tree's and this order;
-    benchmarks/support_ties.py)."""
-    return (np.asarray(numbers).astype(np.uint64) * np.uint64(2654435761)) & np.uint64(0xFFFFFFFF)
+def tie_order(coordinates):
+    """(...,) uint64 keys that order equally far nodes, from their coordinates
+    (..., dim): a fixed scramble of the coordinates' bits (splitmix64's mixing), so
+    the order of two nodes depends on the nodes alone, not on how they are numbered
+    (the generator's sweep, a rank's local numbering, a reordered input) nor on the
+    tree.  Not their numbers, nor a sweep of their coordinates: the smaller number
+    first took the tied nodes on one side (measured on the 3D block, the mean offset of
+    a support's centroid: 8.9% of d_k toward -x, against at most 1.2% for the k-d
+    tree's order and 1.6% for this one; benchmarks/support_ties.py)."""
+    bits = (np.asarray(coordinates, dtype=np.float64) + 0.0).view(np.uint64)  # + 0.0: -0.0 as 0.0
+    key = np.full(bits.shape[:-1], 0x9E3779B97F4A7C15, dtype=np.uint64)
+    for axis in range(bits.shape[-1]):
+        key = (key ^ bits[..., axis]) * np.uint64(0xBF58476D1CE4E5B9)
+        key ^= key >> np.uint64(31)
+    return key
 
 
-def nearest_nodes(tree, points, k, numbers=None, margin=TIE_MARGIN):
+def nearest_nodes(tree, points, k, margin=TIE_MARGIN):
     """(dist, index), each (npoints, k): the k nearest nodes of each point among the
-    cKDTree `tree`'s nodes, a tie at the k-th distance broken by tie_order of the node
-    numbers, each row in (distance, tie_order) order.  numbers (tree.n,) int: each
-    tree node's number (a tree over part of the nodes passes their global numbers);
-    default the tree's own index.  k + margin neighbours are
-    queried; points whose k-th distance ties the last of them are queried again with
-    the margin doubled, until a farther node (or every node) closes the tie."""
+    cKDTree `tree`'s nodes, a tie at the k-th distance broken by tie_order of the
+    nodes' coordinates, each row in (distance, tie_order) order: the same nodes from
+    any tree over any node set that holds them.  k + margin neighbours are queried;
+    points whose k-th distance ties the last of them are queried again with the
+    margin doubled, until a farther node (or every node) closes the tie."""
     nnodes, npoints = tree.n, len(points)
     kq = min(k + margin, nnodes)
     dist, index = tree.query(points, k=kq)
     dist, index = dist.reshape(npoints, kq), index.reshape(npoints, kq).astype(np.int64)
-    order = np.lexsort((tie_order(index if numbers is None else numbers[index]), dist), axis=1)[:, :k]
+    order = np.lexsort((tie_order(tree.data[index]), dist), axis=1)[:, :k]
     near_dist, near_index = np.take_along_axis(dist, order, 1), np.take_along_axis(index, order, 1)
     if kq < nnodes:
         open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
         if open_tie.size:
-            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, numbers, 2 * kq)
+            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, 2 * kq)
     return near_dist, near_index
 
 
-def find_supports(tree, points, rule, n_support, alpha_s=None, numbers=None):
-    """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`;
-    numbers as in nearest_nodes (ties), the indices returned are the tree's."""
+def find_supports(tree, points, rule, n_support, alpha_s=None):
+    """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`
+    (indices into its nodes; ties as in nearest_nodes)."""
     points = np.asarray(points, dtype=float)
     nnodes, dim = tree.n, tree.m
     k_min = min(n_support, nnodes)
     if rule == "nearest":
-        dist, index = nearest_nodes(tree, points, k_min, numbers)
+        dist, index = nearest_nodes(tree, points, k_min)
         count = np.full(len(points), index.shape[1], dtype=np.int64)
         radius = dist[:, -1]
     elif rule == "radius":
@@ -115,7 +122,7 @@ def find_supports(tree, points, rule, n_support, alpha_s=None, numbers=None):
         r_s = alpha_s * spacing
         inside = tree.query_ball_point(points, r_s, return_length=True)
         k = int(min(max(int(np.max(inside, initial=0)), k_min), nnodes))
-        dist, index = nearest_nodes(tree, points, k, numbers)
+        dist, index = nearest_nodes(tree, points, k)
         keep = (dist <= r_s[:, None]) | (np.arange(k)[None, :] < k_min)
         index = np.where(keep, index, -1)
         count = keep.sum(axis=1)
