@@ -180,6 +180,14 @@ MUTANTS = [
      "    mine, received = linalg.entries_to_owners(dofs, values, np.asarray(dof_ranges))\n",
      "    inside = (dofs >= lo) & (dofs < hi)\n    mine, received = dofs[inside], values[inside]\n",
      "a rank's load entries on another rank's rows dropped instead of sent to their owner"),
+    ("support-reach-no-lipschitz", "rpim_par/core/support.py",
+     "    reach = kth_distance(k_min) + a\n",
+     "    reach = kth_distance(k_min)\n",
+     "a rank's support nodes from the k-th distance at the block centres only: points away from them lose nodes"),
+    ("ties-by-tree", "rpim_par/core/support.py",
+     "    order = np.lexsort((tie_order(tree.data[index]), dist), axis=1)[:, :k]\n",
+     "    order = np.lexsort((np.arange(kq)[None, :] + 0 * index, dist), axis=1)[:, :k]\n",
+     "ties at the k-th node broken by the tree's own order, as cKDTree does"),
 ]
 
 

@@ -27,20 +27,50 @@ from .parallel import comm, halo, linalg, metrics
 from .parallel.systems import DisplacementSystem, MixedSystem
 from .problem import make_problem, owned_loads
 from .rank_integration import rank_integration
+from .support_nodes import support_nodes
+
+
+def _finder(case, tree):
+    """find(points) -> the supports of points by the case's rule, on `tree`."""
+    rp = case.rpim
+
+    def find(points):
+        """Supports of `points` by the case's rule."""
+        return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
+
+    return find
 
 
 def discretisation(case, problem, nranks):
     """(Discretisation, Partition) of the problem's nodes over nranks."""
     rp = case.rpim
     tree = cKDTree(problem.nodes)
-
-    def find(points):
-        """Supports of `points` by the case's rule."""
-        return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
-
     part = make_partition(problem.nodes, nranks)
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
-    return Discretisation(problem.nodes, part.order, problem.kin, basis, rp.polynomial, find, tree), part
+    return Discretisation(problem.nodes, part.order, problem.kin, basis, rp.polynomial, _finder(case, tree), tree), part
+
+
+def restricted(case, disc, ids):
+    """disc on the nodes `ids` (sorted case indices) only, with a k-d tree over them:
+    the same supports wherever they lie within those nodes (support_nodes)."""
+    tree = cKDTree(disc.nodes[ids])
+    return dataclasses.replace(disc, nodes=tree.data, order=disc.order[ids], find=_finder(case, tree), tree=tree,
+                               ids=ids, total_nodes=len(disc.nodes))
+
+
+def rank_discretisation(case, disc, integration, points, owned):
+    """This rank's discretisation: the nodes its supports can reach (support_nodes;
+    `points` its owned nodes and, on rank 0, the probes; owned their case ids), their
+    tree; the tree over all nodes is freed with `disc`."""
+    return restricted(case, disc, support_nodes(case, disc, integration, points, owned))
+
+
+def evaluated_nodes(case, pts, owned, rank):
+    """Points outside the integration where this rank evaluates shape functions: its
+    owned nodes (stress recovery), on rank 0 also the probes."""
+    if rank == 0 and case.output.probes:
+        return np.concatenate([pts[owned], np.asarray(case.output.probes, dtype=float)])
+    return pts[owned]
 
 
 def linear_system(problem, part, rank, groups, formulation):
@@ -97,7 +127,7 @@ def nodal_strain(kin, disc, part, pts, nodes, system):
     blocks = [nodes[start:start + RECOVERY_BLOCK] for start in range(0, len(nodes), RECOVERY_BLOCK)]
     supports = [disc.find(pts[b]) for b in blocks]
     needed = np.unique(np.concatenate([s.index[s.index >= 0] for s in supports] + [np.zeros(0, np.int64)]))
-    dofs = (kin.dim * part.order[needed])[:, None] + np.arange(kin.dim)
+    dofs = (kin.dim * disc.order[needed])[:, None] + np.arange(kin.dim)
     u_needed = system.displacement_at(dofs.ravel()).reshape(-1, kin.dim)
     eps = np.empty((len(nodes), kin.n_strain))
     start = 0
@@ -145,6 +175,7 @@ def run(case, output_dir=None, log=None, measure=False):
         disc, part = discretisation(case, problem, nranks)
         owned = part.owned_nodes(rank)
         integration, groups, n_units = rank_integration(case, pts, disc.tree, part, rank, problem.vol is not None)
+        disc = rank_discretisation(case, disc, integration, evaluated_nodes(case, pts, owned, rank), owned)
         system = linear_system(problem, part, rank, groups, case.formulation)
     if problem.finite_strain:
         return finite_strain_run.run(case, problem, disc, part, integration, groups, system, timings, say, output_dir,
@@ -205,10 +236,11 @@ def holdings(problem, disc, part, integration, system):
     own = ([getattr(cells, f.name) for f in dataclasses.fields(cells)] if dataclasses.is_dataclass(cells) else
            [integration.quad.points, integration.quad.weights])
     arrays = {"nodes (all)": [problem.nodes], "partition (all nodes)": [part.order, part.node_of],
-              "k-d tree (all nodes: points, index)": [tree.data, tree.indices], "integration (own)": own}
+              "support nodes and their k-d tree (points, index, solver and case numbers)":
+              [tree.data, tree.indices, disc.order, disc.ids], "integration (own)": own}
     ghost_dofs = system.A.getAttr(linalg.OFF_RANK_COLUMNS) or 0
     return metrics.rank_holdings(len(part.owned_nodes(comm.rank())), ghost_dofs // problem.dim, len(integration),
-                                 arrays, system.A)
+                                 arrays, system.A, len(disc.nodes))
 
 
 def gathered_reactions(case, problem, part, dofs, values):
@@ -254,7 +286,7 @@ def _probes(case, disc, u):
     probes = np.asarray(case.output.probes, dtype=float)
     sup = disc.find(probes)
     sf = disc.shape_functions(probes, sup)
-    return {"probes": probes, "probe_displacement": interpolate(sf.phi, sup.index, u)}
+    return {"probes": probes, "probe_displacement": interpolate(sf.phi, disc.case_index(sup.index), u)}
 
 
 def _reactions(case, sets, order, r_dofs, r_vals, dim):

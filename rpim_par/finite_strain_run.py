@@ -28,13 +28,13 @@ class StepRecorder:
         pts = problem.nodes[self.owned]
         self.sup = disc.find(pts)
         self.sf = disc.shape_functions(pts, self.sup)
-        nl.need_displacements(problem.kin.dofs(part.order[self.sup.index[self.sup.index >= 0]]))
+        nl.need_displacements(problem.kin.dofs(disc.order[self.sup.index[self.sup.index >= 0]]))
         self.iso = NeoHookean(problem.kin, problem.law.E, problem.law.nu, kappa_points=0.0)
         self.steps = []
 
     def on_step(self, t, X, info):
         u_solver, q = self.nl.split(X)  # set at the DOFs of this rank's supports
-        u = u_solver.reshape(-1, self.problem.dim)[self.part.order]  # case order
+        u = u_solver.reshape(-1, self.problem.dim)[self.disc.order]  # the discretisation's nodes
         stress = linalg.gather_rows_to_zero(self._stress(u, u_solver, q))
         u_all = linalg.gather_rows_to_zero(self.nl.owned_displacement(X))  # rank 0 writes the fields
         step = dict(info, reactions=self.reactions_of(X))

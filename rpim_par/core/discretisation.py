@@ -17,7 +17,10 @@ class Discretisation:
     (the partition order); kin the model's Kinematics; basis (core.rbf) and degree
     ('none', 'linear', 'quadratic') of the shape functions; find(points) -> the
     supports (core.support.Supports) of evaluation points (npoints, dim); tree the
-    k-d tree (scipy cKDTree) over the nodes that `find` searches."""
+    k-d tree (scipy cKDTree) over the nodes that `find` searches.  A rank's
+    discretisation holds only the nodes its supports can reach (restricted): ids
+    (len(nodes),) their case indices, total_nodes the problem's node count; None:
+    every node, in case order.  Support indices index `nodes`, `order` and `ids`."""
 
     nodes: np.ndarray
     order: np.ndarray
@@ -26,6 +29,8 @@ class Discretisation:
     degree: str
     find: Callable
     tree: object = None
+    ids: np.ndarray = None
+    total_nodes: int = None
 
     @property
     def dim(self):
@@ -33,8 +38,14 @@ class Discretisation:
 
     @property
     def ndof(self):
-        """Number of global DOFs, dim per node."""
-        return self.kin.dim * len(self.nodes)
+        """Number of global DOFs, dim per node of the problem."""
+        return self.kin.dim * (len(self.nodes) if self.total_nodes is None else self.total_nodes)
+
+    def case_index(self, index):
+        """The case indices of support indices `index` (any shape; -1 padding kept)."""
+        if self.ids is None:
+            return index
+        return np.where(index >= 0, self.ids[np.where(index >= 0, index, 0)], -1)
 
     def shape_functions(self, points, supports):
         """core.shape.ShapeFunctions at points (npoints, dim) for their supports."""

@@ -21,6 +21,7 @@ point's support gives the same support, whatever the nodes' numbering
 (tests/test_support_ties.py).
 """
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,3 +135,39 @@ def find_supports(tree, points, rule, n_support, alpha_s=None):
     radius = np.where(radius > 0.0, radius, 1.0)
     dc = characteristic_length(radius, np.maximum(count, 2), dim)
     return Supports(index, count, radius, dc)
+
+
+def support_reach(tree, centres, half_widths, rule, n_support, alpha_s=None):
+    """(n,) radius about each of `centres` (n, dim) that holds the support of every
+    point within half_widths (n,) of it (a cell's centre and half-diagonal; 0 for a
+    point).  The k-th neighbour distance d_k is 1-Lipschitz in the point, so a point
+    x within a of c has d_k(x) <= d_k(c) + a and its support within d_k(c) + 2a of c;
+    the radius rule's r_s = alpha_s h(x) grows at most alpha_s h'(d_9) times as fast.
+    A tree over only the nodes within these balls finds the same supports as the
+    tree over all nodes (the tie rule, nearest_nodes)."""
+    centres = np.asarray(centres, dtype=float)
+    a = np.asarray(half_widths, dtype=float)
+    nnodes, dim = tree.n, tree.m
+    k_min = min(n_support, nnodes)
+
+    def kth_distance(k):
+        d, _ = tree.query(centres, k=k)
+        return d.reshape(len(centres), -1)[:, -1]
+
+    reach = kth_distance(k_min) + a
+    if rule == "radius":
+        k_near = min(spacing_neighbours(dim), nnodes)
+        slope = alpha_s * characteristic_length(1.0, k_near, dim)  # r_s per unit of d_9
+        reach = np.maximum(reach, slope * (kth_distance(k_near) + a))
+    # the margin: the distances are compared in floating point, the balls' own tests too
+    return (reach + a) * (1.0 + 1e-9) + 1e-12 * np.abs(centres).max(initial=1.0)
+
+
+def nodes_within(tree, centres, radii, block=1 << 14):
+    """Sorted ids (into the tree's nodes) of every node within radii (n,) of some of
+    `centres` (n, dim), `block` balls at a time (scipy returns Python lists)."""
+    held = np.zeros(tree.n, dtype=bool)
+    for start in range(0, len(centres), block):
+        lists = tree.query_ball_point(centres[start:start + block], radii[start:start + block])
+        held[np.fromiter(itertools.chain.from_iterable(lists), dtype=np.int64)] = True
+    return np.flatnonzero(held)

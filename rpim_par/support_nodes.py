@@ -1,0 +1,87 @@
+"""The nodes a rank's supports can reach (issue #14, docs/architecture.md "Next:
+rank-local nodes"): each rank's discretisation keeps a k-d tree over these nodes
+only, and finds the same supports as the tree over all nodes (core.support's tie
+rule makes a support independent of the tree and of the nodes' numbering).
+
+What a rank evaluates shape functions at: its integration units (smoothing cells,
+their edge and Gauss points, or Gauss points), the boundary-load points of its share,
+its owned nodes (stress recovery, finite-strain fields) and, on rank 0, the probes.
+These are grouped into blocks of BLOCK consecutive ones (in curve order, so a block
+is compact), and each block's bounding box gives a ball that holds every support of
+any point in it (core.support.support_reach); the nodes in the balls are the rank's.
+"""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .core.support import nodes_within, support_reach
+
+# Units or points per ball: fewer balls for a thicker ghost layer.  Measured at
+# indentation_1000k on 2 ranks (benchmarks/support_nodes.py): see README "Memory per rank".
+BLOCK = 32
+
+
+def block_boxes(lower, upper, block=BLOCK):
+    """(centres, half-diagonals) of the bounding boxes of consecutive `block` boxes
+    [lower, upper] (n, dim)."""
+    n = len(lower)
+    if n == 0:
+        return np.zeros((0, lower.shape[1])), np.zeros(0)
+    starts = np.arange(0, n, block)
+    lo, hi = np.minimum.reduceat(lower, starts, axis=0), np.maximum.reduceat(upper, starts, axis=0)
+    return 0.5 * (lo + hi), 0.5 * np.linalg.norm(hi - lo, axis=1)
+
+
+def cell_boxes(cells, chosen):
+    """(lower, upper) (len(chosen), dim) of the smoothing cells `chosen` (in that
+    order), from the ends of their boundary segments (faces in 3D)."""
+    order = np.argsort(chosen, kind="stable")
+    ids = chosen[order]
+    inc = cells.incidences(ids)
+    seg = cells.inc_seg[inc]
+    lo = np.minimum(cells.seg_start[seg], cells.seg_end[seg])
+    hi = np.maximum(cells.seg_start[seg], cells.seg_end[seg])
+    starts = np.searchsorted(cells.inc_cell[inc], ids)
+    lower, upper = np.empty((len(ids), cells.dim)), np.empty((len(ids), cells.dim))
+    lower[order], upper[order] = np.minimum.reduceat(lo, starts, axis=0), np.maximum.reduceat(hi, starts, axis=0)
+    return lower, upper
+
+
+def unit_boxes(integration):
+    """(lower, upper) of the integration's units: the cells of a smoothing or
+    consistent-Gauss integration, the points of a Gauss one (zero-size boxes)."""
+    cells = getattr(integration, "cells", None)
+    if cells is not None and hasattr(cells, "incidences"):
+        return cell_boxes(cells, integration.chosen)
+    points = integration.locations
+    return points, points
+
+
+def support_nodes(case, disc, integration, points, owned):
+    """Sorted ids (into disc's nodes) of every node that a support of this rank can
+    hold: of its integration units, of its share of the boundary loads' points and of
+    `points` (npoints, dim): its owned nodes, and on rank 0 the probes (the driver's);
+    owned: the case ids of its owned nodes, which are kept.  Only the balls that reach
+    a node of another rank are searched, on a tree over those nodes near the rank."""
+    rp = case.rpim
+    boxes = [unit_boxes(integration), (points, points)]
+    for side in sorted({t.side for t in case.tractions}):
+        quad = integration.boundary(side)
+        boxes.append((quad.points, quad.points))
+    balls = [block_boxes(np.asarray(lo, float), np.asarray(hi, float)) for lo, hi in boxes]
+    centres = np.concatenate([c for c, _ in balls])
+    half = np.concatenate([a for _, a in balls])
+    radii = support_reach(disc.tree, centres, half, rp.support, rp.n_support, rp.alpha_s)
+    nodes = disc.nodes
+    foreign = np.ones(len(nodes), dtype=bool)
+    foreign[owned] = False
+    if len(centres):
+        lo, hi = (centres - radii[:, None]).min(axis=0), (centres + radii[:, None]).max(axis=0)
+        foreign &= np.all((nodes >= lo) & (nodes <= hi), axis=1)
+    foreign = np.flatnonzero(foreign)
+    if len(foreign) == 0 or len(centres) == 0:
+        return np.sort(owned)
+    near = cKDTree(nodes[foreign])
+    reaches_out = near.query(centres, k=1)[0] <= radii
+    ghosts = foreign[nodes_within(near, centres[reaches_out], radii[reaches_out])]
+    return np.union1d(owned, ghosts)
