@@ -33,6 +33,8 @@ def test_metrics_file_matches_the_run(tmp_path):
     assert sum(h["owned_nodes"] for h in held) == 697 and all(0 < h["ghost_nodes"] < 200 for h in held)
     assert sum(h["integration_units"] for h in held) == m["n_quadrature_points"]
     assert all(h["bytes"]["nodes (all)"] == 697 * 2 * 8 for h in held)
+    # the nodes its supports can reach: its own and some of the other rank's, at most all
+    assert all(h["owned_nodes"] < h["support_nodes"] <= 697 for h in held)
     assert sum(h["bytes"]["matrix"] for h in held) >= 12 * m["nonzeros"]
     assert all(len(v) == 2 and 0 < min(v) for v in m["resident_after_stage_mb"].values())
     # the pages shared with the other processes (libraries): part of each rank's peak
