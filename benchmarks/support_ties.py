@@ -9,9 +9,10 @@ nearest node pairs, for three ways of breaking the ties: cKDTree's, the smaller 
 number first, and core.support.tie_order (the one used).
 
     .venv/bin/python benchmarks/support_ties.py [CASE.toml ...]   (default: three shipped cases)
-    .venv/bin/python benchmarks/support_ties.py --time cases/scaling/indentation_0200k.toml
-        (the cost of the rule: cKDTree's k nearest against nearest_nodes on the edge
-        points, alternately, best of 3)
+    .venv/bin/python benchmarks/support_ties.py --time cases/scaling/indentation_0200k.toml \
+        cases/scaling_3d/punch3d_0086k.toml
+        (the cost of the rule: cKDTree's k nearest against nearest_nodes with margins
+        4, 8, 12 on nearest-pair midpoints, best of 2: core.support.TIE_MARGIN)
 """
 
 import os
@@ -64,19 +65,25 @@ def centroid_offsets(nodes, k):
     return offsets
 
 
-def time_rule(path):
-    """Seconds of cKDTree.query(k) and of nearest_nodes(k) on the case's edge points."""
+def time_rule(path, margins=(4, 8, 12)):
+    """Seconds of cKDTree.query(k) and of nearest_nodes(k) with each margin, on the
+    midpoints of each node's two nearest neighbours (at most 400,000 points, lattice
+    ties included), best of 2, the answers checked equal across margins."""
     case = load_case(path)
     nodes = make_problem(case).nodes
-    points, k, tree = edge_points(case, nodes), case.rpim.n_support, cKDTree(nodes)
-    best = {"cKDTree k nearest": np.inf, "tie rule": np.inf}
-    for _ in range(3):
-        for name, search in (("cKDTree k nearest", lambda: tree.query(points, k=k)),
-                             ("tie rule", lambda: nearest_nodes(tree, points, k))):
+    k, tree = case.rpim.n_support, cKDTree(nodes)
+    near = tree.query(nodes, k=3)[1]
+    points = np.concatenate([0.5 * (nodes + nodes[near[:, 1]]), 0.5 * (nodes + nodes[near[:, 2]])])[:400_000]
+    searches = {"cKDTree k nearest": lambda: tree.query(points, k=k)}
+    searches.update({f"margin {m}": (lambda m=m: nearest_nodes(tree, points, k, margin=m)) for m in margins})
+    best, answers = {}, {}
+    for _ in range(2):
+        for name, search in searches.items():
             t0 = time.perf_counter()
-            search()
-            best[name] = min(best[name], time.perf_counter() - t0)
-    print(f"{path}: {len(points):,} edge points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
+            answers[name] = search()[1]
+            best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+    assert all(np.array_equal(answers[f"margin {m}"], answers[f"margin {margins[0]}"]) for m in margins)
+    print(f"{path}: {len(points):,} points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
 
 
 def main():

@@ -28,7 +28,11 @@ import numpy as np
 
 SPACING_NEIGHBOURS = 9  # in 2D; 3D: SPACING_NEIGHBOURS_3D (a 3 x 3 (x 3) block of lattice nodes)
 SPACING_NEIGHBOURS_3D = 27
-TIE_MARGIN = 4  # neighbours queried beyond the k-th to see whether it ties; doubled where it does
+# neighbours queried beyond the k-th to see whether it ties (doubled where it does),
+# by dimension: measured on nearest-pair midpoints (benchmarks/support_ties.py --time):
+# 2D k = 8, margins 4 / 8 / 12: 1.97 / 2.42 / 3.19 s; 3D k = 16, 4 / 8 / 12: 1.38 / 0.46 / 0.59 s
+# (78% of the points re-queried with 4: the 3D lattice's shells of equally far nodes are wider)
+TIE_MARGIN = {2: 4, 3: 8}
 
 
 def spacing_neighbours(dim):
@@ -86,19 +90,26 @@ def tie_order(coordinates):
     return key
 
 
-def nearest_nodes(tree, points, k, margin=TIE_MARGIN):
+def nearest_nodes(tree, points, k, margin=None):
     """(dist, index), each (npoints, k): the k nearest nodes of each point among the
     cKDTree `tree`'s nodes, a tie at the k-th distance broken by tie_order of the
     nodes' coordinates, each row in (distance, tie_order) order: the same nodes from
-    any tree over any node set that holds them.  k + margin neighbours are queried;
+    any tree over any node set that holds them.  k + margin neighbours are queried
+    (margin: TIE_MARGIN by dimension unless given);
     points whose k-th distance ties the last of them are queried again with the
     margin doubled, until a farther node (or every node) closes the tie."""
     nnodes, npoints = tree.n, len(points)
-    kq = min(k + margin, nnodes)
+    kq = min(k + (TIE_MARGIN[tree.m] if margin is None else margin), nnodes)
     dist, index = tree.query(points, k=kq)
     dist, index = dist.reshape(npoints, kq), index.reshape(npoints, kq).astype(np.int64)
-    order = np.lexsort((tie_order(tree.data[index]), dist), axis=1)[:, :k]
-    near_dist, near_index = np.take_along_axis(dist, order, 1), np.take_along_axis(index, order, 1)
+    near_dist, near_index = dist[:, :k].copy(), index[:, :k].copy()
+    # rows with two equal distances among the first k + 1: their order (or their
+    # k-th node) is the tree's; the others are already in distance order
+    tied = np.flatnonzero(np.any(dist[:, 1:min(k + 1, kq)] == dist[:, :min(k, kq - 1)], axis=1))
+    if tied.size:
+        d, i = dist[tied], index[tied]
+        order = np.lexsort((tie_order(tree.data[i]), d), axis=1)[:, :k]
+        near_dist[tied], near_index[tied] = np.take_along_axis(d, order, 1), np.take_along_axis(i, order, 1)
     if kq < nnodes:
         open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
         if open_tie.size:
