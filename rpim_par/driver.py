@@ -61,8 +61,10 @@ def restricted(case, disc, ids):
 def rank_discretisation(case, disc, integration, points, owned):
     """This rank's discretisation: the nodes its supports can reach (support_nodes;
     `points` its owned nodes and, on rank 0, the probes; owned their case ids), their
-    tree; the tree over all nodes is freed with `disc`."""
-    return restricted(case, disc, support_nodes(case, disc, integration, points, owned))
+    tree; the tree over all nodes is freed with `disc` (kept when it is the tree over
+    the support nodes: one rank, small cases)."""
+    ids = support_nodes(case, disc, integration, points, owned)
+    return disc if len(ids) == len(disc.nodes) else restricted(case, disc, ids)
 
 
 def evaluated_nodes(case, pts, owned, rank):
