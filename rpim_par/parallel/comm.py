@@ -12,7 +12,6 @@ import traceback
 from mpi4py import MPI
 
 from .. import errors
-from ..core import allocator
 from .petsc import init
 
 COMM = MPI.COMM_WORLD
@@ -121,11 +120,12 @@ def shared_mb():
 
 
 class Stage:
-    """Context manager: `with Stage("assembly", timings):` (collective).  At its end
-    the memory the stage freed goes back to the system (core.allocator; the node
-    generator's work arrays, 64 MB per rank at 10^6 nodes, stayed resident before),
-    and this rank's peak and resident memory are noted in PEAK_AFTER_STAGE and
-    RESIDENT_AFTER_STAGE."""
+    """Context manager: `with Stage("assembly", timings):` (collective).  Also notes
+    this rank's peak and resident memory at its end in PEAK_AFTER_STAGE and
+    RESIDENT_AFTER_STAGE.  (The freed heap is not handed back at each stage's end:
+    measured at 10^6 nodes on 2 ranks, it lowered the resident memory between stages
+    but not the peak, inside GAMG's set-up, and the pages faulted in again cost the
+    assembly and the set-up 4 s each: README "Memory per rank".)"""
 
     def __init__(self, name, timings):
         self.name, self.timings = name, timings
@@ -139,7 +139,6 @@ class Stage:
 
     def __exit__(self, exc_type, exc, tb):
         self._log.pop()
-        allocator.release_free_heap()
         elapsed = MPI.Wtime() - self._t0
         PEAK_AFTER_STAGE[self.name] = peak_rss_mb()
         RESIDENT_AFTER_STAGE[self.name] = resident_mb()
