@@ -20,7 +20,7 @@ from .core.discretisation import Discretisation
 from .core.partition import make_partition
 from .core.rbf import make_basis
 from .core.shape import interpolate
-from .core.support import find_supports
+from .core.support import find_supports, tie_order
 from . import finite_strain_run
 from .io import output
 from .parallel import comm, halo, linalg, metrics
@@ -33,10 +33,11 @@ from .support_nodes import support_nodes
 def _finder(case, tree):
     """find(points) -> the supports of points by the case's rule, on `tree`."""
     rp = case.rpim
+    keys = tie_order(tree.data)  # 8 B per node, once instead of per search
 
     def find(points):
         """Supports of `points` by the case's rule."""
-        return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s)
+        return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s, keys)
 
     return find
 

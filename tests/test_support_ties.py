@@ -41,6 +41,7 @@ def test_every_tree_gives_the_supports_of_the_definition(nodes, points, k):
         dist, index = nearest_nodes(tree, points, k)
         assert np.array_equal(index, want_index), options
         assert np.array_equal(dist, want_dist), options
+        assert np.array_equal(nearest_nodes(tree, points, k, keys=tie_order(tree.data))[1], want_index)
         raw.add(np.sort(tree.query(points, k=k)[1], axis=1).tobytes())
     # the check has teeth: the trees' own k nearest differ among them on these points
     assert len(raw) > 1

@@ -90,12 +90,13 @@ def tie_order(coordinates):
     return key
 
 
-def nearest_nodes(tree, points, k, margin=None):
+def nearest_nodes(tree, points, k, margin=None, keys=None):
     """(dist, index), each (npoints, k): the k nearest nodes of each point among the
     cKDTree `tree`'s nodes, a tie at the k-th distance broken by tie_order of the
     nodes' coordinates, each row in (distance, tie_order) order: the same nodes from
     any tree over any node set that holds them.  k + margin neighbours are queried
-    (margin: TIE_MARGIN by dimension unless given);
+    (margin: TIE_MARGIN by dimension unless given; keys: tie_order(tree.data), if
+    computed once for many searches);
     points whose k-th distance ties the last of them are queried again with the
     margin doubled, until a farther node (or every node) closes the tie."""
     nnodes, npoints = tree.n, len(points)
@@ -108,23 +109,23 @@ def nearest_nodes(tree, points, k, margin=None):
     tied = np.flatnonzero(np.any(dist[:, 1:min(k + 1, kq)] == dist[:, :min(k, kq - 1)], axis=1))
     if tied.size:
         d, i = dist[tied], index[tied]
-        order = np.lexsort((tie_order(tree.data[i]), d), axis=1)[:, :k]
+        order = np.lexsort((tie_order(tree.data[i]) if keys is None else keys[i], d), axis=1)[:, :k]
         near_dist[tied], near_index[tied] = np.take_along_axis(d, order, 1), np.take_along_axis(i, order, 1)
     if kq < nnodes:
         open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
         if open_tie.size:
-            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, 2 * kq)
+            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, 2 * kq, keys)
     return near_dist, near_index
 
 
-def find_supports(tree, points, rule, n_support, alpha_s=None):
+def find_supports(tree, points, rule, n_support, alpha_s=None, keys=None):
     """Supports of `points` (npoints, dim) among the nodes of the cKDTree `tree`
-    (indices into its nodes; ties as in nearest_nodes)."""
+    (indices into its nodes; ties and keys as in nearest_nodes)."""
     points = np.asarray(points, dtype=float)
     nnodes, dim = tree.n, tree.m
     k_min = min(n_support, nnodes)
     if rule == "nearest":
-        dist, index = nearest_nodes(tree, points, k_min)
+        dist, index = nearest_nodes(tree, points, k_min, keys=keys)
         count = np.full(len(points), index.shape[1], dtype=np.int64)
         radius = dist[:, -1]
     elif rule == "radius":
@@ -134,7 +135,7 @@ def find_supports(tree, points, rule, n_support, alpha_s=None):
         r_s = alpha_s * spacing
         inside = tree.query_ball_point(points, r_s, return_length=True)
         k = int(min(max(int(np.max(inside, initial=0)), k_min), nnodes))
-        dist, index = nearest_nodes(tree, points, k)
+        dist, index = nearest_nodes(tree, points, k, keys=keys)
         keep = (dist <= r_s[:, None]) | (np.arange(k)[None, :] < k_min)
         index = np.where(keep, index, -1)
         count = keep.sum(axis=1)
