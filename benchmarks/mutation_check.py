@@ -185,8 +185,8 @@ MUTANTS = [
      "    reach = kth_distance(k_min)\n",
      "a rank's support nodes from the k-th distance at the block centres only: points away from them lose nodes"),
     ("ties-by-tree", "rpim_par/core/support.py",
-     "    order = np.lexsort((tie_order(tree.data[index]), dist), axis=1)[:, :k]\n",
-     "    order = np.lexsort((np.arange(kq)[None, :] + 0 * index, dist), axis=1)[:, :k]\n",
+     "        order = np.lexsort((tie_order(tree.data[i]) if keys is None else keys[i], d), axis=1)[:, :k]\n",
+     "        order = np.lexsort((np.arange(d.shape[1])[None, :] + 0 * i, d), axis=1)[:, :k]\n",
      "ties at the k-th node broken by the tree's own order, as cKDTree does"),
 ]
 
