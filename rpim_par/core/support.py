@@ -30,8 +30,9 @@ SPACING_NEIGHBOURS = 9  # in 2D; 3D: SPACING_NEIGHBOURS_3D (a 3 x 3 (x 3) block 
 SPACING_NEIGHBOURS_3D = 27
 # neighbours queried beyond the k-th to see whether it ties (doubled where it does),
 # by dimension: measured on nearest-pair midpoints (benchmarks/support_ties.py --time):
-# 2D k = 8, margins 4 / 8 / 12: 1.97 / 2.42 / 3.19 s; 3D k = 16, 4 / 8 / 12: 1.38 / 0.46 / 0.59 s
-# (78% of the points re-queried with 4: the 3D lattice's shells of equally far nodes are wider)
+# indentation_0200k (k = 8), margins 4 / 8 / 12: 1.09 / 1.56 / 1.96 s (cKDTree's own k nearest
+# 0.56 s); punch3d_0086k (k = 16): 0.84 / 0.33 / 0.36 s (0.14 s; 78% of the points re-queried
+# with 4: the 3D lattice's shells of equally far nodes are wider)
 TIE_MARGIN = {2: 4, 3: 8}
 
 
