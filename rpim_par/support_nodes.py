@@ -16,8 +16,10 @@ from scipy.spatial import cKDTree
 
 from .core.support import nodes_within, support_reach
 
-# Units or points per ball: fewer balls for a thicker ghost layer.  Measured at
-# indentation_1000k on 2 ranks (benchmarks/support_nodes.py): see README "Memory per rank".
+# Units or points per ball: fewer balls for a thicker ghost layer.  Measured on
+# scaling/indentation_0200k, 2 ranks (owned 99,998 each; with other runs on the
+# machine): 64 per ball, 111,343 nodes held in 0.50 s; 16, 106,039 in 0.60-0.70 s;
+# 4, 103,171 nodes (3.1 s, measured when every ball was still searched).
 BLOCK = 32
 
 
