@@ -11,6 +11,7 @@ Every step runs inside a collective `Stage`, which times it, shows it in PETSc's
 """
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -33,11 +34,11 @@ from .support_nodes import support_nodes
 def _finder(case, tree):
     """find(points) -> the supports of points by the case's rule, on `tree`."""
     rp = case.rpim
-    keys = tie_order(tree.data)  # 8 B per node, once instead of per search
+    keys = functools.cache(lambda: tie_order(tree.data))  # 8 B per node, once, when first searched
 
     def find(points):
         """Supports of `points` by the case's rule."""
-        return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s, keys)
+        return find_supports(tree, points, rp.support, rp.n_support, rp.alpha_s, keys())
 
     return find
 

@@ -41,11 +41,13 @@ class Discretisation:
         """Number of global DOFs, dim per node of the problem."""
         return self.kin.dim * (len(self.nodes) if self.total_nodes is None else self.total_nodes)
 
+    def solver_index(self, index):
+        """The solver indices of support indices `index` (any shape; -1 padding kept)."""
+        return _padded_take(self.order, index)
+
     def case_index(self, index):
         """The case indices of support indices `index` (any shape; -1 padding kept)."""
-        if self.ids is None:
-            return index
-        return np.where(index >= 0, self.ids[np.where(index >= 0, index, 0)], -1)
+        return index if self.ids is None else _padded_take(self.ids, index)
 
     def shape_functions(self, points, supports):
         """core.shape.ShapeFunctions at points (npoints, dim) for their supports."""
@@ -53,5 +55,9 @@ class Discretisation:
 
     def local_dofs(self, index):
         """(npoints, dim n) global DOFs of each point's support nodes, -1 for padding."""
-        node = np.where(index >= 0, self.order[np.where(index >= 0, index, 0)], -1)
-        return self.kin.dofs(node).reshape(index.shape[0], -1)
+        return self.kin.dofs(self.solver_index(index)).reshape(index.shape[0], -1)
+
+
+def _padded_take(values, index):
+    """values[index] where index >= 0, -1 where it is padding (-1)."""
+    return np.where(index >= 0, values[np.where(index >= 0, index, 0)], -1)

@@ -74,12 +74,6 @@ def _puts(kin, gradient=False):
     return np.array(spec, dtype=np.int64).reshape(-1, 3)
 
 
-def _solver_nodes(disc, index):
-    """The solver nodes of support indices (-1 padding stays -1): disc.local_dofs
-    without the DOFs (kin.dofs: node i holds dim i + a)."""
-    return np.where(index >= 0, disc.order[np.where(index >= 0, index, 0)], -1)
-
-
 def _operator_kernel():
     """core.operator_kernel (imported once numba is known to import: use_kernels)."""
     return kernel_choice.load("operator_kernel")
@@ -157,7 +151,7 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
             csf = disc.shape_functions(centres, csup)
         t_shape += time.perf_counter() - t0
         hoop = csf.phi / centres[:, 0:1]
-        hoop_entries = _solver_nodes(disc, csup.index), hoop
+        hoop_entries = disc.solver_index(csup.index), hoop
         if not kernels:
             cd = disc.local_dofs(csup.index)[:, 0::dim]  # u_r DOFs
             crow = np.broadcast_to((k * np.arange(len(chosen)) + hoop_row)[:, None], cd.shape)
@@ -167,7 +161,7 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
             vals.append(hoop[ok])
         n_eval += len(chosen)
     if kernels:
-        nodes = _solver_nodes(disc, sup.index).reshape(len(segs), g, width)
+        nodes = disc.solver_index(sup.index).reshape(len(segs), g, width)
         b = kernel_operator(kin, ndof, len(chosen), local_cell, seg_of_inc, w, phi_seg, normals, nodes,
                             gradient, hoop_entries)
     else:

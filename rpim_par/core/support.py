@@ -162,16 +162,13 @@ def support_reach(tree, centres, half_widths, rule, n_support, alpha_s=None):
     a = np.asarray(half_widths, dtype=float)
     nnodes, dim = tree.n, tree.m
     k_min = min(n_support, nnodes)
-
-    def kth_distance(k):
-        d, _ = tree.query(centres, k=k)
-        return d.reshape(len(centres), -1)[:, -1]
-
-    reach = kth_distance(k_min) + a
+    k_near = min(spacing_neighbours(dim), nnodes) if rule == "radius" else k_min
+    d, _ = tree.query(centres, k=max(k_min, k_near))
+    d = d.reshape(len(centres), -1)
+    reach = d[:, k_min - 1] + a
     if rule == "radius":
-        k_near = min(spacing_neighbours(dim), nnodes)
         slope = alpha_s * characteristic_length(1.0, k_near, dim)  # r_s per unit of d_9
-        reach = np.maximum(reach, slope * (kth_distance(k_near) + a))
+        reach = np.maximum(reach, slope * (d[:, k_near - 1] + a))
     # the margin: the distances are compared in floating point, the balls' own tests too
     return (reach + a) * (1.0 + 1e-9) + 1e-12 * np.abs(centres).max(initial=1.0)
 
