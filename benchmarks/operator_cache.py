@@ -43,7 +43,7 @@ def main():
         raise SystemExit("a displacement-formulation case, please (per-point tangents with the volumetric "
                          "split are not implemented)")
     disc, part = driver.discretisation(case, problem, 1)
-    integration, _, n_units = rank_integration(case, problem.nodes, disc.tree, part, 0, False)
+    integration, _, n_units = rank_integration(case, problem.nodes, disc.tree, part.curve, 0, False)
     rows = (0, disc.ndof)
     u = np.random.default_rng(0).standard_normal(disc.ndof) * 1e-3
 

@@ -41,7 +41,7 @@ def rank_chunks(case_path, nranks):
     case = load_case(case_path)
     problem = make_problem(case)
     disc, part = driver.discretisation(case, problem, nranks)
-    integration, _, _ = rank_integration(case, problem.nodes, disc.tree, part, 0, problem.vol is not None)
+    integration, _, _ = rank_integration(case, problem.nodes, disc.tree, part.curve, 0, problem.vol is not None)
     t0 = time.perf_counter()
     chunks = assembly.cache_chunks(disc, integration)
     seconds = time.perf_counter() - t0

@@ -28,6 +28,7 @@ from .parallel import comm, halo, linalg, metrics
 from .parallel.systems import DisplacementSystem, MixedSystem
 from .problem import make_problem, owned_loads
 from .rank_integration import rank_integration
+from .rank_nodes import gathered_sets, in_case_order, rank_nodes
 from .support_nodes import support_nodes
 
 
@@ -77,26 +78,15 @@ def evaluated_nodes(case, pts, owned, rank):
     return pts[owned]
 
 
-def linear_system(problem, part, rank, groups, formulation):
+def linear_system(problem, ranges, rank, groups, formulation):
     """The solve step: the mixed u-p system (the case's `formulation`) or the
-    displacement-only one."""
-    dof_ranges = problem.dim * part.ranges
+    displacement-only one; ranges the partition's solver-index offsets."""
+    dof_ranges = problem.dim * ranges
     symmetric = not problem.finite_strain  # a linear law's matrices are symmetric by construction
     if problem.mixed:
         return MixedSystem(problem.dim, dof_ranges, rank, problem.vol, problem.law.shear_modulus, len(groups),
                            formulation.condensed_bulk, symmetric)
     return DisplacementSystem(problem.dim, dof_ranges, rank, symmetric)
-
-
-def owned_constraints(problem, part, rank):
-    """(this rank's constrained solver DOFs, sorted; their prescribed values)."""
-    dim = problem.dim
-    dofs_case, values = problem.prescribed
-    dofs = dim * part.order[dofs_case // dim] + dofs_case % dim  # solver numbering
-    lo, hi = dim * part.ranges[rank], dim * part.ranges[rank + 1]
-    mine = (dofs >= lo) & (dofs < hi)
-    sort = np.argsort(dofs[mine])
-    return dofs[mine][sort], values[mine][sort]
 
 
 def stiffness(problem, disc, integration, groups, system, dof_rows, timings):
@@ -124,37 +114,37 @@ def stiffness(problem, disc, integration, groups, system, dof_rows, timings):
 RECOVERY_BLOCK = 1 << 16
 
 
-def nodal_strain(kin, disc, part, pts, nodes, system):
-    """Voigt strain (len(nodes), n_strain) at the nodes `nodes` (case ids) of pts, from
-    the displacements of their supports' nodes only, fetched from their owners
+def nodal_strain(kin, disc, points, system):
+    """Voigt strain (len(points), n_strain) at nodes `points` (n, dim), from the
+    displacements of their supports' nodes only, fetched from their owners
     (system.displacement_at; collective), RECOVERY_BLOCK nodes at a time."""
-    blocks = [nodes[start:start + RECOVERY_BLOCK] for start in range(0, len(nodes), RECOVERY_BLOCK)]
-    supports = [disc.find(pts[b]) for b in blocks]
+    blocks = [points[start:start + RECOVERY_BLOCK] for start in range(0, len(points), RECOVERY_BLOCK)]
+    supports = [disc.find(x) for x in blocks]
     needed = np.unique(np.concatenate([s.index[s.index >= 0] for s in supports] + [np.zeros(0, np.int64)]))
     dofs = (kin.dim * disc.order[needed])[:, None] + np.arange(kin.dim)
     u_needed = system.displacement_at(dofs.ravel()).reshape(-1, kin.dim)
-    eps = np.empty((len(nodes), kin.n_strain))
+    eps = np.empty((len(points), kin.n_strain))
     start = 0
-    for b, sup in zip(blocks, supports):
-        x = pts[b]
+    for x, sup in zip(blocks, supports):
         sf = disc.shape_functions(x, sup)
         local = np.where(sup.index >= 0, np.searchsorted(needed, sup.index), -1)
-        eps[start:start + len(b)] = kin.strain(sf.grad, local, u_needed, sf.phi, x[:, 0])
-        start += len(b)
+        eps[start:start + len(x)] = kin.strain(sf.grad, local, u_needed, sf.phi, x[:, 0])
+        start += len(x)
     return eps
 
 
-def recover_stress(problem, disc, part, owned, system, groups, vol_rows, vol_weights):
-    """Stored stress (len(owned), k) at the owned nodes from the nodal strain; in the
-    projected formulation the pressure comes from the volumetric cells, interpolated
-    to the nodes (from the cells near the owned nodes only: parallel.halo).  Returns
-    (stress, (cell centres, cell pressures) of all ranks on rank 0, or None)."""
-    law, pts = problem.law, problem.nodes
-    eps = nodal_strain(problem.kin, disc, part, pts, owned, system)
+def recover_stress(problem, disc, points, system, groups, vol_rows, vol_weights):
+    """Stored stress (len(points), k) at the owned nodes `points` from the nodal
+    strain; in the projected formulation the pressure comes from the volumetric cells,
+    interpolated to the nodes (from the cells near the owned nodes only:
+    parallel.halo).  Returns (stress, (cell centres, cell pressures) of all ranks on
+    rank 0, or None)."""
+    law = problem.law
+    eps = nodal_strain(problem.kin, disc, points, system)
     if problem.vol is None:
         return law.stored_stress(law.evaluate(eps)[0]), None
     p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights)
-    p_nodes = volumetric.nodal_pressure(pts[owned], *halo.nearby_cells(groups.centres, p_cells, pts[owned], 4))
+    p_nodes = volumetric.nodal_pressure(points, *halo.nearby_cells(groups.centres, p_cells, points, 4))
     cells = (linalg.gather_rows_to_zero(groups.centres), linalg.gather_rows_to_zero(p_cells))  # rank 0 writes them
     return volumetric.recovered_stress(problem.vol, law, eps, p_nodes), cells
 
@@ -173,19 +163,15 @@ def run(case, output_dir=None, log=None, measure=False):
 
     with stage("nodes"):
         problem = make_problem(case)
-        dim, pts = problem.dim, problem.nodes
-    say(f"nodes: {len(pts)}  DOFs: {dim * len(pts)}  ranks: {nranks}")
+        dim = problem.dim
+    say(f"nodes: {len(problem.nodes)}  DOFs: {dim * len(problem.nodes)}  ranks: {nranks}")
     with stage("partition"):
-        disc, part = discretisation(case, problem, nranks)
-        owned = part.owned_nodes(rank)
-        integration, groups, n_units = rank_integration(case, pts, disc.tree, part, rank, problem.vol is not None)
-        disc = rank_discretisation(case, disc, integration, evaluated_nodes(case, pts, owned, rank), owned)
-        system = linear_system(problem, part, rank, groups, case.formulation)
+        problem, disc, mine, curve, integration, groups, n_units = partitioned(case, problem, rank, nranks)
+        system = linear_system(problem, curve.ranges, rank, groups, case.formulation)
     if problem.finite_strain:
-        return finite_strain_run.run(case, problem, disc, part, integration, groups, system, timings, say, output_dir,
-                                     owned_constraints(problem, part, rank),
-                                     lambda dofs, vals: gathered_reactions(case, problem, part, dofs, vals))
-    dof_rows = (dim * part.ranges[rank], dim * part.ranges[rank + 1])
+        return finite_strain_run.run(case, problem, disc, mine, integration, groups, system, timings,
+                                     say, output_dir, lambda dofs, vals: gathered_reactions(case, mine, dofs, vals, dim))
+    dof_rows = (dim * curve.ranges[rank], dim * curve.ranges[rank + 1])
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         integration.prepare(disc)
     rows, vol_rows, vol_weights, n_evaluations = stiffness(problem, disc, integration, groups, system,
@@ -195,23 +181,21 @@ def run(case, output_dir=None, log=None, measure=False):
         del rows
     say(f"{integration.label}: {n_units}  matrix nonzeros: {minfo['nonzeros']}  mallocs: {minfo['mallocs']}")
     with stage("boundary_conditions"):
-        f_owned = owned_loads(case, disc, integration, problem.exact, dim * part.ranges)
-        system.constrain(f_owned, *owned_constraints(problem, part, rank))
+        f_owned = owned_loads(case, disc, integration, problem.exact, dim * curve.ranges)
+        system.constrain(f_owned, *mine.constrained)
     with stage("solver_setup"):  # rigid-body modes also in axisymmetry (see linalg)
-        ksp = system.make_solver(lambda like: linalg.rigid_body_modes(like, pts[owned]))
+        ksp = system.make_solver(lambda like: linalg.rigid_body_modes(like, mine.points))
     with stage("solve"):
         sinfo = system.solve()
     say(f"KSP {sinfo['ksp_type']}+{sinfo['pc_type']}: {sinfo['iterations']} iterations, "
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
-    performance = performance_figures(problem, disc, part, integration, system, ksp) if measure else {}
+    performance = performance_figures(problem, disc, mine, integration, system, ksp) if measure else {}
     with stage("stress_recovery"):
-        sigma_owned, cells = recover_stress(problem, disc, part, owned, system, groups, vol_rows, vol_weights)
-        sigma_solver = linalg.gather_rows_to_zero(sigma_owned)
-        u_solver = linalg.gather_rows_to_zero(system.owned_displacement())  # rank 0 writes the fields
-        u = None if u_solver is None else u_solver[part.order]  # case node order
-        reactions = gathered_reactions(case, problem, part, *system.reactions(f_owned))
-    results = _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp,
-                       reactions, u, sigma_solver, cells)
+        sigma_owned, cells = recover_stress(problem, disc, mine.points, system, groups, vol_rows, vol_weights)
+        fields = case_fields(problem, mine, system.owned_displacement(), sigma_owned)  # rank 0 writes them
+        reactions = gathered_reactions(case, mine, *system.reactions(f_owned), dim)
+    results = _results(case, problem, disc, mine, integration, n_units, n_evaluations, minfo, sinfo, ksp,
+                       reactions, fields, cells)
     results.update(timings=timings, **performance)
     factor = case.output.symmetry_factor
     if factor != 1.0:  # a symmetric part of the body: its reactions scaled to the whole body
@@ -224,65 +208,86 @@ def run(case, output_dir=None, log=None, measure=False):
     return results
 
 
-def performance_figures(problem, disc, part, integration, system, ksp):
+def partitioned(case, problem, rank, nranks):
+    """The partition stage: (the problem without its whole-node arrays, this rank's
+    discretisation over its support nodes, its RankNodes, the partition's Curve, its
+    integration, VolumetricGroups and the number of units over all ranks;
+    collective).  What is whole on every rank (the nodes, the sets, the partition's
+    permutation, the tree over all nodes) is used here and freed on return."""
+    pts = problem.nodes
+    disc, part = discretisation(case, problem, nranks)
+    owned = part.owned_nodes(rank)
+    integration, groups, n_units = rank_integration(case, pts, disc.tree, part.curve, rank, problem.vol is not None)
+    disc = rank_discretisation(case, disc, integration, evaluated_nodes(case, pts, owned, rank), owned)
+    mine = rank_nodes(problem, part, rank)
+    return problem.without_nodes(), disc, mine, part.curve, integration, groups, n_units
+
+
+def case_fields(problem, mine, u_owned, sigma_owned):
+    """Rank 0: the nodal fields of every node in case order (coordinates,
+    displacement, stress, von Mises) from every rank's owned rows; others: None
+    (collective)."""
+    coordinates = in_case_order(mine, mine.points)
+    u = in_case_order(mine, np.asarray(u_owned).reshape(len(mine.ids), -1))
+    stress = in_case_order(mine, sigma_owned)
+    if coordinates is None:
+        return None
+    return {"coordinates": coordinates, "displacement": u, "stress": stress,
+            "von_mises": materials.von_mises(problem.kin.stored_stress, stress)}
+
+
+def performance_figures(problem, disc, mine, integration, system, ksp):
     """--metrics' figures measured outside the timed stages (collective): one
     stiffness MatMult, the bytes per solver iteration, what each rank holds."""
     return {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
-            "holdings": holdings(problem, disc, part, integration, system)}
+            "holdings": holdings(problem, disc, mine, integration, system)}
 
 
-def holdings(problem, disc, part, integration, system):
-    """What each rank holds (parallel.metrics.rank_holdings; collective): the arrays
-    every rank keeps whole (nodes, the partition, the k-d tree's points and index) and
-    its own (its integration's cells or points), and its matrix."""
+def holdings(problem, disc, mine, integration, system):
+    """What each rank holds after the partition stage (parallel.metrics.rank_holdings;
+    collective): its owned nodes, its support nodes with their k-d tree, its
+    integration's cells or points, and its matrix."""
     tree = disc.tree
     cells = getattr(integration, "cells", None)
     own = ([getattr(cells, f.name) for f in dataclasses.fields(cells)] if dataclasses.is_dataclass(cells) else
            [integration.quad.points, integration.quad.weights])
-    arrays = {"nodes (all)": [problem.nodes], "partition (all nodes)": [part.order, part.node_of],
+    arrays = {"owned nodes (case numbers, points, set members)": [mine.ids, mine.points, *mine.sets.values()],
               "support nodes and their k-d tree (points, index, solver and case numbers)":
               [tree.data, tree.indices, disc.order, disc.ids], "integration (own)": own}
     ghost_dofs = system.A.getAttr(linalg.OFF_RANK_COLUMNS) or 0
-    return metrics.rank_holdings(len(part.owned_nodes(comm.rank())), ghost_dofs // problem.dim, len(integration),
+    return metrics.rank_holdings(len(mine.ids), ghost_dofs // problem.dim, len(integration),
                                  arrays, system.A, len(disc.nodes))
 
 
-def gathered_reactions(case, problem, part, dofs, values):
+def gathered_reactions(case, mine, dofs, values, dim):
     """{set: reaction (dim,)} from every rank's constrained solver DOFs and their
     reactions: each rank sums its own per set, then the sums are added (collective)."""
-    names, mine = _reactions(case, problem.sets, part.order, dofs, values, problem.dim)
-    return dict(zip(names, comm.sum_over_ranks(mine)))
+    names, totals = _reactions(case, mine, dofs, values, dim)
+    return dict(zip(names, comm.sum_over_ranks(totals)))
 
 
-def _results(case, problem, disc, part, integration, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
-             u, sigma_solver, cells):
-    """The results dict of a run (the nodal fields, errors and probes on rank 0)."""
+def _results(case, problem, disc, mine, integration, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
+             fields, cells):
+    """The results dict of a run (the nodal fields, sets, errors and probes on rank 0;
+    collective: the sets are gathered)."""
     rank = comm.rank()
-    pts = problem.nodes
     results = {
-        "case": case.name, "n_nodes": len(pts), "n_dofs": problem.dim * len(pts), "n_ranks": comm.size(),
+        "case": case.name, "n_nodes": mine.total, "n_dofs": problem.dim * mine.total, "n_ranks": comm.size(),
         "n_quadrature_points": int(n_units), "n_evaluation_points": int(n_evaluations),
         "integration": integration.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "rtol": float(ksp.getTolerances()[0]),
-        "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": problem.sets, "stress_components": problem.kin.stored_stress,
-        "fields": _fields(problem, part, u, sigma_solver) if rank == 0 else None,
+        "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": gathered_sets(mine),
+        "stress_components": problem.kin.stored_stress, "fields": fields,
     }
     if cells is not None and rank == 0:
         results["cell_centres"], results["cell_pressure"] = cells
     if rank == 0 and problem.exact is not None:
-        results.update(_errors(problem.kin, problem.exact, pts, u, results["fields"]["stress"]))
+        results.update(_errors(problem.kin, problem.exact, fields["coordinates"], fields["displacement"],
+                               fields["stress"]))
     if rank == 0 and case.output.probes:
-        results.update(_probes(case, disc, u))
+        results.update(_probes(case, disc, fields["displacement"]))
     return results
-
-
-def _fields(problem, part, u, sigma_solver):
-    """Nodal fields in case order (rank 0)."""
-    stress = np.empty_like(sigma_solver)
-    stress[part.node_of] = sigma_solver
-    return {"coordinates": problem.nodes, "displacement": u, "stress": stress,
-            "von_mises": materials.von_mises(problem.kin.stored_stress, stress)}
 
 
 def _probes(case, disc, u):
@@ -293,17 +298,17 @@ def _probes(case, disc, u):
     return {"probes": probes, "probe_displacement": interpolate(sf.phi, disc.case_index(sup.index), u)}
 
 
-def _reactions(case, sets, order, r_dofs, r_vals, dim):
+def _reactions(case, mine, r_dofs, r_vals, dim):
     """(the names of the sets with prescribed displacements, sorted; (nsets, dim) the
-    reactions summed over each set's DOFs among the constrained solver DOFs r_dofs
-    with reactions r_vals)."""
+    reactions summed over the DOFs of each set's owned members (RankNodes `mine`)
+    among the constrained solver DOFs r_dofs with reactions r_vals)."""
     names = sorted({bc.set for bc in case.displacements})
     sort = np.argsort(r_dofs)
     r_dofs = np.append(np.asarray(r_dofs, dtype=np.int64)[sort], -1)  # -1: no DOF matches past the end
     r_vals = np.append(np.asarray(r_vals, dtype=float)[sort], 0.0)
     totals = np.zeros((len(names), dim))
     for row, name in enumerate(names):
-        dofs = (dim * order[sets[name]])[:, None] + np.arange(dim)
+        dofs = mine.set_dofs(name, dim)
         at = np.searchsorted(r_dofs[:-1], dofs)
         totals[row] = np.where(r_dofs[at] == dofs, r_vals[at], 0.0).sum(axis=0)
     return names, totals

@@ -14,20 +14,19 @@ from . import errors
 from .io import output
 from .parallel import comm, halo, linalg, load_steps, metrics, newton
 from .problem import owned_loads
+from .rank_nodes import gathered_sets, in_case_order
 
 
 class StepRecorder:
     """Per converged step: the load factor, the reactions of every constrained set and
     (rank 0) the nodal fields; on_step is the callback of load_steps.solve_steps."""
 
-    def __init__(self, case, problem, disc, part, nl, groups, reactions_of):
-        self.case, self.problem, self.disc, self.part, self.nl = case, problem, disc, part, nl
+    def __init__(self, case, problem, disc, mine, nl, groups, reactions_of):
+        self.case, self.problem, self.disc, self.mine, self.nl = case, problem, disc, mine, nl
         self.groups, self.reactions_of = groups, reactions_of
-        rank = comm.rank()
-        self.owned = part.owned_nodes(rank)
-        pts = problem.nodes[self.owned]
-        self.sup = disc.find(pts)
-        self.sf = disc.shape_functions(pts, self.sup)
+        self.coordinates = in_case_order(mine, mine.points)  # rank 0 writes them with every step
+        self.sup = disc.find(mine.points)
+        self.sf = disc.shape_functions(mine.points, self.sup)
         nl.need_displacements(problem.kin.dofs(disc.order[self.sup.index[self.sup.index >= 0]]))
         self.iso = NeoHookean(problem.kin, problem.law.E, problem.law.nu, kappa_points=0.0)
         self.steps = []
@@ -35,17 +34,15 @@ class StepRecorder:
     def on_step(self, t, X, info):
         u_solver, q = self.nl.split(X)  # set at the DOFs of this rank's supports
         u = u_solver.reshape(-1, self.problem.dim)[self.disc.order]  # the discretisation's nodes
-        stress = linalg.gather_rows_to_zero(self._stress(u, u_solver, q))
-        u_all = linalg.gather_rows_to_zero(self.nl.owned_displacement(X))  # rank 0 writes the fields
+        dim = self.problem.dim
+        stress = in_case_order(self.mine, self._stress(u, u_solver, q))
+        u_all = in_case_order(self.mine, self.nl.owned_displacement(X).reshape(-1, dim))  # rank 0 writes the fields
         step = dict(info, reactions=self.reactions_of(X))
         if self.nl.contact is not None:  # active candidates, total forces on them, largest penetration
             step["contact"] = self.nl.contact_report(X)
         if comm.rank() == 0:
-            full = np.empty_like(stress)
-            full[self.part.node_of] = stress
-            step["fields"] = {"coordinates": self.problem.nodes,
-                              "displacement": u_all.reshape(-1, self.problem.dim)[self.part.order], "stress": full,
-                              "von_mises": materials.von_mises(self.problem.kin.stored_stress, full)}
+            step["fields"] = {"coordinates": self.coordinates, "displacement": u_all, "stress": stress,
+                              "von_mises": materials.von_mises(self.problem.kin.stored_stress, stress)}
         self.steps.append(step)
 
     def _stress(self, u, u_solver, q):
@@ -53,34 +50,30 @@ class StepRecorder:
         projected formulation the pressure from the volumetric cells (kappa (theta - 1)
         at convergence), interpolated to the nodes."""
         kin, law = self.problem.kin, self.problem.law
-        F = finite_strain.nodal_deformation(kin, self.sf.grad, self.sf.phi, self.sup.index, u,
-                                            self.problem.nodes[self.owned, 0])
+        x = self.mine.points
+        F = finite_strain.nodal_deformation(kin, self.sf.grad, self.sf.phi, self.sup.index, u, x[:, 0])
         if self.groups is None:
             return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0]))
         theta, _, _ = finite_strain.cell_dilatation(kin, self.nl.chunks, u_solver, self.groups.of_unit, len(self.groups))
         p_cells = law.kappa_points * (theta - 1.0) + self.nl.condense * (theta - 1.0) + (0.0 if q is None else q)
-        x = self.problem.nodes[self.owned]
         p_nodes = nodal_pressure(x, *halo.nearby_cells(self.groups.centres, p_cells, x, 4))
         sigma = self.iso.cauchy(F, self.iso.evaluate(F)[0]) + p_nodes[:, None, None] * np.eye(3)
         return voigt_stress(kin, sigma)
 
 
-def _add_contact(case, problem, part, nl):
-    """The side-wall contact of this rank's owned candidate nodes; the penalty in
-    units of the mean diagonal of the tangent at u = 0 (nl.scale)."""
+def _add_contact(case, problem, mine, nl):
+    """The side-wall contact of this rank's owned candidate nodes (RankNodes `mine`);
+    the penalty in units of the mean diagonal of the tangent at u = 0 (nl.scale)."""
     spec = case.contact
-    rank = comm.rank()
-    lo, hi = part.ranges[rank], part.ranges[rank + 1]
-    ids = problem.sets[spec.set]
-    ids = ids[(part.order[ids] >= lo) & (part.order[ids] < hi)]
-    contact = SideWallContact(ids, problem.nodes[ids], spec.radius, spec.face_y, spec.travel,
+    at = mine.sets[spec.set]
+    contact = SideWallContact(mine.ids[at], mine.points[at], spec.radius, spec.face_y, spec.travel,
                               spec.penalty * nl.scale, spec.edge_radius)
-    nl.add_contact(contact, problem.kin.dofs(part.order[ids]))
+    nl.add_contact(contact, problem.kin.dofs(mine.first + at))
 
 
-def run(case, problem, disc, part, integration, groups, system, timings, say, output_dir, owned_constraints,
-        reactions_from):
-    """The finite-strain part of driver.run from the system on; returns the results dict."""
+def run(case, problem, disc, mine, integration, groups, system, timings, say, output_dir, reactions_from):
+    """The finite-strain part of driver.run from the system on (mine: the rank's
+    RankNodes); returns the results dict."""
     rank = comm.rank()
     with comm.Stage("shape_functions", timings):
         chunks = assembly.cache_chunks(disc, integration, events=comm.event, gradient=True,
@@ -88,14 +81,13 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
     say(f"cached gradient operators: {comm.sum_over_ranks(assembly.chunk_bytes(chunks)) / 2**20:.1f} MiB")
     with comm.Stage("boundary_conditions", timings):
         f_ext = owned_loads(case, disc, integration, problem.exact, system.dof_ranges)
-        c_dofs, c_vals = owned_constraints
+        c_dofs, c_vals = mine.constrained
         nl = newton.FiniteStrainProblem(system, disc, chunks, problem.law, groups, problem.vol, f_ext, c_dofs, c_vals)
-    owned = part.owned_nodes(rank)
     with comm.Stage("solver_setup", timings):
         X = nl.set_up()
         if case.contact is not None:
-            _add_contact(case, problem, part, nl)
-        snes, F = newton.make_snes(nl, case.nonlinear, lambda like: linalg.rigid_body_modes(like, problem.nodes[owned]))
+            _add_contact(case, problem, mine, nl)
+        snes, F = newton.make_snes(nl, case.nonlinear, lambda like: linalg.rigid_body_modes(like, mine.points))
     minfo = linalg.matrix_info(system.A)
     say(f"{integration.label}: {comm.sum_over_ranks(len(integration))}  matrix nonzeros: {minfo['nonzeros']}")
 
@@ -107,7 +99,7 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
         R.destroy()
         return reactions_from(nl.constrained, vals)
 
-    recorder = StepRecorder(case, problem, disc, part, nl, groups, reactions_of)
+    recorder = StepRecorder(case, problem, disc, mine, nl, groups, reactions_of)
     failure = None
     try:
         with comm.Stage("solve", timings):
@@ -117,7 +109,7 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
             raise
         failure, history = e, [{k: v for k, v in s.items() if k != "fields"} for s in recorder.steps]
         say(f"writing the {len(recorder.steps)} converged steps (incomplete: {e})")
-    results = _results(case, problem, integration, minfo, nl, snes, history, recorder.steps, timings)
+    results = _results(case, problem, mine, integration, minfo, nl, snes, history, recorder.steps, timings)
     results["incomplete"] = None if failure is None else str(failure)
     with comm.Stage("output", timings):
         results["files"] = output.write(case, results, output_dir) if rank == 0 else []
@@ -130,17 +122,18 @@ def run(case, problem, disc, part, integration, groups, system, timings, say, ou
     return results
 
 
-def _results(case, problem, integration, minfo, nl, snes, history, steps, timings):
-    """The results dict of a finite-strain run (the last converged step's fields)."""
+def _results(case, problem, mine, integration, minfo, nl, snes, history, steps, timings):
+    """The results dict of a finite-strain run (the last converged step's fields and
+    the sets on rank 0; collective)."""
     last = steps[-1]
     return {
-        "case": case.name, "n_nodes": len(problem.nodes), "n_dofs": problem.dim * len(problem.nodes),
+        "case": case.name, "n_nodes": mine.total, "n_dofs": problem.dim * mine.total,
         "n_ranks": comm.size(), "n_quadrature_points": int(comm.sum_over_ranks(len(integration))),
         "integration": integration.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         "iterations": int(nl.linear_iterations), "newton_iterations": int(sum(h["newton_iterations"] for h in history)),
         "residual_norm": float(last["residual_norm"]), "converged_reason": last["reason"],
         "ksp_type": snes.getKSP().getType(), "pc_type": snes.getKSP().getPC().getType(),
         "reactions": last["reactions"], "timings": timings, "rtol": float(case.nonlinear.rtol),
-        "formulation": case.formulation.type, "law": case.material.law, "sets": problem.sets,
+        "formulation": case.formulation.type, "law": case.material.law, "sets": gathered_sets(mine),
         "stress_components": problem.kin.stored_stress, "fields": last.get("fields"), "steps": steps,
     }

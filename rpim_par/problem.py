@@ -3,7 +3,7 @@ nodes, the node sets, the material law (and its volumetric split for the project
 formulation), the exact solution if any, the prescribed displacements and the
 traction loads."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -42,6 +42,11 @@ class Problem:
     @property
     def finite_strain(self):
         return isinstance(self.law, NeoHookean)
+
+    def without_nodes(self):
+        """This problem without its whole-node arrays (nodes, sets, prescribed DOFs:
+        rank_nodes keeps each rank's share of them)."""
+        return replace(self, nodes=None, sets=None, prescribed=None)
 
 
 def make_problem(case):

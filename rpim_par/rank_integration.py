@@ -30,9 +30,10 @@ class VolumetricGroups:
         return len(self.ids)
 
 
-def rank_integration(case, pts, tree, part, rank, projected):
+def rank_integration(case, pts, tree, curve, rank, projected):
     """(this rank's integration, in Hilbert order; its VolumetricGroups or None; the
-    number of units over all ranks; collective).  Smoothing cells: a rank refines the
+    number of units over all ranks; collective); curve the partition's
+    core.partition.Curve.  Smoothing cells: a rank refines the
     level-0 cells its own leaves can be in and their neighbours (rank_roots), keeps
     the leaves it owns and builds their edges; the loads' boundary rule is each
     rank's share (integration.boundary)."""
@@ -42,15 +43,15 @@ def rank_integration(case, pts, tree, part, rank, projected):
                                 qs.cells, qs.edge_order)
         where = full.locations
         group_all, group_centres = volumetric_groups(case, pts, tree, where, None) if projected else (None, None)
-        mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
-        integration = full.subset(mine, share=lambda points: part.owner_of_points(points) == rank)
+        mine = _in_curve_order(curve, where, np.flatnonzero(_owner(curve, where, group_all, group_centres) == rank))
+        integration = full.subset(mine, share=lambda points: curve.owner_of_points(points) == rank)
         return integration, _groups(group_all, group_centres, mine), len(full)
-    roots = rank_roots(case, part, rank)
+    roots = rank_roots(case, curve, rank)
     leaves = smoothing_cells(case, pts, tree, roots=roots)
     where = leaves.centres
     group_all, group_centres = (volumetric_groups(case, pts, tree, where, leaves, roots) if projected
                                 else (None, None))
-    mine = _in_curve_order(part, where, np.flatnonzero(_owner(part, where, group_all, group_centres) == rank))
+    mine = _in_curve_order(curve, where, np.flatnonzero(_owner(curve, where, group_all, group_centres) == rank))
     own = np.sort(mine)
     build = octree.build_tree_cells if case.geometry.dim == 3 else smoothing.build_cells
     cells = build(case.geometry, qs.cells, ids=own, leaves=leaves)
@@ -64,14 +65,14 @@ def rank_integration(case, pts, tree, part, rank, projected):
     return integration, _groups(unit_groups, group_centres), per_cell * comm.sum_over_ranks(len(mine))
 
 
-def rank_roots(case, part, rank):
+def rank_roots(case, curve, rank):
     """The level-0 smoothing cells (bool, the grid of [quadrature] cells x subcells, or
     x 1 when refined) whose leaves this rank needs: those that may hold a leaf it
     owns, and their neighbours (their leaves decide how its cells' edges are cut)."""
     qs = case.quadrature
     grid = np.asarray(qs.cells) * (qs.subcells if qs.refine_to is None else 1)
     box = case.geometry
-    return part.grid_cells_reaching(rank, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
+    return curve.grid_cells_reaching(rank, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
 
 
 def _groups(group_of_unit, centres, units=None):
@@ -122,16 +123,16 @@ def volumetric_groups(case, pts, tree, points, leaves, roots=None):
     return smoothing.containing_cell(coarse, leaves), coarse.centres
 
 
-def _in_curve_order(part, points, ids):
+def _in_curve_order(curve, points, ids):
     """`ids` sorted along the partition's Hilbert curve by their `points`, so that
     consecutive chunks of them are compact in space."""
-    keys = hilbert_keys(points[ids], part.lower, part.upper)
+    keys = hilbert_keys(points[ids], curve.lower, curve.upper)
     return ids[np.argsort(keys, kind="stable")]
 
 
-def _owner(part, points, groups, group_centres):
+def _owner(curve, points, groups, group_centres):
     """Rank integrating each point: by its own position, or (projected formulation) by
     its volumetric group's centre, so that each group lives on one rank."""
     if groups is None:
-        return part.owner_of_points(points)
-    return part.owner_of_points(group_centres)[groups]
+        return curve.owner_of_points(points)
+    return curve.owner_of_points(group_centres)[groups]

@@ -106,7 +106,7 @@ def test_partition_is_balanced_and_consistent():
     sizes = np.diff(part.ranges)
     assert sizes.max() - sizes.min() <= 1
     # every node belongs to the part that owns it by key
-    owner = part.owner_of_points(pts)
+    owner = part.curve.owner_of_points(pts)
     for r in range(3):
         assert np.all(owner[part.owned_nodes(r)] == r)
 

@@ -32,7 +32,11 @@ def test_metrics_file_matches_the_run(tmp_path):
     held = m["holdings"]
     assert sum(h["owned_nodes"] for h in held) == 697 and all(0 < h["ghost_nodes"] < 200 for h in held)
     assert sum(h["integration_units"] for h in held) == m["n_quadrature_points"]
-    assert all(h["bytes"]["nodes (all)"] == 697 * 2 * 8 for h in held)
+    # after the partition stage no whole-node array: its own nodes (case number 8 B and
+    # coordinates 16 B each, and the positions of its set members), not all 697
+    owned_bytes = "owned nodes (case numbers, points, set members)"
+    assert all(not any("all" in name for name in h["bytes"]) for h in held)
+    assert all(24 * h["owned_nodes"] <= h["bytes"][owned_bytes] < 32 * h["owned_nodes"] for h in held)
     # the nodes its supports can reach: its own and some of the other rank's, at most all
     assert all(h["owned_nodes"] < h["support_nodes"] <= 697 for h in held)
     assert sum(h["bytes"]["matrix"] for h in held) >= 12 * m["nonzeros"]

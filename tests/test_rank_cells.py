@@ -47,12 +47,12 @@ def test_own_cells_have_the_whole_trees_edges(dim):
     rng = np.random.default_rng(dim)
     nodes = np.asarray(box.lower) + rng.uniform(size=(400, dim)) * box.lengths
     part = make_partition(np.vstack([nodes, box.lower, box.upper]), 3)
-    owner = part.owner_of_points(leaves.centres)
+    owner = part.curve.owner_of_points(leaves.centres)
     n_boundary = 0
     for rank in range(3):
-        roots = part.grid_cells_reaching(rank, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
+        roots = part.curve.grid_cells_reaching(rank, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
         local = tree_leaves(box, grid, 1, target, roots)
-        mine = np.flatnonzero(part.owner_of_points(local.centres) == rank)
+        mine = np.flatnonzero(part.curve.owner_of_points(local.centres) == rank)
         own = np.flatnonzero(owner == rank)
         assert np.array_equal(local.level[mine], leaves.level[own]) and np.array_equal(local.index[mine],
                                                                                       leaves.index[own])
@@ -77,14 +77,14 @@ def test_a_rank_refines_part_of_a_large_grid(ranks):
     rng = np.random.default_rng(ranks)
     nodes = rng.uniform(size=(5000, 2)) * box.lengths
     part = make_partition(np.vstack([nodes, box.lower, box.upper]), ranks)
-    roots = [part.grid_cells_reaching(r, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
+    roots = [part.curve.grid_cells_reaching(r, np.asarray(box.lower, dtype=float), box.lengths / grid, grid)
              for r in range(ranks)]
     shares = [r.sum() / r.size for r in roots]
     print(f"{ranks} ranks: shares of the level-0 cells {np.round(shares, 2)}")
     assert np.all(np.any(roots, axis=0)) and max(shares) < (0.8 if ranks == 3 else 0.4)
     points = rng.uniform(size=(20000, 2)) * box.lengths
     cell = np.minimum((points / (box.lengths / grid)).astype(int), grid - 1)
-    owner = part.owner_of_points(points)
+    owner = part.curve.owner_of_points(points)
     assert all(roots[o][i, j] for o, (i, j) in zip(owner, cell))
 
 

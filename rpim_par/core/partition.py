@@ -4,6 +4,8 @@ The solver numbers nodes in Hilbert order: node k of the case gets solver index
 order[k]; rank r owns solver indices ranges[r]:ranges[r+1] (a contiguous DOF range).
 A point (e.g. a quadrature point) belongs to the rank whose Hilbert-key interval
 contains its key, so the points a rank integrates lie among the nodes it owns.
+The Curve (the ranges and key bounds: O(ranks)) outlives the partition stage; the
+permutation (order, node_of: O(N)) does not (rpim_par.rank_nodes).
 """
 
 from dataclasses import dataclass
@@ -16,21 +18,15 @@ from .ordering import balanced_ranges, bits_per_axis, hilbert_keys, lattice_hilb
 
 
 @dataclass(frozen=True)
-class Partition:
-    """order: (N,) solver index of each node; node_of: (N,) inverse permutation;
-    ranges: (nparts + 1,) solver-index offsets; key_bounds: (nparts - 1,) Hilbert-key
-    thresholds between parts; lower/upper: box of the keys."""
+class Curve:
+    """The split of the Hilbert curve over the parts: ranges (nparts + 1,) solver-index
+    offsets; key_bounds (nparts - 1,) Hilbert-key thresholds between parts;
+    lower/upper (dim,) the box of the keys."""
 
-    order: np.ndarray
-    node_of: np.ndarray
     ranges: np.ndarray
     key_bounds: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
-
-    def owned_nodes(self, part):
-        """Node ids (case order) owned by `part`, in solver order."""
-        return self.node_of[self.ranges[part]:self.ranges[part + 1]]
 
     def owner_of_points(self, points):
         """Part (npoints,) that integrates each point."""
@@ -78,6 +74,24 @@ class Partition:
         return ring
 
 
+@dataclass(frozen=True)
+class Partition:
+    """order: (N,) solver index of each node; node_of: (N,) inverse permutation;
+    curve: the Curve (ranges, key bounds)."""
+
+    order: np.ndarray
+    node_of: np.ndarray
+    curve: Curve
+
+    @property
+    def ranges(self):
+        return self.curve.ranges
+
+    def owned_nodes(self, part):
+        """Node ids (case order) owned by `part`, in solver order."""
+        return self.node_of[self.ranges[part]:self.ranges[part + 1]]
+
+
 def make_partition(nodes, nparts):
     """Hilbert-order partition of nodes (N, 2) into nparts contiguous, equal parts."""
     lower, upper = nodes.min(axis=0), nodes.max(axis=0)
@@ -88,4 +102,4 @@ def make_partition(nodes, nparts):
     ranges = balanced_ranges(len(nodes), nparts)
     sorted_keys = keys[node_of]
     key_bounds = sorted_keys[np.minimum(ranges[1:-1], len(nodes) - 1)]
-    return Partition(order, node_of, ranges, key_bounds, lower, upper)
+    return Partition(order, node_of, Curve(ranges, key_bounds, lower, upper))
