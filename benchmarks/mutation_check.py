@@ -159,7 +159,7 @@ MUTANTS = [
      "coarse = smoothing_cells(case, pts, tree, 2.0 * fs.refine_to, roots)",
      "quadtree volumetric cells refined to twice the configured size"),
     ("partition-owner", "rpim_par/rank_integration.py",
-     "return part.owner_of_points(group_centres)[groups]", "return part.owner_of_points(points)",
+     "return curve.owner_of_points(group_centres)[groups]", "return curve.owner_of_points(points)",
      "volumetric groups split across ranks (each rank averages only its part of a cell)"),
     ("finite-hoop-stretch", "rpim_par/core/kinematics.py",
      "            F[:, i, j] += h[:, row]\n",
@@ -188,6 +188,10 @@ MUTANTS = [
      "        order = np.lexsort((tie_order(tree.data[i]) if keys is None else keys[i], d), axis=1)[:, :k]\n",
      "        order = np.lexsort((np.arange(d.shape[1])[None, :] + 0 * i, d), axis=1)[:, :k]\n",
      "ties at the k-th node broken by the tree's own order, as cKDTree does"),
+    ("kernel-ties-by-tree", "rpim_par/core/support_kernel.py",
+     "while m > 0 and (d[m - 1] > dj or (d[m - 1] == dj and key[m - 1] > kj)):",
+     "while m > 0 and d[m - 1] > dj:",
+     "the compiled selection breaks ties by the tree's own order"),
 ]
 
 

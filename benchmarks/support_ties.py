@@ -12,7 +12,8 @@ number first, and core.support.tie_order (the one used).
     .venv/bin/python benchmarks/support_ties.py --time cases/scaling/indentation_0200k.toml \
         cases/scaling_3d/punch3d_0086k.toml
         (the cost of the rule: cKDTree's k nearest against nearest_nodes with margins
-        4, 8, 12 on nearest-pair midpoints, best of 2: core.support.TIE_MARGIN)
+        4, 8, 12 on nearest-pair midpoints, best of 2: core.support.TIE_MARGIN; and the
+        default margin with the keys computed once, numpy against core.support_kernel)
 """
 
 import os
@@ -25,6 +26,7 @@ from scipy.spatial import cKDTree
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from rpim_par.core import kernel_choice  # noqa: E402
 from rpim_par.core.partition import make_partition  # noqa: E402
 from rpim_par.core.smoothing import segment_points  # noqa: E402
 from rpim_par.core.support import nearest_nodes, tie_order  # noqa: E402
@@ -39,7 +41,7 @@ DEFAULT_CASES = ["cases/indentation_projected.toml", "cases/scaling/indentation_
 def edge_points(case, nodes):
     """The smoothing-cell edge points of the case (one rank), (npoints, dim)."""
     tree = cKDTree(nodes)
-    integration, _, _ = rank_integration(case, nodes, tree, make_partition(nodes, 1), 0, False)
+    integration, _, _ = rank_integration(case, nodes, tree, make_partition(nodes, 1).curve, 0, False)
     cells = integration.cells
     pts, _ = segment_points(cells, np.arange(len(cells.seg_start)), case.quadrature.edge_order)
     return pts.reshape(-1, nodes.shape[1])
@@ -74,15 +76,31 @@ def time_rule(path, margins=(4, 8, 12)):
     k, tree = case.rpim.n_support, cKDTree(nodes)
     near = tree.query(nodes, k=3)[1]
     points = np.concatenate([0.5 * (nodes + nodes[near[:, 1]]), 0.5 * (nodes + nodes[near[:, 2]])])[:400_000]
+    keys = tie_order(tree.data)  # as a run computes them: once per tree
+
+    def with_kernel(choice, search):  # RPIM_PAR_KERNEL = numpy | numba for one search
+        def run():
+            os.environ[kernel_choice.VARIABLE] = choice
+            try:
+                return search()
+            finally:
+                del os.environ[kernel_choice.VARIABLE]
+        return run
+
     searches = {"cKDTree k nearest": lambda: tree.query(points, k=k)}
-    searches.update({f"margin {m}": (lambda m=m: nearest_nodes(tree, points, k, margin=m)) for m in margins})
+    searches.update({f"margin {m}": with_kernel("numpy", lambda m=m: nearest_nodes(tree, points, k, margin=m))
+                     for m in margins})
+    searches.update({f"default margin, keys given, {choice}": with_kernel(choice, lambda: nearest_nodes(tree, points, k,
+                                                                                                        keys=keys))
+                     for choice in ("numpy", "numba")})
+    with_kernel("numba", lambda: nearest_nodes(tree, points[:10], k, keys=keys))()  # compile or load the cache
     best, answers = {}, {}
     for _ in range(2):
         for name, search in searches.items():
             t0 = time.perf_counter()
             answers[name] = search()[1]
             best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
-    assert all(np.array_equal(answers[f"margin {m}"], answers[f"margin {margins[0]}"]) for m in margins)
+    assert all(np.array_equal(answers[name], answers[f"margin {margins[0]}"]) for name in searches if name[0] != "c")
     print(f"{path}: {len(points):,} points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
 
 

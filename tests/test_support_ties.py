@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from rpim_par.core.kernel_choice import VARIABLE as KERNEL_VARIABLE
 from rpim_par.core.support import find_supports, nearest_nodes, tie_order
 
 # a 2D lattice and query points on its cell edges, centres and corners: shells of 4
@@ -33,15 +34,19 @@ def by_definition(nodes, points, k):
 @pytest.mark.parametrize("nodes, points, k", [(LATTICE_2D, POINTS_2D, 8), (LATTICE_2D, POINTS_2D, 12),
                                               (LATTICE_2D, POINTS_2D, 6), (LATTICE_3D, POINTS_3D, 16),
                                               (LATTICE_3D, POINTS_3D, 20)])
-def test_every_tree_gives_the_supports_of_the_definition(nodes, points, k):
+def test_every_tree_gives_the_supports_of_the_definition(nodes, points, k, monkeypatch):
+    """... on both paths of the selection: numpy, and compiled (core.support_kernel,
+    taken when the keys are given)."""
     want_dist, want_index = by_definition(nodes, points, k)
     raw = set()
     for options in TREES:
         tree = cKDTree(nodes, **options)
-        dist, index = nearest_nodes(tree, points, k)
-        assert np.array_equal(index, want_index), options
-        assert np.array_equal(dist, want_dist), options
-        assert np.array_equal(nearest_nodes(tree, points, k, keys=tie_order(tree.data))[1], want_index)
+        for path in ("numpy", "numba"):
+            monkeypatch.setenv(KERNEL_VARIABLE, path)
+            for keys in (None, tie_order(tree.data)):
+                dist, index = nearest_nodes(tree, points, k, keys=keys)
+                assert np.array_equal(index, want_index), (options, path)
+                assert np.array_equal(dist, want_dist), (options, path)
         raw.add(np.sort(tree.query(points, k=k)[1], axis=1).tobytes())
     # the check has teeth: the trees' own k nearest differ among them on these points
     assert len(raw) > 1

@@ -26,6 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernel_choice
+from .shape import KERNEL_AFTER_POINTS
+
 SPACING_NEIGHBOURS = 9  # in 2D; 3D: SPACING_NEIGHBOURS_3D (a 3 x 3 (x 3) block of lattice nodes)
 SPACING_NEIGHBOURS_3D = 27
 # neighbours queried beyond the k-th to see whether it ties (doubled where it does),
@@ -34,6 +37,10 @@ SPACING_NEIGHBOURS_3D = 27
 # 0.56 s); punch3d_0086k (k = 16): 0.84 / 0.33 / 0.36 s (0.14 s; 78% of the points re-queried
 # with 4: the 3D lattice's shells of equally far nodes are wider)
 TIE_MARGIN = {2: 4, 3: 8}
+# The selection of the k nearest under the tie rule runs compiled (core.support_kernel)
+# where the shape functions do (core.shape.kernel's rule: in 3D, and in 2D once a
+# process has searched KERNEL_AFTER_POINTS points), so it never adds numba's import.
+_searched = [0]  # points this process has searched on the numpy path
 
 
 def spacing_neighbours(dim):
@@ -103,7 +110,30 @@ def nearest_nodes(tree, points, k, margin=None, keys=None):
     nnodes, npoints = tree.n, len(points)
     kq = min(k + (TIE_MARGIN[tree.m] if margin is None else margin), nnodes)
     dist, index = tree.query(points, k=kq)
-    dist, index = dist.reshape(npoints, kq), index.reshape(npoints, kq).astype(np.int64)
+    dist, index = dist.reshape(npoints, kq), index.reshape(npoints, kq)
+    compiled = _kernel(tree.m) if keys is not None else None
+    if compiled is not None:
+        near_dist, near_index = compiled.select_nearest(dist, index.astype(np.int64, copy=False), keys, k)
+    else:
+        _searched[0] += npoints
+        near_dist, near_index = _select_nearest(tree, dist, index.astype(np.int64), k, keys)
+    if kq < nnodes:
+        open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
+        if open_tie.size:
+            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, 2 * kq, keys)
+    return near_dist, near_index
+
+
+def _kernel(dim):
+    """core.support_kernel when the selection uses it (see _searched), else None."""
+    return kernel_choice.compiled(lambda: kernel_choice.load("support_kernel"),
+                                  dim != 2 or _searched[0] >= KERNEL_AFTER_POINTS)
+
+
+def _select_nearest(tree, dist, index, k, keys):
+    """nearest_nodes' selection in numpy (the reference of core.support_kernel): the
+    first k of the tree's neighbours (npoints, kq) in (distance, tie_order) order."""
+    kq = dist.shape[1]
     near_dist, near_index = dist[:, :k].copy(), index[:, :k].copy()
     # rows with two equal distances among the first k + 1: their order (or their
     # k-th node) is the tree's; the others are already in distance order
@@ -112,10 +142,6 @@ def nearest_nodes(tree, points, k, margin=None, keys=None):
         d, i = dist[tied], index[tied]
         order = np.lexsort((tie_order(tree.data[i]) if keys is None else keys[i], d), axis=1)[:, :k]
         near_dist[tied], near_index[tied] = np.take_along_axis(d, order, 1), np.take_along_axis(i, order, 1)
-    if kq < nnodes:
-        open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
-        if open_tie.size:
-            near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, 2 * kq, keys)
     return near_dist, near_index
 
 
