@@ -6,7 +6,9 @@ included), beside the bytes of the nodes themselves.
 
 Measured 2026-12-20 on indentation_1000k (999,767 nodes, 15 MB): the quadtree
 generator's peak +159 MB; +281 MB before core/nodes._distinct_corners (an array of
-all 4 corners of every leaf).
+all 4 corners of every leaf).  2026-12-21, punch3d_1000k (361,793 nodes, 8 MB): the
+octree generator's peak +99 MB (3.7 -> 0.9 s); +283 MB before
+core/octree.distinct_corners (every leaf's 8 corners and np.unique over their rows).
 """
 
 import os

@@ -269,6 +269,23 @@ def test_octree_node_count_estimate():
     assert memory.node_count(NodesSpec("grid", n=(3, 4, 5)), box) == 60
 
 
+def test_octree_nodes_from_integer_keys_equal_those_from_every_corner():
+    """octree.distinct_corners (one int64 lattice key per corner, only the kept corners
+    formed) gives the nodes of the reference that forms every corner and rounds
+    its coordinates (distinct_corner_rows), in the same order, bit for bit, on a
+    graded tree of 7 levels and a tree whose cells are not cubes."""
+    from rpim_par.core import octree
+    from rpim_par.core.geometry import Box
+
+    arc = [[5.0 * np.cos(t), 5.0 * np.sin(t), 80.0] for t in np.linspace(0.0, np.pi / 2, 9)]
+    for box, h0, slope, h_max in ((Box((0.0, 0.0, 0.0), (40.0, 35.0, 80.0)), 0.5, 0.3, 5.0),
+                                  (Box((-1.0, 2.0, 0.5), (2.0, 3.0, 4.0)), 0.1, 0.5, None)):
+        leaves = octree.graded_leaves(box, h0, slope, arc if h_max else [[0.0, 2.5, 4.0]], h_max)
+        assert len(leaves) >= 5 and len(leaves[0][0]) > 1
+        fast, rows = octree.distinct_corners(box, leaves), octree.distinct_corner_rows(box, leaves)
+        assert fast.shape == rows.shape and fast.tobytes() == rows.tobytes()
+
+
 def test_tree_cells_equal_the_2d_quadtree_and_meet_the_divergence_identity():
     """core.octree.build_tree_cells in 2D makes the cells of the quadtree of
     core.smoothing (same centres, same edge pieces); in 3D, refined toward a corner,
