@@ -13,7 +13,8 @@ number first, and core.support.tie_order (the one used).
         cases/scaling_3d/punch3d_0086k.toml
         (the cost of the rule: cKDTree's k nearest against nearest_nodes with margins
         4, 8, 12 on nearest-pair midpoints, best of 2: core.support.TIE_MARGIN; and the
-        default margin with the keys computed once, numpy against core.support_kernel)
+        default margin with the keys computed once, numpy against core.support_kernel;
+        then the selection alone on the case's smoothing-cell edge points)
 """
 
 import os
@@ -104,10 +105,38 @@ def time_rule(path, margins=(4, 8, 12)):
     print(f"{path}: {len(points):,} points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
 
 
+def time_selection(path):
+    """Seconds of the tie rule's selection alone (after the tree's k + margin query) on
+    the case's smoothing-cell edge points: numpy (core.support._select_nearest) against
+    the compiled kernel (core.support_kernel.select_nearest), best of 3, the answers
+    checked equal."""
+    from rpim_par.core import support, support_kernel
+    case = load_case(path)
+    nodes = make_problem(case).nodes
+    k, tree = case.rpim.n_support, cKDTree(nodes)
+    points = edge_points(case, nodes)
+    keys = tie_order(tree.data)
+    t0 = time.perf_counter()
+    dist, index = tree.query(points, k=k + support.TIE_MARGIN[nodes.shape[1]])
+    query = time.perf_counter() - t0
+    support_kernel.select_nearest(dist[:10], index[:10], keys, k)  # compile or load the cache
+    best, answers = {}, {}
+    for _ in range(3):
+        for name, select in (("numpy", lambda: support._select_nearest(tree, dist, index.astype(np.int64), k, keys)),
+                             ("numba", lambda: support_kernel.select_nearest(dist, index, keys, k))):
+            t0 = time.perf_counter()
+            answers[name] = select()
+            best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+    assert all(np.array_equal(a, b) for a, b in zip(answers["numpy"], answers["numba"]))
+    print(f"{path}: {len(points):,} edge points, k = {k}: the tree's query {query:.3f} s; selection "
+          + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
+
+
 def main():
     if sys.argv[1:2] == ["--time"]:
         for path in sys.argv[2:]:
             time_rule(path)
+            time_selection(path)
         return
     for path in sys.argv[1:] or DEFAULT_CASES:
         case = load_case(os.path.join(ROOT, path) if not os.path.isabs(path) else path)

@@ -34,6 +34,15 @@ def run_cli(case_path, nranks=1, args=(), timeout=240):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
 
 
+def script_rows(script, nranks, args=(), timeout=300):
+    """Run the Python `script` on nranks ranks (mpiexec); the rows (lists of words)
+    that it prints, one per line; a failure (exit code, stderr) fails the test."""
+    proc = subprocess.run([MPIEXEC, "-n", str(nranks), sys.executable, "-c", script, *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    return [line.split() for line in proc.stdout.strip().splitlines()]
+
+
 def cli_runs(case_path, tmp_path_factory, prefix, ranks=(1, 2), extra=()):
     """{nranks: (output dir, CompletedProcess)} of one case run through the CLI on each
     rank count (each run must succeed); extra: more command line arguments."""

@@ -4,12 +4,9 @@ back whole on rank 0 in case order, each rank's constrained DOFs are exactly its
 share of the prescribed ones (in solver numbering, with their values), and the
 problem that goes on holds no whole-node array."""
 
-import subprocess
-import sys
-
 import pytest
 
-from helpers import CASES, MPIEXEC, ROOT
+from helpers import CASES, script_rows
 
 SCRIPT = r"""
 import sys
@@ -65,10 +62,7 @@ def test_a_rank_keeps_its_own_nodes_and_rank_0_gathers_them_whole(case):
     """cantilever: a side set with prescribed values from the exact solution;
     indentation_neohookean_contact: the contact candidates' set, finite strain;
     indentation_3d: 3D, three constrained sets."""
-    proc = subprocess.run([MPIEXEC, "-n", "3", sys.executable, "-c", SCRIPT, f"{CASES}/{case}.toml"],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr
-    rows = [line.split() for line in proc.stdout.strip().splitlines()]
+    rows = script_rows(SCRIPT, 3, [f"{CASES}/{case}.toml"])
     print(case, rows)
     assert len(rows) == 3
     assert sum(int(n) for _, n, _ in rows) > 100

@@ -6,12 +6,9 @@ the tree over all nodes, bit for bit, in the 2D and 3D shipped cases of each sup
 rule and integration scheme; and a rank of a large case holds far fewer nodes than
 all (the small cases' coarse far field puts most nodes within reach of every rank)."""
 
-import subprocess
-import sys
-
 import pytest
 
-from helpers import CASES, MPIEXEC, ROOT
+from helpers import CASES, script_rows
 
 SCRIPT = r"""
 import sys
@@ -56,10 +53,7 @@ def test_a_rank_tree_over_its_support_nodes_finds_every_support(case):
     indentation_3d: nearest 16, consistent Gauss on octree cells; the 50,002-node
     scaling case (nearest 8 on lattice nodes, half of them tied), where a rank's share
     is large against its ghost layer."""
-    proc = subprocess.run([MPIEXEC, "-n", "3", sys.executable, "-c", SCRIPT, f"{CASES}/{case}.toml"],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr
-    rows = [line.split() for line in proc.stdout.strip().splitlines()]
+    rows = script_rows(SCRIPT, 3, [f"{CASES}/{case}.toml"])
     print(case, rows)
     assert len(rows) == 3
     for rank, npoints, held, total, same in rows:
