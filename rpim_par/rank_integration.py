@@ -97,13 +97,20 @@ def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
     tree = tree or cKDTree(pts)
     dim = pts.shape[1]
     k = min(spacing_neighbours(dim), len(pts))
+    box = case.geometry
 
     def target(centres):
-        """refine_to x the spacing at each centre (the same on every rank that refines it)."""
+        """refine_to x the spacing at each centre (the same on every rank that refines it).
+        The centres are searched in Hilbert order (a level's cells come child type by
+        child type, spread over the whole region): measured on all levels of
+        indentation_1000k's cells, 2,074,268 queries, 5.84 s in the sweep's order
+        against 3.06 s sorted (+0.57 s for the sort); the distances do not depend on it."""
         if len(centres) == 0:  # a rank that refines no level-0 cell
             return np.zeros(0)
-        d, _ = tree.query(centres, k=k)
-        return refine_to * characteristic_length(d.reshape(len(centres), -1)[:, -1], k, dim)
+        order = np.argsort(hilbert_keys(centres, np.asarray(box.lower, float), np.asarray(box.upper, float)))
+        d_k = np.empty(len(centres))
+        d_k[order] = tree.query(centres[order], k=k)[0].reshape(len(centres), -1)[:, -1]
+        return refine_to * characteristic_length(d_k, k, dim)
 
     return leaves(case.geometry, qs.cells, 1, target, roots)
 
