@@ -15,6 +15,8 @@ number first, and core.support.tie_order (the one used).
         4, 8, 12 on nearest-pair midpoints, best of 2: core.support.TIE_MARGIN; and the
         default margin with the keys computed once, numpy against core.support_kernel;
         then the selection alone on the case's smoothing-cell edge points)
+    .venv/bin/python benchmarks/support_ties.py --trees CASE.toml ...
+        (the k + margin query on the edge points: cKDTree against core.node_tree.NodeTree)
 """
 
 import os
@@ -132,7 +134,33 @@ def time_selection(path):
           + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
 
 
+def time_trees(path):
+    """Seconds of the k + margin query on the case's smoothing-cell edge points (in
+    chunks of 4,096 cells, as the runs search them): cKDTree against
+    core.node_tree.NodeTree (pykdtree's queries), best of 2, the distances checked
+    equal to the last bit."""
+    from rpim_par.core import support
+    from rpim_par.core.node_tree import NodeTree
+    case = load_case(path)
+    nodes = make_problem(case).nodes
+    k = case.rpim.n_support + support.TIE_MARGIN[nodes.shape[1]]
+    points = edge_points(case, nodes)
+    chunks = np.array_split(points, max(1, len(points) // 12_000))
+    best, answers = {}, {}
+    for _ in range(2):
+        for name, tree in (("cKDTree", cKDTree(nodes)), ("NodeTree", NodeTree(nodes))):
+            t0 = time.perf_counter()
+            answers[name] = [tree.query(c, k=k)[0] for c in chunks]
+            best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(answers["cKDTree"], answers["NodeTree"]))
+    print(f"{path}: {len(points):,} edge points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
+
+
 def main():
+    if sys.argv[1:2] == ["--trees"]:
+        for path in sys.argv[2:]:
+            time_trees(path)
+        return
     if sys.argv[1:2] == ["--time"]:
         for path in sys.argv[2:]:
             time_rule(path)

@@ -14,10 +14,10 @@ import dataclasses
 import functools
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .core import assembly, materials, volumetric
 from .core.discretisation import Discretisation
+from .core.node_tree import NodeTree
 from .core.partition import make_partition
 from .core.rbf import make_basis
 from .core.shape import interpolate
@@ -47,7 +47,7 @@ def _finder(case, tree):
 def discretisation(case, problem, nranks):
     """(Discretisation, Partition) of the problem's nodes over nranks."""
     rp = case.rpim
-    tree = cKDTree(problem.nodes)
+    tree = NodeTree(problem.nodes)
     part = make_partition(problem.nodes, nranks)
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
     return Discretisation(problem.nodes, part.order, problem.kin, basis, rp.polynomial, _finder(case, tree), tree), part
@@ -56,7 +56,7 @@ def discretisation(case, problem, nranks):
 def restricted(case, disc, ids):
     """disc on the nodes `ids` (sorted case indices) only, with a k-d tree over them:
     the same supports wherever they lie within those nodes (support_nodes)."""
-    tree = cKDTree(disc.nodes[ids])
+    tree = NodeTree(disc.nodes[ids])
     return dataclasses.replace(disc, nodes=tree.data, order=disc.order[ids], find=_finder(case, tree), tree=tree,
                                ids=ids, total_nodes=len(disc.nodes))
 

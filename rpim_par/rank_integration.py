@@ -6,10 +6,10 @@ splits its spacing queries over the ranks)."""
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .core import octree, smoothing, volumetric
 from .core.integration import ConsistentGaussIntegration, GaussIntegration, SmoothedIntegration
+from .core.node_tree import NodeTree
 from .core.ordering import hilbert_keys
 from .core.quadrature import cell_quadrature
 from .core.support import characteristic_length, spacing_neighbours
@@ -94,7 +94,7 @@ def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
     leaves = octree.tree_leaves if case.geometry.dim == 3 else smoothing.quadtree_leaves
     if refine_to is None:
         return leaves(case.geometry, qs.cells, qs.subcells, roots=roots)
-    tree = tree or cKDTree(pts)
+    tree = tree or NodeTree(pts)
     dim = pts.shape[1]
     k = min(spacing_neighbours(dim), len(pts))
     box = case.geometry

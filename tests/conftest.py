@@ -13,5 +13,6 @@ import h5py  # noqa: E402,F401
 import matplotlib  # noqa: E402,F401
 import numba  # noqa: E402,F401
 import numpy  # noqa: E402,F401
+import pykdtree.kdtree  # noqa: E402,F401
 import pyvista  # noqa: E402,F401
 import scipy  # noqa: E402,F401

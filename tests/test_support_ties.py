@@ -10,6 +10,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from rpim_par.core.kernel_choice import VARIABLE as KERNEL_VARIABLE
+from rpim_par.core.node_tree import NodeTree
 from rpim_par.core.support import find_supports, nearest_nodes, tie_order
 
 # a 2D lattice and query points on its cell edges, centres and corners: shells of 4
@@ -50,6 +51,24 @@ def test_every_tree_gives_the_supports_of_the_definition(nodes, points, k, monke
         raw.add(np.sort(tree.query(points, k=k)[1], axis=1).tobytes())
     # the check has teeth: the trees' own k nearest differ among them on these points
     assert len(raw) > 1
+
+
+@pytest.mark.parametrize("nodes, points, k", [(LATTICE_2D, POINTS_2D, 8), (LATTICE_3D, POINTS_3D, 16)])
+def test_the_node_tree_gives_the_supports_of_the_definition(nodes, points, k):
+    """core.node_tree.NodeTree (k-nearest queries by pykdtree, which breaks ties in its
+    own order) gives the rule's supports on the lattices; and on jittered nodes its
+    distances are cKDTree's to the last bit (what makes the rule's order the same)."""
+    tree = NodeTree(nodes)
+    assert tree.fast is not None, "pykdtree is a dependency (pyproject.toml)"
+    want_dist, want_index = by_definition(nodes, points, k)
+    dist, index = nearest_nodes(tree, points, k, keys=tie_order(tree.data))
+    assert np.array_equal(index, want_index) and np.array_equal(dist, want_dist)
+    rng = np.random.default_rng(3)
+    jittered = nodes + rng.uniform(-0.3, 0.3, nodes.shape)
+    queries = jittered[rng.choice(len(nodes), 200)] + rng.uniform(-0.5, 0.5, (200, nodes.shape[1]))
+    for kk in (1, k, k + 8):
+        fast, reference = NodeTree(jittered).query(queries, k=kk), cKDTree(jittered).query(queries, k=kk)
+        assert fast[0].tobytes() == reference[0].tobytes() and fast[1].dtype == reference[1].dtype
 
 
 def test_k_reaching_into_a_shell_of_ties_wider_than_the_margin():
