@@ -120,14 +120,17 @@ def nodal_strain(kin, disc, points, system):
     (system.displacement_at; collective), RECOVERY_BLOCK nodes at a time."""
     blocks = [points[start:start + RECOVERY_BLOCK] for start in range(0, len(points), RECOVERY_BLOCK)]
     supports = [disc.find(x) for x in blocks]
-    needed = np.unique(np.concatenate([s.index[s.index >= 0] for s in supports] + [np.zeros(0, np.int64)]))
+    held = np.zeros(len(disc.nodes), dtype=bool)  # a mask, not np.unique and searchsorted: 0.8 s at 10^6 nodes
+    for sup in supports:
+        held[sup.index[sup.index >= 0]] = True
+    needed, position = np.flatnonzero(held), np.cumsum(held) - 1  # position[i]: i's row in needed
     dofs = (kin.dim * disc.order[needed])[:, None] + np.arange(kin.dim)
     u_needed = system.displacement_at(dofs.ravel()).reshape(-1, kin.dim)
     eps = np.empty((len(points), kin.n_strain))
     start = 0
     for x, sup in zip(blocks, supports):
         sf = disc.shape_functions(x, sup)
-        local = np.where(sup.index >= 0, np.searchsorted(needed, sup.index), -1)
+        local = np.where(sup.index >= 0, position[sup.index], -1)
         eps[start:start + len(x)] = kin.strain(sf.grad, local, u_needed, sf.phi, x[:, 0])
         start += len(x)
     return eps
