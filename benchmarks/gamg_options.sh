@@ -20,8 +20,11 @@
 #   1000k   31, 18.5 + 13.0 / 18.4 + 14.9, 2,944 / 2,725
 #                                         31, 9.95 + 12.65 / 9.82 + 10.99, 2,504 / 2,516
 #                                                                     34, 10.8+13.4  (0.1: 31, 28.1+14.3)
-# 0.02 is faster at every size but 500k (slower there by 4.5 s) and lowers the peak;
-# not adopted until a repeated study says where the 500k case's cost comes from.
+# Repeated, interleaved (0.05, 0.03, 0.02; twice; the same evening): 500k 14.02 / 13.19,
+# 11.01 / 10.84, 12.05 / 9.34 s (30, 31, 33 iterations); 1000k 31.62 / 27.77, 22.95 /
+# 22.39, 18.98 / 19.66 s (31 each), largest peak 2,705 / 2,851, 2,723 / 2,612, 2,465 /
+# 2,469 MB: the single slower 500k run above (17.8 s) was not reproduced.  The 2D
+# default is 0.02 since (rpim_par/parallel/options.py).
 set -u
 CASE=${1:-cases/scaling/indentation_0050k.toml}
 for o in "-rpim_pc_gamg_threshold 0.05 -rpim_pc_gamg_aggressive_coarsening 0" \

@@ -55,8 +55,9 @@ def test_metrics_in_a_missing_directory_is_refused(tmp_path):
 
 @pytest.mark.mpi
 def test_smallest_scaling_case_keeps_gamg_effective(tmp_path):
-    """The scaling family's CG + GAMG iterations stay low (measured 29 at 12,505 nodes,
-    31 at 999,767; 24 and 28 with the squared graph on the aggressive level): they rise to hundreds if GAMG loses the radial modes of the
+    """The scaling family's CG + GAMG iterations stay low (measured 31 at 12,505 nodes
+    and at 999,767 with the drop threshold 0.02; 27 and 31 with 0.05; 24 and 28 with the
+    squared graph on the aggressive level): they rise to hundreds if GAMG loses the radial modes of the
     axisymmetric near-nullspace (175 here with the axial translation only; checked
     by mutation) or the aggressive-coarsening/Chebyshev defaults."""
     path = tmp_path / "m.json"

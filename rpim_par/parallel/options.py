@@ -9,9 +9,10 @@ PREFIX = "rpim_"
 # 2 ranks: aggressive coarsening of the first level makes the coarse levels 5-25x
 # sparser (45,608-node indentation: set-up 2.4 -> 0.9 s, solve 3.9 -> 1.4 s, 27 -> 30
 # iterations).  Threshold 0.02 was 12% faster than 0.05 at 200,000 nodes but made
-# the preconditioner indefinite at 500,000 (DIVERGED_INDEFINITE_PC): 0.05 it is.
-# At 500,000 nodes 0.05 failed the same way with PETSc's Chebyshev bounds (1.1 x
-# the estimated largest eigenvalue); with 1.2 x it converges in 31 iterations.
+# the preconditioner indefinite at 500,000 (DIVERGED_INDEFINITE_PC), so 0.05 was
+# kept; at 500,000 nodes 0.05 then failed the same way with PETSc's Chebyshev bounds
+# (1.1 x the estimated largest eigenvalue); with 1.2 x it converges in 31 iterations.
+# 3D keeps 0.05; 2D has 0.02 again since 2026-12-21 (GAMG_DEFAULTS_2D, below).
 # Smoothing: Chebyshev/Jacobi (PETSc's GAMG default, stated for the mixed block).
 GAMG_DEFAULTS = {
     "pc_gamg_threshold": 0.05,
@@ -85,7 +86,14 @@ GAMG_DEFAULTS_3D = {**GAMG_DEFAULTS, "pc_gamg_agg_nsmooths": 0, "pc_mg_cycle_typ
 # 33.2 -> 25.9 s, solve 28.9 -> 23.3 s; 8 ranks 8,046 -> 7,474 MB (29 -> 31); at
 # 200,000 nodes on 2 ranks 1,594 -> 1,452 MB (29 -> 30), set-up 5.6 -> 4.6 s; at
 # 50,002 nodes a tie (32 -> 33 iterations, 1.3 s of set-up and of solve either way).
-GAMG_DEFAULTS_2D = {**GAMG_DEFAULTS, "pc_gamg_aggressive_square_graph": False}
+# And a drop threshold of 0.02 in 2D (with MIS-2 on the graph and the 1.2 x Chebyshev
+# bounds; 0.05 before, from the squared-graph days when 0.02 went indefinite at
+# 500,000 nodes): measured 2026-12-21 (benchmarks/gamg_options.sh's table, 2 ranks,
+# set-up + solve): 1000k 31 iterations either way, 18.98 / 19.66 s against 31.62 /
+# 27.77 s for 0.05, largest peak 2,465 / 2,469 against 2,705 / 2,851 MB; 500k 33
+# against 30 iterations, 12.05 / 9.34 s against 14.02 / 13.19 s; 12k-200k 2-4 more
+# iterations, 0.31-4.29 s against 0.37-5.16 s.
+GAMG_DEFAULTS_2D = {**GAMG_DEFAULTS, "pc_gamg_aggressive_square_graph": False, "pc_gamg_threshold": 0.02}
 
 
 # Options of the PETSc objects that PETSc makes itself, without our prefix: GAMG's
