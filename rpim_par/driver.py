@@ -230,11 +230,10 @@ def case_fields(problem, mine, u_owned, sigma_owned):
     """Rank 0: the nodal fields of every node in case order (coordinates,
     displacement, stress, von Mises) from every rank's owned rows; others: None
     (collective)."""
-    coordinates = in_case_order(mine, mine.points)
-    u = in_case_order(mine, np.asarray(u_owned).reshape(len(mine.ids), -1))
-    stress = in_case_order(mine, sigma_owned)
-    if coordinates is None:
+    gathered = in_case_order(mine, mine.points, np.asarray(u_owned).reshape(len(mine.ids), -1), sigma_owned)
+    if gathered is None:
         return None
+    coordinates, u, stress = gathered
     return {"coordinates": coordinates, "displacement": u, "stress": stress,
             "von_mises": materials.von_mises(problem.kin.stored_stress, stress)}
 

@@ -24,7 +24,7 @@ class StepRecorder:
     def __init__(self, case, problem, disc, mine, nl, groups, reactions_of):
         self.case, self.problem, self.disc, self.mine, self.nl = case, problem, disc, mine, nl
         self.groups, self.reactions_of = groups, reactions_of
-        self.coordinates = in_case_order(mine, mine.points)  # rank 0 writes them with every step
+        self.coordinates = (in_case_order(mine, mine.points) or [None])[0]  # rank 0 writes them with every step
         self.sup = disc.find(mine.points)
         self.sf = disc.shape_functions(mine.points, self.sup)
         nl.need_displacements(problem.kin.dofs(disc.order[self.sup.index[self.sup.index >= 0]]))
@@ -35,12 +35,13 @@ class StepRecorder:
         u_solver, q = self.nl.split(X)  # set at the DOFs of this rank's supports
         u = u_solver.reshape(-1, self.problem.dim)[self.disc.order]  # the discretisation's nodes
         dim = self.problem.dim
-        stress = in_case_order(self.mine, self._stress(u, u_solver, q))
-        u_all = in_case_order(self.mine, self.nl.owned_displacement(X).reshape(-1, dim))  # rank 0 writes the fields
+        fields = in_case_order(self.mine, self._stress(u, u_solver, q),  # rank 0 writes them
+                               self.nl.owned_displacement(X).reshape(-1, dim))
         step = dict(info, reactions=self.reactions_of(X))
         if self.nl.contact is not None:  # active candidates, total forces on them, largest penetration
             step["contact"] = self.nl.contact_report(X)
-        if comm.rank() == 0:
+        if fields is not None:
+            stress, u_all = fields
             step["fields"] = {"coordinates": self.coordinates, "displacement": u_all, "stress": stress,
                               "von_mises": materials.von_mises(self.problem.kin.stored_stress, stress)}
         self.steps.append(step)

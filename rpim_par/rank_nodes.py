@@ -53,15 +53,18 @@ def owned_constraints(prescribed, order, dim, lo, hi):
     return dofs[mine][sort], values[mine][sort]
 
 
-def in_case_order(nodes, owned_rows):
-    """Rank 0: every rank's rows (n_owned, ...) of its owned nodes, as one array in
-    the case's node order (total, ...); other ranks: None (collective)."""
+def in_case_order(nodes, *owned_rows):
+    """Rank 0: for each of `owned_rows` (each (n_owned, ...), a rank's owned nodes'
+    rows) every rank's rows as one array in the case's node order (total, ...), a
+    list; other ranks: None (collective; the case indices are gathered once)."""
     node_of = linalg.gather_rows_to_zero(nodes.ids)
-    rows = linalg.gather_rows_to_zero(owned_rows)
-    if rows is None:
+    gathered = [linalg.gather_rows_to_zero(rows) for rows in owned_rows]
+    if node_of is None:
         return None
-    out = np.empty_like(rows)
-    out[node_of] = rows
+    out = []
+    for rows in gathered:
+        out.append(np.empty_like(rows))
+        out[-1][node_of] = rows
     return out
 
 

@@ -41,7 +41,8 @@ sort = np.argsort(solver)
 all_dofs = np.concatenate(comm.allgather(mine.constrained[0]))
 all_values = np.concatenate(comm.allgather(mine.constrained[1]))
 checks["constraints"] = np.array_equal(all_dofs, solver[sort]) and np.array_equal(all_values, values[sort])
-coordinates = in_case_order(mine, mine.points)
+gathered = in_case_order(mine, mine.points)
+coordinates = None if gathered is None else gathered[0]
 sets = gathered_sets(mine)
 if rank == 0:
     checks["coordinates on rank 0"] = np.array_equal(coordinates, whole.nodes)

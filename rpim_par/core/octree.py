@@ -89,7 +89,7 @@ def distinct_corners(box, leaves):
 
 
 def distinct_corner_rows(box, leaves):
-    """_distinct_corners from every corner's coordinates, rounded to 1e-9 of the box
+    """distinct_corners from every corner's coordinates, rounded to 1e-9 of the box
     (the reference, and the way for lattices too fine for an int64 key)."""
     offsets = _corners(box.dim)
     pts = np.concatenate([(c[:, None, :] + offsets[None, :, :] * s).reshape(-1, box.dim) for c, s in leaves if len(c)])
