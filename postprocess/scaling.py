@@ -13,7 +13,9 @@ runs.json (the metrics of every run), runs.csv, bandwidth.json, five plots and t
 (each target: measured value, pass/fail, the run it came from; a family of 3D cases gets
 the 3D targets of issue #10; a case run on 1 and on more ranks also issue #14's memory
 targets, and the total once more with the pages the processes share (libraries, MPI's
-shared memory: --metrics' shared_mb) counted once, not once per rank). Every number is measured:
+shared memory: --metrics' shared_mb) counted once, not once per rank, and once more with
+each process's fixed memory taken out of its peak: --baseline, a small case run on 1 and on
+the most ranks with every compiled kernel loaded, into baseline.json). Every number is measured:
 run the study on an otherwise idle machine, and one solver run at a time (as it does).
 
   stage_times.png       time of each stage (max over ranks) against the DOFs, log-log, at the
@@ -32,8 +34,10 @@ run the study on an otherwise idle machine, and one solver run at a time (as it 
                         the triad bandwidth of as many ranks. Near its line, the matvec runs at
                         the memory bandwidth, the bound of sparse matrix-vector products.
   memory.png            each case's peak resident memory per rank (largest and smallest rank)
-                        against the ranks, dotted: the ideal (1-rank peak) / R; and the total
-                        over the ranks relative to the 1-rank peak, dashed: issue #14's 1.25x.
+                        against the ranks, dotted: the ideal (1-rank peak) / R, dash-dotted: the
+                        same with each process's fixed part b (baseline.json); and the total
+                        over the ranks relative to the 1-rank peak, dashed: issue #14's 1.25x;
+                        dash-dotted: the same less the per-process baseline (baseline.json).
                         More ranks than cores (oversubscribed) measure memory, not time.
 """
 
@@ -67,11 +71,12 @@ def tail(text, lines=15):
     return "\n".join((text or "").strip().splitlines()[-lines:])
 
 
-def run_command(cmd, timeout):
-    """(exit code, stdout, stderr, seconds) of cmd run in ROOT; on timeout its process group is killed."""
+def run_command(cmd, timeout, env=None):
+    """(exit code, stdout, stderr, seconds) of cmd run in ROOT (env: variables added to
+    this process's); on timeout its process group is killed."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, env=None if env is None else {**os.environ, **env})
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -100,15 +105,16 @@ def measure_bandwidth(args):
     return result
 
 
-def run_case(args, case, ranks):
-    """One solver run: its metrics dict plus ranks, case_file, status (ok or failed)."""
+def run_case(args, case, ranks, env=None):
+    """One solver run: its metrics dict plus ranks, case_file, status (ok or failed);
+    env: environment variables for it."""
     rel = os.path.relpath(case, ROOT)
     record = {"case_file": case if rel.startswith("..") else rel, "ranks": ranks}
     with tempfile.TemporaryDirectory() as tmp:
         metrics = os.path.join(tmp, "metrics.json")
         cmd = [args.mpiexec, "-n", str(ranks), args.python, "-m", "rpim_par", case,
                "--output", os.path.join(tmp, "output"), "--quiet", "--metrics", metrics]
-        code, out, err, seconds = run_command(cmd, args.timeout)
+        code, out, err, seconds = run_command(cmd, args.timeout, env)
         record["launch_seconds"] = seconds  # mpiexec start to exit, for the record only
         if code == 0 and os.path.exists(metrics):
             with open(metrics) as f:
@@ -284,7 +290,34 @@ def physical_total(run):
     return sum(run["peak_rss_mb"]) - sum(shared) + max(shared)
 
 
-def plot_memory(path, runs):
+def measure_baseline(args, ranks):
+    """The memory every process holds whatever the problem (the interpreter, numpy,
+    scipy, PETSc, MPI and numba's compiler with the kernels loaded): the small case
+    args.baseline run on 1 and on `ranks` ranks with every compiled kernel forced
+    (RPIM_PAR_KERNEL=numba, as the large runs load them); with peak = b + d / R (d its
+    data, divided over the ranks) the per-process part is b = (R p_R - p_1) / (R - 1),
+    p_R the mean peak over the R ranks.  Returns the record of baseline.json."""
+    env = {"RPIM_PAR_KERNEL": "numba"}
+    one, many = (run_case(args, args.baseline, r, env) for r in (1, ranks))
+    record = {"case_file": one["case_file"], "ranks": ranks}
+    if one["status"] != "ok" or many["status"] != "ok":
+        failed = one if one["status"] != "ok" else many
+        print(f"per-process baseline: FAILED ({failed['ranks']} rank(s), exit {failed['returncode']})", flush=True)
+        return {**record, "status": "failed", "stderr_tail": failed["stderr_tail"]}
+    p1, peaks = one["peak_rss_mb"][0], many["peak_rss_mb"]
+    b = (sum(peaks) - p1) / (ranks - 1)
+    print(f"per-process baseline: {b:,.0f} MB (`{record['case_file']}`, {one['n_nodes']:,} nodes: peak {p1:,.0f} MB "
+          f"on 1 rank, {sum(peaks) / ranks:,.0f} MB per rank on {ranks})", flush=True)
+    return {**record, "status": "ok", "n_nodes": one["n_nodes"], "peak_1_mb": p1, "peaks_mb": peaks,
+            "shared_mb": many.get("shared_mb"), "baseline_mb": b}
+
+
+def baseline_mb(baseline):
+    """The per-process memory of baseline.json (MB), or None where it was not measured."""
+    return baseline.get("baseline_mb") if baseline and baseline.get("status") == "ok" else None
+
+
+def plot_memory(path, runs, baseline=None):
     fig, (ax_r, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
     drawn = False
     for i, case in enumerate(sorted({r["case_file"] for r in ok(runs)})):
@@ -300,10 +333,17 @@ def plot_memory(path, runs):
         ax_r.loglog(ranks, [max(r["peak_rss_mb"]) for r in sel], "o-", color=f"C{i}", label=f"{name}, largest rank")
         ax_r.loglog(ranks, [min(r["peak_rss_mb"]) for r in sel], "v--", color=f"C{i}", label="smallest rank")
         ax_r.loglog(ranks, [base / R for R in ranks], ":", color=f"C{i}", label="ideal: 1-rank peak / R")
+        fixed = baseline_mb(baseline)
+        if fixed is not None:  # the floor when each process also holds its fixed part
+            ax_r.loglog(ranks, [(base - fixed) / R + fixed for R in ranks], "-.", color=f"C{i}", lw=1,
+                        label=f"(1-rank peak - b) / R + b, b = {fixed:,.0f} MB per process")
         ax_t.semilogx(ranks, [sum(r["peak_rss_mb"]) / base for r in sel], "o-", color=f"C{i}", label=name)
         counted_once = [(r["ranks"], physical_total(r) / base) for r in sel if physical_total(r) is not None]
         if counted_once:
             ax_t.semilogx(*zip(*counted_once), "s:", color=f"C{i}", label=f"{name}, shared pages counted once")
+        if fixed is not None:  # what grows with the problem: each process's fixed part taken out
+            ax_t.semilogx(ranks, [(sum(r["peak_rss_mb"]) - len(r["peak_rss_mb"]) * fixed) / (base - fixed)
+                                  for r in sel], "d-.", color=f"C{i}", label=f"{name}, less {fixed:,.0f} MB per process")
     ax_t.axhline(1.25, ls="--", color="gray", label="target 1.25x (issue #14)")
     if not drawn:
         no_data(ax_r, "no case run on 1 and on more ranks")
@@ -369,9 +409,11 @@ def targets(runs, bandwidth):
     return rows
 
 
-def memory_targets(runs):
+def memory_targets(runs, baseline=None):
     """Rows of issue #14's memory targets for the largest case run on 1 rank and on
-    the most ranks (the same case file), or none."""
+    the most ranks (the same case file), or none; with a measured per-process
+    baseline (measure_baseline) also the targets on the memory that grows with the
+    problem (each peak less the baseline)."""
     one = {r["case_file"]: r for r in ok(runs, 1) if r.get("peak_rss_mb")}
     many = [r for r in ok(runs) if r["ranks"] > 1 and r["case_file"] in one and r.get("peak_rss_mb")]
     if not many:
@@ -397,6 +439,19 @@ def memory_targets(runs):
                             f"{physical / base:.2f}x ({physical:,.0f} / {base:,.0f} MB; {sum(shared) - max(shared):,.0f}"
                             f" MB of shared pages counted {R - 1} more times in the sum)",
                             physical <= 1.25 * base, label(b)))
+    fixed = baseline_mb(baseline)
+    if fixed is not None:  # each process's fixed part taken out of every peak
+        grown, base_grown = [p - fixed for p in peaks], base - fixed
+        share = base_grown * max(ghosts) / b["n_nodes"] if ghosts else 0.0
+        ideal_grown = base_grown / R + share
+        why = f"per-process baseline {fixed:,.0f} MB, `{baseline['case_file']}` on 1 and {baseline['ranks']} ranks"
+        rows += [verdict(f"(#14, less the per-process baseline) total on {R} ranks <= 1.25x the 1-rank one",
+                         f"{sum(grown) / base_grown:.2f}x ({sum(grown):,.0f} / {base_grown:,.0f} MB; {why})",
+                         sum(grown) <= 1.25 * base_grown, label(b)),
+                 verdict(f"(#14, less the per-process baseline) per-rank peak on {R} ranks within 15% of the 1-rank "
+                         f"one / {R} + the ghost layer's share",
+                         f"{max(grown):,.0f} MB against {ideal_grown:,.0f} MB ({base_grown / R:,.0f} + {share:,.0f})",
+                         max(grown) <= 1.15 * ideal_grown, label(b))]
     return rows
 
 
@@ -463,6 +518,28 @@ def mixed_targets(runs, all_runs):
     return rows
 
 
+def memory_by_stage(runs):
+    """Lines of a table: for the largest case run on 1 rank and on the most ranks R,
+    the mean resident memory per rank after each stage against the 1-rank run's / R,
+    and the difference (what each rank holds beyond its share), MB; [] without such runs."""
+    one = {r["case_file"]: r for r in ok(runs, 1) if r.get("resident_after_stage_mb")}
+    many = [r for r in ok(runs) if r["ranks"] > 1 and r["case_file"] in one and r.get("resident_after_stage_mb")]
+    if not many:
+        return []
+    b = max(many, key=lambda r: (r["ranks"], r["n_nodes"]))
+    a, R = one[b["case_file"]], b["ranks"]
+    lines = ["", f"Resident memory after each stage (`{b['case_file']}`), MB: the mean over {R} ranks against the "
+             f"1-rank run's / {R}; beyond: what each rank holds above its share (the fixed part of every process "
+             "included).", "", f"| stage | 1 rank | 1 rank / {R} | {R} ranks, mean | beyond |", "| --- | ---: | ---: | ---: | ---: |"]
+    for stage, values in a["resident_after_stage_mb"].items():
+        mine = b["resident_after_stage_mb"].get(stage)
+        if values[0] is None or not mine or None in mine:
+            continue
+        mean = sum(mine) / len(mine)
+        lines.append(f"| {stage} | {values[0]:,.0f} | {values[0] / R:,.0f} | {mean:,.0f} | {mean - values[0] / R:,.0f} |")
+    return lines
+
+
 def write_targets(path, rows, runs, bandwidth):
     lines = ["# Performance targets", "", "| target | measured | result | run |", "| --- | --- | --- | --- |"]
     lines += [f"| {' | '.join(r)} |" for r in rows]
@@ -473,6 +550,7 @@ def write_targets(path, rows, runs, bandwidth):
     if not bandwidth.get("ranks"):
         lines.append("- not measured (no bandwidth.json)")
     lines += ["", "Peak memory: the sum of `peak_rss_mb` over ranks, read as MiB (1 GiB = 1024 MiB)."]
+    lines += memory_by_stage(runs)
     failed = [f"`{r['case_file']}` on {r['ranks']} rank(s) (exit {r.get('returncode')})"
               for r in runs if r["status"] != "ok"]
     if failed:
@@ -514,11 +592,15 @@ def main():
     ap.add_argument("--python", default=sys.executable)
     ap.add_argument("--timeout", type=float, default=3600, help="seconds per run before it is killed")
     ap.add_argument("--stream-doubles", type=int, default=2**25, help="STREAM array length (default 2**25)")
+    ap.add_argument("--baseline", default=os.path.join(ROOT, "cases", "scaling", "indentation_0012k.toml"),
+                    help="the small case that measures each process's fixed memory (run on 1 and on the most "
+                         "ranks when --ranks has 1 and more; 'none': not measured)")
     ap.add_argument("--formulation", choices=["displacement", "projected"],
                     help="plots and targets of these runs only; 'projected': the targets of the locking-free "
                          "family (issue #12), its cost against the displacement-only runs of the same nodes")
     args = ap.parse_args()
     runs_path, bw_path = os.path.join(args.out, "runs.json"), os.path.join(args.out, "bandwidth.json")
+    baseline_path = os.path.join(args.out, "baseline.json")
     if args.plot_only and not os.path.exists(runs_path):
         ap.error(f"--plot-only: no {runs_path}")
     if not args.plot_only:
@@ -530,12 +612,19 @@ def main():
         with open(bw_path, "w") as f:
             json.dump(measure_bandwidth(args), f, indent=1)
         run_study(args, cases, runs_path)
+        if args.baseline != "none" and 1 in args.ranks and max(args.ranks) > 1:
+            with open(baseline_path, "w") as f:
+                json.dump(measure_baseline(args, max(args.ranks)), f, indent=1)
     with open(runs_path) as f:
         runs = sort_runs(json.load(f))
     bandwidth = {}
     if os.path.exists(bw_path):
         with open(bw_path) as f:
             bandwidth = json.load(f)
+    baseline = None
+    if os.path.exists(baseline_path):
+        with open(baseline_path) as f:
+            baseline = json.load(f)
     out = lambda name: os.path.join(args.out, name)  # noqa: E731
     write_csv(out("runs.csv"), runs, bandwidth)
     sel = [r for r in runs if formulation(r) == args.formulation] if args.formulation else runs
@@ -543,14 +632,14 @@ def main():
     plot_strong(out("strong_scaling.png"), sel)
     plot_weak(out("weak_scaling.png"), sel)
     plot_matvec(out("matvec_bandwidth.png"), sel, bandwidth)
-    plot_memory(out("memory.png"), sel)
+    plot_memory(out("memory.png"), sel, baseline)
     if args.formulation == "projected":
         rows = mixed_targets(sel, runs)
     elif sel and all(is_solid(r) for r in ok(sel)):
         rows = solid_targets(sel, bandwidth)
     else:
         rows = targets(sel, bandwidth)
-    write_targets(out("targets.md"), rows + memory_targets(sel), runs, bandwidth)
+    write_targets(out("targets.md"), rows + memory_targets(sel, baseline), runs, bandwidth)
     print(f"wrote {args.out}: runs.csv, 5 plots, targets.md (from runs.json, bandwidth.json)")
 
 

@@ -69,3 +69,55 @@ def test_smallest_scaling_case_keeps_gamg_effective(tmp_path):
     assert m["iterations"] <= 40
     force = -m["reactions"]["contact"][1]
     assert abs(force - 0.782) < 0.01  # 0.7817 at 10^6 nodes (nu = 0.3, sticking punch)
+
+
+def _scaling_tool():
+    """postprocess/scaling.py as a module (it is a script, not part of the package)."""
+    import importlib.util
+
+    path = os.path.join(os.path.dirname(CASES), "postprocess", "scaling.py")
+    spec = importlib.util.spec_from_file_location("scaling_tool", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _memory_run(ranks, peaks, ghosts=0):
+    return {"status": "ok", "case_file": "cases/x.toml", "case": "x", "ranks": ranks, "n_nodes": 1000,
+            "peak_rss_mb": peaks, "holdings": [{"ghost_nodes": ghosts}] * ranks}
+
+
+def test_memory_targets_less_the_per_process_baseline():
+    """The scaling tool's issue-#14 rows on the memory that grows with the problem:
+    peaks of b + d / R per rank are the ideal (1.00x, pass) however large the fixed b;
+    one rank holding d / 2 more fails both rows; the baseline is (R p_R - p_1) / (R - 1)."""
+    tool = _scaling_tool()
+    b, d, R = 250.0, 800.0, 8
+    one = _memory_run(1, [b + d])
+    ideal = _memory_run(R, [b + d / R] * R)
+    baseline = {"status": "ok", "case_file": "cases/small.toml", "ranks": R, "baseline_mb": b}
+    rows = {r[0]: r for r in tool.memory_targets([one, ideal], baseline)}
+    total = next(r for t, r in rows.items() if "less the per-process baseline) total" in t)
+    per_rank = next(r for t, r in rows.items() if "less the per-process baseline) per-rank" in t)
+    assert total[1].startswith("1.00x") and total[2] == "pass" and per_rank[2] == "pass"
+    as_written = next(r for t, r in rows.items() if t.startswith("(#14) total peak"))
+    assert as_written[2] == "FAIL"  # (8 b + d) / (b + d) = 2.71x: the fixed part counted 8 times
+    heavy = _memory_run(R, [b + d / R + d / 2] + [b + d / R] * (R - 1))
+    rows = {r[0]: r for r in tool.memory_targets([one, heavy], baseline)}
+    assert [r[2] for t, r in rows.items() if "less the per-process baseline" in t] == ["FAIL", "FAIL"]
+    assert len(tool.memory_targets([one, ideal])) == 3  # without a baseline: the rows as written only
+
+
+def test_per_process_baseline_from_two_runs(monkeypatch):
+    """measure_baseline's fit peak = b + d / R: from a small case's 1-rank peak and its
+    R-rank peaks it recovers b."""
+    tool = _scaling_tool()
+    b, d, R = 264.0, 63.0, 8
+    runs = {1: _memory_run(1, [b + d]), R: _memory_run(R, [b + d / R] * R)}
+    monkeypatch.setattr(tool, "run_case", lambda args, case, ranks, env=None: runs[ranks])
+
+    class Args:
+        baseline = "cases/small.toml"
+
+    record = tool.measure_baseline(Args(), R)
+    assert record["status"] == "ok" and abs(record["baseline_mb"] - b) < 1e-9
