@@ -54,6 +54,12 @@ VARIANTS = {
     "upper_vcycle_3_gmres": _variant("upper", 3, None, "-rpim_ksp_type", "gmres"),
     "upper_vcycle_3_selfp": _variant("upper", 3, None, "-rpim_pc_fieldsplit_schur_precondition", "selfp"),
     "upper_vcycle_3_threshold_0.2": _variant("upper", 3, None, "-rpim_fieldsplit_u_pc_gamg_threshold", "0.2"),
+    # the displacement block's drop threshold (0.05 by default) and MIS-2 on the graph instead of its square
+    "upper_vcycle_3_threshold_0.1": _variant("upper", 3, None, "-rpim_fieldsplit_u_pc_gamg_threshold", "0.1"),
+    "upper_vcycle_3_threshold_0.02": _variant("upper", 3, None, "-rpim_fieldsplit_u_pc_gamg_threshold", "0.02"),
+    "upper_vcycle_3_threshold_0.01": _variant("upper", 3, None, "-rpim_fieldsplit_u_pc_gamg_threshold", "0.01"),
+    "upper_vcycle_3_threshold_0.02_mis2": _variant("upper", 3, None, "-rpim_fieldsplit_u_pc_gamg_threshold", "0.02",
+                                                   "-rpim_fieldsplit_u_pc_gamg_aggressive_square_graph", "false"),
     "upper_inner_gmres_0.3": _variant("upper", 2, 0.3),
     # the case's own [solver] table (e.g. CG + GAMG on a displacement-only case, with --set)
     "case_solver": [],

@@ -129,6 +129,15 @@ def gamg_defaults(dim):
 # also accepts an inner Krylov solve from the command line.  Classical Gram-Schmidt
 # refined when needed: without, the Lame case (231 nodes, nu = 0.4999, rtol 1e-12)
 # loses orthogonality at a residual of 1e-11 and takes 216 iterations, with it 96.
+# The displacement block keeps the 0.05 drop threshold and the squared graph (not the
+# 2D single-field 0.02 and MIS-2): measured 2026-12-22, 2 ranks, nu = 0.4999
+# (benchmarks/mixed_preconditioners.py --variants upper_vcycle_3
+# upper_vcycle_3_threshold_0.02 upper_vcycle_3_threshold_0.02_mis2 ...;
+# benchmarks/results/mixed_threshold.csv), outer iterations and solver seconds in the
+# same series: 200k 44 / 20.9 s, 0.02 52 / 19.7 s, 0.02 with MIS-2 64 / 20.7 s; 500k
+# 43 / 56.9 s, 50 / 51.6 s, 61 / 57.3 s (peak +30 and +100 MB): within this machine's
+# +-10%, more iterations for the same time (an earlier series that day, on a busier
+# machine, had 0.02 at 24.7 against 31.1 s at 200k; 0.1: 37 iterations, 30.9 s).
 MIXED_DEFAULTS = {
     "ksp_type": "fgmres",
     "ksp_gmres_restart": 200,
