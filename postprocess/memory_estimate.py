@@ -6,9 +6,14 @@
 What it reads and measures:
 - the distributed cost per node: (sum over ranks of the peak resident memory - the
   ranks' resident memory after the nodes stage, i.e. start-up and the nodes) / nodes, of
-  the largest run in a scaling study's runs.json (2D: postprocess/results/scaling/
-  memory_1000k, its 1-rank run; 3D: postprocess/results/scaling/solid_3d, 2 ranks);
-- the start-up: the resident memory after the nodes stage, less the nodes;
+  the largest run in a scaling study's runs.json, on the most ranks (2D:
+  postprocess/results/scaling/memory_1000k, 8 ranks; 3D: postprocess/results/scaling/
+  solid_3d, 2 ranks);
+- the start-up: each process's fixed memory where the study measured it
+  (baseline.json, postprocess/scaling.py --baseline; then the distributed cost is the
+  summed peak less the ranks' fixed parts, per node), else the resident memory after
+  the nodes stage, less the nodes (numba's kernels, loaded later, then count in the
+  distributed cost);
 - the ghost layer: the measured support nodes beyond the owned ones (2D) or the ghost
   nodes (3D, where the study predates the support-node count) per owned node, scaled
   to the estimated share by (measured nodes per rank / estimated)^(1/dim) (a
@@ -39,9 +44,21 @@ MB = 2.0**20
 
 
 def largest_run(path, dim):
-    """The run of the most nodes (the fewest ranks among them) in a runs.json."""
+    """The run of the most nodes (the most ranks among them: its cost per node includes
+    what the parallel run holds beyond its share) in a runs.json."""
     runs = [r for r in json.load(open(os.path.join(ROOT, path))) if r.get("status", "ok") == "ok"]
-    return min(runs, key=lambda r: (-r["n_nodes"], r["n_ranks"]))
+    return min(runs, key=lambda r: (-r["n_nodes"], -r["n_ranks"]))
+
+
+def process_baseline(runs_path):
+    """Each process's fixed memory (bytes) from the baseline.json beside a runs.json, or
+    None where the study did not measure it."""
+    path = os.path.join(ROOT, os.path.dirname(runs_path), "baseline.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        record = json.load(f)
+    return record["baseline_mb"] * MB if record.get("status") == "ok" else None
 
 
 def generator_bytes_per_node(case_file):
@@ -58,9 +75,14 @@ def estimate(dim, nodes, ranks):
     """{name: bytes per rank} and the figures they come from."""
     run = largest_run(STUDIES[dim], dim)
     n, r = run["n_nodes"], run["n_ranks"]
-    after_nodes = sum(run["resident_after_stage_mb"]["nodes"]) * MB
-    distributed = (sum(run["peak_rss_mb"]) * MB - after_nodes) / n
-    startup = after_nodes / r - 8 * dim * n
+    fixed = process_baseline(STUDIES[dim])
+    if fixed is None:  # the resident memory after the nodes stage, less the nodes (numba not yet loaded)
+        after_nodes = sum(run["resident_after_stage_mb"]["nodes"]) * MB
+        startup = after_nodes / r - 8 * dim * n
+        distributed = (sum(run["peak_rss_mb"]) * MB - after_nodes) / n
+    else:  # each process's fixed part, numba's kernels loaded (postprocess/scaling.py --baseline)
+        startup = fixed
+        distributed = (sum(run["peak_rss_mb"]) * MB - r * fixed) / n
     held = run["holdings"]
     owned = sum(h["owned_nodes"] for h in held)
     if all(h.get("support_nodes") is not None for h in held):
