@@ -439,20 +439,27 @@ def memory_targets(runs, baseline=None):
                             f"{physical / base:.2f}x ({physical:,.0f} / {base:,.0f} MB; {sum(shared) - max(shared):,.0f}"
                             f" MB of shared pages counted {R - 1} more times in the sum)",
                             physical <= 1.25 * base, label(b)))
-    fixed = baseline_mb(baseline)
-    if fixed is not None:  # each process's fixed part taken out of every peak
-        grown, base_grown = [p - fixed for p in peaks], base - fixed
-        share = base_grown * max(ghosts) / b["n_nodes"] if ghosts else 0.0
-        ideal_grown = base_grown / R + share
-        why = f"per-process baseline {fixed:,.0f} MB, `{baseline['case_file']}` on 1 and {baseline['ranks']} ranks"
-        rows += [verdict(f"(#14, less the per-process baseline) total on {R} ranks <= 1.25x the 1-rank one",
-                         f"{sum(grown) / base_grown:.2f}x ({sum(grown):,.0f} / {base_grown:,.0f} MB; {why})",
-                         sum(grown) <= 1.25 * base_grown, label(b)),
-                 verdict(f"(#14, less the per-process baseline) per-rank peak on {R} ranks within 15% of the 1-rank "
-                         f"one / {R} + the ghost layer's share",
-                         f"{max(grown):,.0f} MB against {ideal_grown:,.0f} MB ({base_grown / R:,.0f} + {share:,.0f})",
-                         max(grown) <= 1.15 * ideal_grown, label(b))]
+    if baseline_mb(baseline) is not None:
+        rows += baseline_rows(b, base, max(ghosts, default=0), baseline)
     return rows
+
+
+def baseline_rows(run, base, ghosts, baseline):
+    """issue #14's total and per-rank rows on the memory that grows with the problem:
+    every peak of `run` (R ranks) and the 1-rank peak `base` less the per-process
+    baseline; ghosts: the most ghost nodes of a rank."""
+    fixed, R = baseline_mb(baseline), run["ranks"]
+    grown, base_grown = [p - fixed for p in run["peak_rss_mb"]], base - fixed
+    share = base_grown * ghosts / run["n_nodes"]
+    ideal = base_grown / R + share
+    why = f"per-process baseline {fixed:,.0f} MB, `{baseline['case_file']}` on 1 and {baseline['ranks']} ranks"
+    return [verdict(f"(#14, less the per-process baseline) total on {R} ranks <= 1.25x the 1-rank one",
+                    f"{sum(grown) / base_grown:.2f}x ({sum(grown):,.0f} / {base_grown:,.0f} MB; {why})",
+                    sum(grown) <= 1.25 * base_grown, label(run)),
+            verdict(f"(#14, less the per-process baseline) per-rank peak on {R} ranks within 15% of the 1-rank "
+                    f"one / {R} + the ghost layer's share",
+                    f"{max(grown):,.0f} MB against {ideal:,.0f} MB ({base_grown / R:,.0f} + {share:,.0f})",
+                    max(grown) <= 1.15 * ideal, label(run))]
 
 
 def solid_targets(runs, bandwidth):
