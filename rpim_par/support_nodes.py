@@ -12,7 +12,7 @@ any point in it (core.support.support_reach); the nodes in the balls are the ran
 """
 
 import numpy as np
-from scipy.spatial import cKDTree
+from .core.spatial import cKDTree
 
 from .core.support import nodes_within, support_reach
 

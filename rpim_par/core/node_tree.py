@@ -12,7 +12,7 @@ by cKDTree against 0.611 s; 349,872 points, k = 24, 1.419 against 0.986 s."""
 import os
 
 import numpy as np
-from scipy.spatial import cKDTree
+from .spatial import cKDTree
 
 _FAST = []  # [pykdtree's KDTree class or None], once per process
 

@@ -4,7 +4,7 @@ Every generator is deterministic (seeded), so all ranks build the same node set 
 the same order."""
 
 import numpy as np
-from scipy.spatial import cKDTree
+from .spatial import cKDTree
 
 
 def grid(box, n):

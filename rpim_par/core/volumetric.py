@@ -130,7 +130,7 @@ def nodal_pressure(points, centres, pressure, k=4):
     the k nearest cells (centres (ncells, dim), pressure (ncells,)), every cell at
     the k-th distance included, so that the average does not depend on how a
     k-d tree breaks ties, nor on which other cells are given (halo.nearby_cells)."""
-    from scipy.spatial import cKDTree
+    from .spatial import cKDTree
 
     if len(points) == 0:
         return np.zeros(0)

@@ -11,7 +11,8 @@ its import costs ~0.5 s per process, as much as a quarter of a whole 2D run.
 import base64
 
 import numpy as np
-from scipy.spatial import Delaunay
+
+from ..core.spatial import delaunay_simplices
 
 VTK_VERTEX, VTK_TRIANGLE, VTK_TETRA, VTK_HEXAHEDRON = 1, 5, 10, 12
 _CELL_TYPES = {3: VTK_TRIANGLE, 4: VTK_TETRA, 8: VTK_HEXAHEDRON}  # by corners per cell
@@ -22,7 +23,7 @@ _TYPES = {np.dtype("float64"): "Float64", np.dtype("int64"): "Int64", np.dtype("
 def triangulate(points):
     """Delaunay simplices of the points: triangles (ntri, 3) in 2D, tetrahedra
     (ntet, 4) in 3D (slivers of flat 3D faces included: they are only drawn)."""
-    return Delaunay(points).simplices.astype(np.int64)
+    return delaunay_simplices(points).astype(np.int64)
 
 
 def _array(name, data, components=None):

@@ -3,7 +3,7 @@ whose centres may be among the k nearest of this rank's points (the nodal pressu
 the projected formulation), instead of every rank gathering every rank's cells."""
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..core.spatial import cKDTree
 
 from .comm import COMM
 
