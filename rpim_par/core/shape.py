@@ -191,10 +191,11 @@ def _fixed_size(points, nodes, index, dc, basis, degree):
     # entries, bit for bit: the lower triangle's differences are the negated upper
     # ones); measured on 2,048 points, 20 / 28 nodes: 22.6 -> 12.5 / 54.0 -> 31.5 ms.
     upper, lower = np.triu_indices(n, 1)
-    dx = (xs[:, upper, 0] - xs[:, lower, 0]) * scale[:, :, 0]
-    dy = (xs[:, upper, 1] - xs[:, lower, 1]) * scale[:, :, 0]
+    x, y = np.ascontiguousarray(xs[:, :, 0]), np.ascontiguousarray(xs[:, :, 1])
+    dx = (np.take(x, upper, axis=1) - np.take(x, lower, axis=1)) * scale[:, :, 0]
+    dy = (np.take(y, upper, axis=1) - np.take(y, lower, axis=1)) * scale[:, :, 0]
     pair_dist2 = dx * dx + dy * dy  # (npts, n (n - 1) / 2)
-    del dx, dy
+    del x, y, dx, dy
     # coincident nodes make G singular, yet the solve may not notice (the system
     # stays consistent): find them from the node distances directly
     if n > 1:
@@ -206,9 +207,11 @@ def _fixed_size(points, nodes, index, dc, basis, degree):
     del pair_dist2
     g[:, upper, lower] = pair_value
     g[:, lower, upper] = pair_value
-    del pair_value
     diag = np.arange(n)
-    g[:, diag, diag] = basis.value(np.zeros(1))
+    diag_value = basis.value(np.zeros(1))
+    g[:, diag, diag] = diag_value
+    r0_max = np.abs(diag_value) if n == 1 else np.maximum(np.abs(pair_value).max(axis=1), np.abs(diag_value))
+    del pair_value
     xi = (xs - points[:, None, :]) * scale  # (npts, n, 2)
     r_val, r_der = basis(np.einsum("pik,pik->pi", xi, xi))
     rhs = np.zeros((npts, n + m, 3))
@@ -225,7 +228,7 @@ def _fixed_size(points, nodes, index, dc, basis, degree):
         sol = np.linalg.solve(g, rhs)
     except np.linalg.LinAlgError:
         return None, _first_singular(g, rhs)
-    bad = _untrusted(g, rhs, sol, xi, n, m)
+    bad = _untrusted(g, rhs, sol, xi, n, m, np.broadcast_to(r0_max, (npts,)))
     if bad.size:
         return None, int(bad[0])
     return sol[:, :n, 0], sol[:, :n, 1:] / dc[:, None, None]
@@ -240,15 +243,16 @@ def _first_singular(g, rhs):
     return 0
 
 
-def _untrusted(g, rhs, sol, xi, n, m):
+def _untrusted(g, rhs, sol, xi, n, m, r0_max):
     """Points whose solve is not finite, leaves a large residual, or (with a
-    polynomial basis) fails to reproduce constant and linear fields."""
+    polynomial basis) fails to reproduce constant and linear fields; r0_max (npts,):
+    the largest |entry| of each point's radial block g[:, :n, :n]."""
     phi = sol[:, :n, 0]
     ok = np.all(np.isfinite(sol), axis=(1, 2))
     phi = np.where(ok[:, None], phi, 0.0)
     resid = np.matmul(g[:, :, :n], phi[:, :, None])[:, :, 0] + np.matmul(
         g[:, :, n:], np.where(ok[:, None], sol[:, n:, 0], 0.0)[:, :, None])[:, :, 0] - rhs[:, :, 0]
-    scale = np.abs(g[:, :n, :n]).max(axis=(1, 2)) * np.abs(phi).max(axis=1) + np.abs(rhs[:, :, 0]).max(axis=1)
+    scale = r0_max * np.abs(phi).max(axis=1) + np.abs(rhs[:, :, 0]).max(axis=1)
     ok &= np.abs(resid).max(axis=1) < RESIDUAL_TOLERANCE * scale
     if m:
         ok &= np.abs(phi.sum(axis=1) - 1.0) < UNITY_TOLERANCE
