@@ -22,7 +22,7 @@ export PETSC_CONFIGURE_OPTIONS
 
 .PHONY: setup run test clean-venv
 
-setup: $(STAMPS)/package
+setup: $(STAMPS)/package $(STAMPS)/kernels
 
 # 1. BLAS/LAPACK from Debian (PETSc links them; skipped when present).
 $(STAMPS)/system:
@@ -55,6 +55,14 @@ $(STAMPS)/petsc: $(STAMPS)/mpi
 $(STAMPS)/package: $(STAMPS)/petsc pyproject.toml
 	@echo "[setup] installing rpim_par (editable)"
 	@$(PIP) install -q -e '.[test]'
+	@touch $@
+
+# 5. The shape and support-selection kernels compiled ahead of time for this CPU
+# (rpim_par/core/aot_kernels.py: no numba import in a run); rebuilt when their sources
+# change.  A failed build is reported and the just-in-time kernels are used.
+KERNEL_SOURCES := $(addprefix rpim_par/core/,shape_kernel.py shape_kernel_abi.py support_kernel.py aot_kernels.py)
+$(STAMPS)/kernels: $(STAMPS)/package $(KERNEL_SOURCES)
+	@$(PY) -m rpim_par.core.aot_kernels || true
 	@touch $@
 
 # the paper's model as the paper solved it, then the locking-free variant (issue #4)

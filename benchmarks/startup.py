@@ -8,8 +8,10 @@ inside the interpreter (perf_counter around the import statement, on top of
 numpy and scipy.sparse, which every variant imports first), and the modules of
 scipy.spatial each variant loads.  The variants: scipy.spatial's public cKDTree,
 rpim_par.core.spatial's (its compiled module loaded alone), the package's driver
-(all a run imports before its case), and PETSc's initialisation through
-rpim_par.parallel.petsc.init.
+(all a run imports before its case), PETSc's initialisation through
+rpim_par.parallel.petsc.init, and the first call of the shape kernel, just in time
+(numba's import, LLVM's start and the cached machine code) and built ahead of time
+(core.aot_kernels, by `make setup`).
 """
 
 import argparse
@@ -21,11 +23,19 @@ import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
+# one call of a shape kernel module `k` on 8 points of 12-node supports
+_CALL = ("import numpy as np; p = np.random.default_rng(0).random((8, 2)); n = np.random.default_rng(1).random((12, 2)); "
+         "ix = np.tile(np.arange(12), (8, 1)); c = np.full(8, 12); "
+         "k.shape_kernel(p, n, ix, c, np.arange(8), np.full(8, 0.3), 0, 4.0, 1.03, 1, 1e-8, 1e-6, 1e-8, 1e2, "
+         "np.zeros((8, 12)), np.zeros((8, 12, 2)), np.zeros(8, np.int8))")
 VARIANTS = {
     "scipy.spatial.cKDTree": "from scipy.spatial import cKDTree",
     "rpim_par.core.spatial.cKDTree": "from rpim_par.core.spatial import cKDTree",
     "rpim_par.driver": "import rpim_par.driver",
     "PETSc init": "from rpim_par.parallel.petsc import init; init(['-options_left', '0'])",
+    "shape kernel, just in time": "from rpim_par.core import shape_kernel as k; " + _CALL,
+    "shape kernel, ahead of time": "from rpim_par.core import aot_kernels; k = aot_kernels.kernels('shape_kernel'); "
+                                   + _CALL,
 }
 
 PROBE = """

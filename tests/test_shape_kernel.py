@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from rpim_par.core import nodes as gen
-from rpim_par.core import shape
+from rpim_par.core import kernel_choice, shape
 from rpim_par.core import shape_kernel  # noqa: F401  (numba is required: fail, do not skip)
 from rpim_par.core.geometry import Rectangle
 from rpim_par.core.rbf import make_basis
@@ -171,8 +171,12 @@ def test_the_kernel_choice(monkeypatch):
     monkeypatch.setenv(shape.KERNEL_VARIABLE, "numpy")
     assert shape.kernel() is None
     monkeypatch.delenv(shape.KERNEL_VARIABLE)
-    # unset: numpy for the first KERNEL_AFTER_POINTS points of a process (2D), then the kernel
+    # unset, with the kernel built ahead of time (core.aot_kernels): the kernel at once
     monkeypatch.setattr(shape, "_evaluated", [0])
+    assert shape.kernel() is kernel_choice.load("shape_kernel") is not shape_kernel
+    # unset, just in time: numpy for the first KERNEL_AFTER_POINTS points of a process (2D), then the kernel
+    monkeypatch.setattr(kernel_choice, "ahead_of_time", lambda name: False)
+    monkeypatch.setattr(shape, "_compiled_kernel", lambda: shape_kernel)
     assert shape.kernel() is None
     assert shape.kernel(3) is shape_kernel
     shape_functions(POINTS, NODES, SUPPORTS["nearest"], make_basis("multiquadric"), "linear")

@@ -1,11 +1,15 @@
 """Which path a compiled (numba) kernel module takes, the one rule for all of them:
 RPIM_PAR_KERNEL = 'numba' (the kernels, an error if they do not import), 'numpy' (the
 reference numpy/scipy code), or unset: the kernels where the caller says they pay
-(numba's import and cache load cost 0.5-0.8 s per rank) and they import."""
+(numba's import and cache load cost 0.5-0.8 s per rank) and they import.  A kernel
+module built ahead of time (core.aot_kernels: no numba, nothing to load) stands in
+for the module and always pays (ahead_of_time)."""
 
 import importlib
 import os
 from functools import cache
+
+from . import aot_kernels
 
 VARIABLE = "RPIM_PAR_KERNEL"
 
@@ -18,9 +22,18 @@ def requested():
     return choice
 
 
+def ahead_of_time(name):
+    """Whether core.<name> comes built ahead of time (core.aot_kernels)."""
+    return aot_kernels.load() is not None and any(module == name for module, _, _ in aot_kernels.ENTRIES)
+
+
 @cache
 def load(name):
-    """The module rpim_par.core.<name>, or the ImportError that it (or numba) raised."""
+    """The module rpim_par.core.<name> (its ahead-of-time build where there is one), or
+    the ImportError that it (or numba) raised."""
+    built = aot_kernels.kernels(name)
+    if built is not None:
+        return built
     try:
         return importlib.import_module(f"{__package__}.{name}")
     except ImportError as exc:

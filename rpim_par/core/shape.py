@@ -86,9 +86,10 @@ def _compiled_kernel():
 
 def kernel(dim=2):
     """core.shape_kernel when the shape functions use it (core.kernel_choice; unset:
-    once this process has evaluated KERNEL_AFTER_POINTS points, or in 3D), else None
-    for the numpy path."""
-    return kernel_choice.compiled(_compiled_kernel, dim != 2 or _evaluated[0] >= KERNEL_AFTER_POINTS)
+    built ahead of time, or once this process has evaluated KERNEL_AFTER_POINTS
+    points, or in 3D), else None for the numpy path."""
+    pays = dim != 2 or _evaluated[0] >= KERNEL_AFTER_POINTS or kernel_choice.ahead_of_time("shape_kernel")
+    return kernel_choice.compiled(_compiled_kernel, pays)
 
 
 def shape_functions(points, nodes, supports, basis, degree):

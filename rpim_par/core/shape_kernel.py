@@ -47,30 +47,14 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .rbf import Gaussian, Multiquadric, ThinPlateSpline
-
-# basis type codes passed to the kernel
-MULTIQUADRIC, GAUSSIAN, THIN_PLATE_SPLINE = 0, 1, 2
-# polynomial degree codes
-DEGREE_CODES = {"none": 0, "linear": 1, "quadratic": 2}
-# per-point status, in the order the numpy path detects the failures
-OK, COINCIDENT, SINGULAR, UNTRUSTED = 0, 1, 2, 3
+# the calling convention (codes and basis_parameters), numba-free for the
+# ahead-of-time build (core.aot_kernels)
+from .shape_kernel_abi import (  # noqa: F401  (callers read them from this module too)
+    COINCIDENT, DEGREE_CODES, GAUSSIAN, MULTIQUADRIC, OK, SINGULAR, THIN_PLATE_SPLINE, UNTRUSTED, basis_parameters)
 # points solved side by side, one per SIMD lane (module docstring): 8 doubles are
 # one AVX-512 register (two AVX2 ones).  Measured, us a point at 12 / ~40 nodes:
 # 4 lanes 1.55 / 20.5, 8 lanes 1.23 / 17.9, 16 lanes 1.20 / 19.8.
 LANES = 8
-
-
-def basis_parameters(basis):
-    """(type code, p1, p2) of an rbf dataclass: multiquadric (alpha_c^2, q), Gaussian
-    (alpha_c, 0), thin-plate spline (eta / 2, 0)."""
-    if isinstance(basis, Multiquadric):
-        return MULTIQUADRIC, float(basis.alpha_c) ** 2, float(basis.q)
-    if isinstance(basis, Gaussian):
-        return GAUSSIAN, float(basis.alpha_c), 0.0
-    if isinstance(basis, ThinPlateSpline):
-        return THIN_PLATE_SPLINE, 0.5 * float(basis.eta), 0.0
-    raise TypeError(f"no compiled kernel for the radial basis {basis!r}")
 
 
 # ---------------------------------------------------------------- exp and log

@@ -126,8 +126,8 @@ def nearest_nodes(tree, points, k, margin=None, keys=None):
 
 def _kernel(dim):
     """core.support_kernel when the selection uses it (see _searched), else None."""
-    return kernel_choice.compiled(lambda: kernel_choice.load("support_kernel"),
-                                  dim != 2 or _searched[0] >= KERNEL_AFTER_POINTS)
+    pays = dim != 2 or _searched[0] >= KERNEL_AFTER_POINTS or kernel_choice.ahead_of_time("support_kernel")
+    return kernel_choice.compiled(lambda: kernel_choice.load("support_kernel"), pays)
 
 
 def _select_nearest(tree, dist, index, k, keys):

@@ -1,0 +1,143 @@
+"""Compiled kernels built ahead of time: core.shape_kernel's shape_kernel and
+core.support_kernel's select_nearest, compiled by numba.pycc into one extension
+module when the project is set up (`make setup` runs `python -m
+rpim_par.core.aot_kernels`), for this machine's CPU (LLVM's target 'host', as
+numba's just-in-time code).
+
+Why: a process that takes the just-in-time kernels imports numba and starts LLVM
+(measured: 0.85 s for numba's import and the first call of the cached shape kernel
+in a fresh interpreter, `benchmarks/startup.py`), and keeps numba's and LLVM's
+libraries and heap resident (~140 MB per process, README "Memory per rank").  The
+ahead-of-time module imports in under a millisecond without numba, and runs the
+machine code LLVM makes of the same source with the same options: the same results,
+bit for bit, at the same speed (tests/test_aot_kernels.py).  So the shape functions
+and the support selection take the compiled kernel at any problem size (the
+thresholds core.shape.KERNEL_AFTER_POINTS and core.support.KERNEL_AFTER_POINTS only
+weigh numba's start-up).
+
+Which build is current: the module's name carries a hash of the kernels' sources and
+of this file (`_aot_<hash>`), so an edited kernel is never served by an older build:
+load() then finds no module, and the callers take the just-in-time kernels (or numpy)
+as before.  The module is built for the CPU it is built on (not to be copied to
+another machine).  RPIM_PAR_AOT=0 leaves it unused.
+"""
+
+import functools
+import glob
+import hashlib
+import importlib
+import os
+import sys
+import time
+import types
+import warnings
+
+AOT_VARIABLE = "RPIM_PAR_AOT"
+FOLDER = os.path.dirname(os.path.abspath(__file__))
+# the files whose contents the build depends on
+SOURCES = ("shape_kernel.py", "shape_kernel_abi.py", "support_kernel.py", "aot_kernels.py")
+# (kernel module, function, signature exported): the argument types its callers pass
+# (core.shape._with_kernel, core.support.nearest_nodes)
+ENTRIES = (
+    ("shape_kernel", "shape_kernel",
+     "void(f8[:, ::1], f8[:, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], i8, f8, f8, i8, f8, f8, f8, f8, "
+     "f8[:, ::1], f8[:, :, ::1], i1[::1])"),
+    ("support_kernel", "select_nearest", "Tuple((f8[:, :], i8[:, :]))(f8[:, :], i8[:, :], u8[:], i8)"),
+)
+# the numba-free names a kernel module's callers also use, by module
+HELPERS = {"shape_kernel": "shape_kernel_abi"}
+
+
+def module_name():
+    """`_aot_` and 16 hex digits of the SHA-256 of SOURCES' contents."""
+    digest = hashlib.sha256()
+    for name in SOURCES:
+        with open(os.path.join(FOLDER, name), "rb") as f:
+            digest.update(f.read())
+    return "_aot_" + digest.hexdigest()[:16]
+
+
+@functools.cache
+def load():
+    """The ahead-of-time module built from the current sources, or None (not built,
+    built from other sources, RPIM_PAR_AOT=0, or not importable here)."""
+    if os.environ.get(AOT_VARIABLE, "").strip() == "0":
+        return None
+    try:
+        return importlib.import_module(f"{__package__}.{module_name()}")
+    except ImportError:
+        return None
+
+
+def kernels(name):
+    """A stand-in for the module core.<name>: its exported functions from the
+    ahead-of-time module with the numba-free names its callers use, or None."""
+    module = load()
+    functions = {fn: getattr(module, f"{mod}__{fn}") for mod, fn, _ in ENTRIES if mod == name} if module else {}
+    if not functions:
+        return None
+    helpers = {}
+    if name in HELPERS:
+        abi = importlib.import_module(f"{__package__}.{HELPERS[name]}")
+        helpers = {k: v for k, v in vars(abi).items() if not k.startswith("_")}
+    return types.SimpleNamespace(__name__=f"{__package__}.{name} (ahead of time)", **helpers, **functions)
+
+
+def _entry_points():
+    """{exported name: (python function, signature)}: each a plain function calling the
+    just-in-time dispatcher, so that the kernel compiles with its own options
+    (error_model, fastmath) inside the module."""
+    from . import shape_kernel, support_kernel
+
+    shape = shape_kernel.shape_kernel
+    select = support_kernel.select_nearest
+
+    def shape_entry(points, nodes, index, count, order, dc, code, p1, p2, degree, residual_tolerance,
+                    unity_tolerance, coincident_tolerance, phi_limit, phi, grad, status):
+        shape(points, nodes, index, count, order, dc, code, p1, p2, degree, residual_tolerance, unity_tolerance,
+              coincident_tolerance, phi_limit, phi, grad, status)
+
+    def select_entry(dist, index, keys, k):
+        return select(dist, index, keys, k)
+
+    python = {("shape_kernel", "shape_kernel"): shape_entry, ("support_kernel", "select_nearest"): select_entry}
+    return {f"{mod}__{fn}": (python[mod, fn], signature) for mod, fn, signature in ENTRIES}
+
+
+def build():
+    """Compile ENTRIES into FOLDER/<module_name()><extension suffix>, removing older
+    builds; returns the path."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numba.pycc's pending-deprecation notice
+        from numba.pycc import CC
+
+        cc = CC(module_name())
+        cc.output_dir = FOLDER
+        cc.target_cpu = "host"
+        cc.verbose = False
+        for exported, (function, signature) in _entry_points().items():
+            cc.export(exported, signature)(function)
+        for old in glob.glob(os.path.join(FOLDER, "_aot_*")):
+            os.remove(old)
+        cc.compile()
+    built = glob.glob(os.path.join(FOLDER, module_name() + ".*"))
+    if not built:
+        raise RuntimeError(f"numba.pycc wrote no module {module_name()} into {FOLDER}")
+    return built[0]
+
+
+def main():
+    t0 = time.perf_counter()
+    try:
+        path = build()
+    except Exception as exc:  # noqa: BLE001  (set-up goes on: the just-in-time kernels remain)
+        print(f"[setup] the kernels were not built ahead of time ({type(exc).__name__}: {exc}); "
+              "the just-in-time (numba) kernels will be used", file=sys.stderr)
+        return 1
+    print(f"[setup] kernels built ahead of time in {time.perf_counter() - t0:.0f} s: "
+          f"{os.path.relpath(path, os.path.dirname(os.path.dirname(FOLDER)))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""core.aot_kernels: the shape and support-selection kernels built ahead of time (by
+`make setup`) against the just-in-time (numba) kernels they are compiled from: the
+same results bit for bit, no numba in a process that uses them, and no stale build."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rpim_par.core import aot_kernels, kernel_choice, shape, shape_kernel, support_kernel
+from rpim_par.core import nodes as gen
+from rpim_par.core.geometry import Box, Rectangle
+from rpim_par.core.rbf import make_basis
+from rpim_par.core.spatial import cKDTree
+from rpim_par.core.support import find_supports, tie_order
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RNG = np.random.default_rng(5)
+NODES_2D = gen.jittered(Rectangle(0.0, 2.0, 0.0, 1.0), (21, 11), 0.3, seed=2)
+POINTS_2D = np.column_stack([RNG.uniform(0, 2, 400), RNG.uniform(0, 1, 400)])
+NODES_3D = gen.jittered(Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), (7, 7, 7), 0.3, seed=3)
+POINTS_3D = RNG.uniform(0, 1, (200, 3))
+BASES = {"multiquadric": {}, "gaussian": {}, "thin_plate_spline": {}}
+
+
+def built():
+    module = aot_kernels.kernels("shape_kernel")
+    assert module is not None, "the kernels are not built ahead of time: run `make setup`"
+    return module
+
+
+def _run(kernel, points, nodes, sup, basis, degree):
+    """(phi, grad, status) of kernel.shape_kernel called as core.shape calls it."""
+    count = np.ascontiguousarray(sup.count, dtype=np.int64)
+    order = np.argsort(count, kind="stable")
+    npts, width = sup.index.shape
+    phi, grad = np.zeros((npts, width)), np.zeros((npts, width, points.shape[1]))
+    status = np.zeros(npts, dtype=np.int8)
+    code, p1, p2 = kernel.basis_parameters(basis)
+    kernel.shape_kernel(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(nodes, dtype=np.float64),
+                        np.ascontiguousarray(sup.index, dtype=np.int64), count, order,
+                        np.ascontiguousarray(sup.dc, dtype=np.float64), code, p1, p2, kernel.DEGREE_CODES[degree],
+                        shape.RESIDUAL_TOLERANCE, shape.UNITY_TOLERANCE, shape.COINCIDENT_TOLERANCE, shape.PHI_LIMIT,
+                        phi, grad, status)
+    return phi, grad, status
+
+
+def test_make_setup_built_the_kernels_from_the_current_sources():
+    module = built()
+    assert kernel_choice.ahead_of_time("shape_kernel") and kernel_choice.ahead_of_time("support_kernel")
+    assert not kernel_choice.ahead_of_time("product_kernel")
+    assert module.DEGREE_CODES == shape_kernel.DEGREE_CODES
+
+
+@pytest.mark.parametrize("degree", ["none", "linear", "quadratic"])
+@pytest.mark.parametrize("basis", sorted(BASES))
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_built_shape_kernel_gives_the_just_in_time_results_bit_for_bit(basis, degree, dim):
+    nodes, points = (NODES_2D, POINTS_2D) if dim == 2 else (NODES_3D, POINTS_3D)
+    sup = find_supports(cKDTree(nodes), points, "radius", 9 if dim == 2 else 20, alpha_s=1.6)
+    args = (points, nodes, sup, make_basis(basis, **BASES[basis]), degree)
+    for got, want in zip(_run(built(), *args), _run(shape_kernel, *args)):
+        assert np.array_equal(got, want)
+
+
+def test_failing_points_get_the_same_status_from_both():
+    nodes = NODES_2D.copy()
+    nodes[1] = nodes[0]  # a coincident pair
+    points = POINTS_2D.copy()
+    points[:50] = nodes[0] + 1e-3
+    sup = find_supports(cKDTree(nodes), points, "nearest", 12)
+    args = (points, nodes, sup, make_basis("multiquadric"), "linear")
+    got, want = _run(built(), *args), _run(shape_kernel, *args)
+    assert np.any(want[2] != shape_kernel.OK)
+    for a, b in zip(got, want):
+        assert np.array_equal(a, b)
+
+
+def test_the_built_support_selection_gives_the_just_in_time_nodes():
+    lattice = gen.grid(Rectangle(0.0, 1.0, 0.0, 1.0), (11, 11))  # many equal distances
+    tree = cKDTree(lattice)
+    dist, index = tree.query(POINTS_2D / 2.0, k=16)
+    keys = tie_order(lattice)
+    got = aot_kernels.kernels("support_kernel").select_nearest(dist, index, keys, 12)
+    want = support_kernel.select_nearest(dist, index, keys, 12)
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert got[1].dtype == np.int64
+
+
+def test_a_process_with_the_built_kernels_imports_no_numba():
+    probe = ("import json, sys, numpy as np; from rpim_par.core import shape, support; "
+             "from rpim_par.core.spatial import cKDTree; from rpim_par.core.rbf import make_basis; "
+             "nodes = np.random.default_rng(0).random((400, 2)); pts = np.random.default_rng(1).random((50, 2)); "
+             "sup = support.find_supports(cKDTree(nodes), pts, 'nearest', 12); "
+             "shape.shape_functions(pts, nodes, sup, make_basis('multiquadric'), 'linear'); "
+             "print(json.dumps([shape.kernel() is not None, 'numba' in sys.modules, 'llvmlite' in sys.modules]))")
+    env = {k: v for k, v in os.environ.items() if k not in (kernel_choice.VARIABLE, aot_kernels.AOT_VARIABLE)}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [True, False, False]
+
+
+def test_an_edited_kernel_is_not_served_by_the_older_build(monkeypatch, tmp_path):
+    built()
+    for name in aot_kernels.SOURCES:
+        (tmp_path / name).write_bytes(open(os.path.join(aot_kernels.FOLDER, name), "rb").read())
+    monkeypatch.setattr(aot_kernels, "FOLDER", str(tmp_path))
+    assert aot_kernels.module_name() == aot_kernels.load().__name__.rsplit(".", 1)[1]
+    with open(tmp_path / "shape_kernel.py", "a") as f:
+        f.write("\n# an edit\n")
+    assert aot_kernels.module_name() != aot_kernels.load().__name__.rsplit(".", 1)[1]
+    aot_kernels.load.cache_clear()
+    try:
+        assert aot_kernels.load() is None
+    finally:
+        monkeypatch.undo()
+        aot_kernels.load.cache_clear()
+    assert aot_kernels.load() is not None
+
+
+def test_rpim_par_aot_0_leaves_the_build_unused(monkeypatch):
+    built()
+    monkeypatch.setenv(aot_kernels.AOT_VARIABLE, "0")
+    aot_kernels.load.cache_clear()
+    try:
+        assert aot_kernels.load() is None and aot_kernels.kernels("shape_kernel") is None
+    finally:
+        monkeypatch.delenv(aot_kernels.AOT_VARIABLE)
+        aot_kernels.load.cache_clear()
