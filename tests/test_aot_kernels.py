@@ -32,20 +32,26 @@ def built():
     return module
 
 
-def _run(kernel, points, nodes, sup, basis, degree):
-    """(phi, grad, status) of kernel.shape_kernel called as core.shape calls it."""
+def _arguments(kernel, points, nodes, sup, basis=make_basis("multiquadric"), degree="linear"):
+    """kernel.shape_kernel's arguments as core.shape passes them (phi, grad, status zero)."""
     count = np.ascontiguousarray(sup.count, dtype=np.int64)
     order = np.argsort(count, kind="stable")
     npts, width = sup.index.shape
     phi, grad = np.zeros((npts, width)), np.zeros((npts, width, points.shape[1]))
     status = np.zeros(npts, dtype=np.int8)
     code, p1, p2 = kernel.basis_parameters(basis)
-    kernel.shape_kernel(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(nodes, dtype=np.float64),
-                        np.ascontiguousarray(sup.index, dtype=np.int64), count, order,
-                        np.ascontiguousarray(sup.dc, dtype=np.float64), code, p1, p2, kernel.DEGREE_CODES[degree],
-                        shape.RESIDUAL_TOLERANCE, shape.UNITY_TOLERANCE, shape.COINCIDENT_TOLERANCE, shape.PHI_LIMIT,
-                        phi, grad, status)
-    return phi, grad, status
+    return (np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(nodes, dtype=np.float64),
+            np.ascontiguousarray(sup.index, dtype=np.int64), count, order,
+            np.ascontiguousarray(sup.dc, dtype=np.float64), code, p1, p2, kernel.DEGREE_CODES[degree],
+            shape.RESIDUAL_TOLERANCE, shape.UNITY_TOLERANCE, shape.COINCIDENT_TOLERANCE, shape.PHI_LIMIT,
+            phi, grad, status)
+
+
+def _run(kernel, points, nodes, sup, basis, degree):
+    """(phi, grad, status) of kernel.shape_kernel called as core.shape calls it."""
+    args = _arguments(kernel, points, nodes, sup, basis, degree)
+    kernel.shape_kernel(*args)
+    return args[-3:]
 
 
 def test_make_setup_built_the_kernels_from_the_current_sources():
@@ -129,3 +135,20 @@ def test_rpim_par_aot_0_leaves_the_build_unused(monkeypatch):
     finally:
         monkeypatch.delenv(aot_kernels.AOT_VARIABLE)
         aot_kernels.load.cache_clear()
+
+
+def test_arguments_of_other_types_are_refused_not_read():
+    """The compiled functions read whatever they are given (an int32 index as int64:
+    garbage, or a crash); the stand-in checks the exported types first."""
+    module = built()
+    sup = find_supports(cKDTree(NODES_2D), POINTS_2D[:20], "nearest", 12)
+    args = list(_arguments(module, POINTS_2D[:20], NODES_2D, sup))
+    args[2] = args[2].astype(np.int32)
+    with pytest.raises(TypeError, match="built ahead of time"):
+        module.shape_kernel(*args)
+    args[2] = np.asfortranarray(args[2].astype(np.int64))
+    with pytest.raises(TypeError, match="built ahead of time"):
+        module.shape_kernel(*args)
+    select = aot_kernels.kernels("support_kernel").select_nearest
+    with pytest.raises(TypeError, match="built ahead of time"):
+        select(np.zeros((3, 16)), np.zeros((3, 16), dtype=np.int64), np.zeros(30, dtype=np.int64), 12)

@@ -26,24 +26,32 @@ import functools
 import glob
 import hashlib
 import importlib
+import numbers
 import os
+import re
 import sys
 import time
 import types
 import warnings
 
+import numpy as np
+
 AOT_VARIABLE = "RPIM_PAR_AOT"
 FOLDER = os.path.dirname(os.path.abspath(__file__))
 # the files whose contents the build depends on
 SOURCES = ("shape_kernel.py", "shape_kernel_abi.py", "support_kernel.py", "aot_kernels.py")
-# (kernel module, function, signature exported): the argument types its callers pass
-# (core.shape._with_kernel, core.support.nearest_nodes)
+# (kernel module, function, return type, argument types exported): the types its
+# callers pass (core.shape._with_kernel, core.support.nearest_nodes).  The compiled
+# functions do not check their arguments (an array of another dtype is read as
+# garbage, or crashes the process), so kernels() checks them (_checked).
 ENTRIES = (
-    ("shape_kernel", "shape_kernel",
-     "void(f8[:, ::1], f8[:, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], i8, f8, f8, i8, f8, f8, f8, f8, "
-     "f8[:, ::1], f8[:, :, ::1], i1[::1])"),
-    ("support_kernel", "select_nearest", "Tuple((f8[:, :], i8[:, :]))(f8[:, :], i8[:, :], u8[:], i8)"),
+    ("shape_kernel", "shape_kernel", "void",
+     "f8[:, ::1], f8[:, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], i8, f8, f8, i8, f8, f8, f8, f8, "
+     "f8[:, ::1], f8[:, :, ::1], i1[::1]"),
+    ("support_kernel", "select_nearest", "Tuple((f8[:, :], i8[:, :]))", "f8[:, :], i8[:, :], u8[:], i8"),
 )
+_DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "u8": np.uint64}
+_SCALARS = {"f8": numbers.Real, "i8": numbers.Integral}
 # the numba-free names a kernel module's callers also use, by module
 HELPERS = {"shape_kernel": "shape_kernel_abi"}
 
@@ -73,7 +81,8 @@ def kernels(name):
     """A stand-in for the module core.<name>: its exported functions from the
     ahead-of-time module with the numba-free names its callers use, or None."""
     module = load()
-    functions = {fn: getattr(module, f"{mod}__{fn}") for mod, fn, _ in ENTRIES if mod == name} if module else {}
+    functions = {fn: _checked(getattr(module, f"{mod}__{fn}"), f"{mod}.{fn}", arguments)
+                 for mod, fn, _, arguments in ENTRIES if mod == name} if module else {}
     if not functions:
         return None
     helpers = {}
@@ -81,6 +90,39 @@ def kernels(name):
         abi = importlib.import_module(f"{__package__}.{HELPERS[name]}")
         helpers = {k: v for k, v in vars(abi).items() if not k.startswith("_")}
     return types.SimpleNamespace(__name__=f"{__package__}.{name} (ahead of time)", **helpers, **functions)
+
+
+def argument_specs(arguments):
+    """[(type code, ndim, C-contiguous)] of an argument list such as "f8[:, ::1], i8"
+    (ndim 0: a scalar)."""
+    specs = []
+    for code, dims in re.findall(r"(\w\w)(\[[^\]]*\])?", arguments):
+        axes = dims[1:-1].split(",") if dims else []
+        specs.append((code, len(axes), bool(axes) and axes[-1].strip() == "::1"))
+    return specs
+
+
+def _matches(value, spec):
+    code, ndim, contiguous = spec
+    if ndim == 0:
+        return isinstance(value, _SCALARS[code])
+    return (isinstance(value, np.ndarray) and value.dtype == _DTYPES[code] and value.ndim == ndim
+            and (value.flags.c_contiguous or not contiguous))
+
+
+def _checked(function, name, arguments):
+    """function(*args) after checking args against the exported argument types: a
+    TypeError instead of a wrong read."""
+    specs = argument_specs(arguments)
+
+    def call(*args):
+        if len(args) != len(specs) or not all(map(_matches, args, specs)):
+            got = ", ".join(f"{a.dtype}[{a.ndim}d]" if isinstance(a, np.ndarray) else type(a).__name__ for a in args)
+            raise TypeError(f"{name} (built ahead of time) takes ({arguments}), got ({got})")
+        return function(*args)
+
+    call.__name__ = name
+    return call
 
 
 def _entry_points():
@@ -101,7 +143,7 @@ def _entry_points():
         return select(dist, index, keys, k)
 
     python = {("shape_kernel", "shape_kernel"): shape_entry, ("support_kernel", "select_nearest"): select_entry}
-    return {f"{mod}__{fn}": (python[mod, fn], signature) for mod, fn, signature in ENTRIES}
+    return {f"{mod}__{fn}": (python[mod, fn], f"{result}({arguments})") for mod, fn, result, arguments in ENTRIES}
 
 
 def build():

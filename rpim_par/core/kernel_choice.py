@@ -24,7 +24,7 @@ def requested():
 
 def ahead_of_time(name):
     """Whether core.<name> comes built ahead of time (core.aot_kernels)."""
-    return aot_kernels.load() is not None and any(module == name for module, _, _ in aot_kernels.ENTRIES)
+    return aot_kernels.load() is not None and any(entry[0] == name for entry in aot_kernels.ENTRIES)
 
 
 @cache
