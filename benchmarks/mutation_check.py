@@ -220,8 +220,14 @@ def apply(copy, rel, old, new):
 
 
 def run_suite(copy, maxfail, timeout):
-    """(failing test ids, seconds, note) of pytest in `copy`."""
+    """(failing test ids, seconds, note) of pytest in `copy`, after building the copy's
+    kernels ahead of time as `make setup` does (they are not tracked files; the suite
+    requires them, and a kernel mutant must reach them)."""
     env = dict(os.environ, PYTHONPATH=copy, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    build = subprocess.run([sys.executable, "-m", "rpim_par.core.aot_kernels"], cwd=copy, env=env,
+                           capture_output=True, text=True)
+    if build.returncode:
+        return [], 0.0, "kernels not built ahead of time: " + build.stderr.strip().splitlines()[-1]
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--tb=no", "-rfE", "tests"]
     if maxfail:
         cmd.insert(4, f"--maxfail={maxfail}")
