@@ -57,10 +57,11 @@ $(STAMPS)/package: $(STAMPS)/petsc pyproject.toml
 	@$(PIP) install -q -e '.[test]'
 	@touch $@
 
-# 5. The shape and support-selection kernels compiled ahead of time for this CPU
-# (rpim_par/core/aot_kernels.py: no numba import in a run); rebuilt when their sources
+# 5. The compiled kernels built ahead of time for this CPU (rpim_par/core/aot_kernels.py:
+# no numba import in a run); rebuilt when their sources
 # change.  A failed build is reported and the just-in-time kernels are used.
-KERNEL_SOURCES := $(addprefix rpim_par/core/,shape_kernel.py shape_kernel_abi.py support_kernel.py aot_kernels.py)
+KERNEL_SOURCES := $(addprefix rpim_par/core/,shape_kernel.py shape_kernel_abi.py support_kernel.py product_kernel.py \
+                    summation_kernel.py operator_kernel.py lazy_jit.py aot_kernels.py)
 $(STAMPS)/kernels: $(STAMPS)/package $(KERNEL_SOURCES)
 	@$(PY) -m rpim_par.core.aot_kernels || true
 	@touch $@

@@ -7,8 +7,10 @@ import os
 import subprocess
 import sys
 
+import h5py
 import numpy as np
 import pytest
+import scipy.sparse
 
 from rpim_par.core import aot_kernels, kernel_choice, shape, shape_kernel, support_kernel
 from rpim_par.core import nodes as gen
@@ -56,8 +58,9 @@ def _run(kernel, points, nodes, sup, basis, degree):
 
 def test_make_setup_built_the_kernels_from_the_current_sources():
     module = built()
-    assert kernel_choice.ahead_of_time("shape_kernel") and kernel_choice.ahead_of_time("support_kernel")
-    assert not kernel_choice.ahead_of_time("product_kernel")
+    for name in ("shape_kernel", "support_kernel", "product_kernel", "summation_kernel", "operator_kernel"):
+        assert kernel_choice.ahead_of_time(name)
+    assert not kernel_choice.ahead_of_time("no_such_kernel")
     assert module.DEGREE_CODES == shape_kernel.DEGREE_CODES
 
 
@@ -96,16 +99,60 @@ def test_the_built_support_selection_gives_the_just_in_time_nodes():
     assert got[1].dtype == np.int64
 
 
-def test_a_process_with_the_built_kernels_imports_no_numba():
-    probe = ("import json, sys, numpy as np; from rpim_par.core import shape, support; "
-             "from rpim_par.core.spatial import cKDTree; from rpim_par.core.rbf import make_basis; "
-             "nodes = np.random.default_rng(0).random((400, 2)); pts = np.random.default_rng(1).random((50, 2)); "
-             "sup = support.find_supports(cKDTree(nodes), pts, 'nearest', 12); "
-             "shape.shape_functions(pts, nodes, sup, make_basis('multiquadric'), 'linear'); "
-             "print(json.dumps([shape.kernel() is not None, 'numba' in sys.modules, 'llvmlite' in sys.modules]))")
-    env = {k: v for k, v in os.environ.items() if k not in (kernel_choice.VARIABLE, aot_kernels.AOT_VARIABLE)}
+@pytest.mark.parametrize("case", ["cantilever.toml", "indentation_projected.toml", "indentation_3d.toml"])
+def test_a_run_with_every_kernel_imports_no_numba(case, tmp_path):
+    """RPIM_PAR_KERNEL=numba: every compiled kernel at any size (the shape functions,
+    the support selection, the smoothed operator, the chunk products, the summation)."""
+    probe = ("import json, sys; import rpim_par.__main__ as cli; "
+             f"code = cli.main(['cases/{case}', '--quiet', '--output', {str(tmp_path)!r}]); "
+             "from rpim_par.core import rowsum, shape; "
+             "print(json.dumps([code, shape.kernel(3) is not None, rowsum.use_kernels(10), "
+             "'numba' in sys.modules, 'llvmlite' in sys.modules]))")
+    env = {k: v for k, v in os.environ.items() if k != aot_kernels.AOT_VARIABLE}
+    env[kernel_choice.VARIABLE] = "numba"
     out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == [True, False, False]
+    report = next(line for line in out.stdout.splitlines() if line.startswith("["))  # before PETSc's finalize
+    assert json.loads(report) == [0, True, True, False, False]
+
+
+def test_the_built_products_summation_and_operator_give_the_just_in_time_matrix_bit_for_bit(tmp_path):
+    """The cantilever with every kernel, built ahead of time and just in time
+    (RPIM_PAR_AOT=0): the same fields to the last bit (one rank: no run-to-run noise)."""
+    fields = []
+    for aot in ("1", "0"):
+        env = dict(os.environ, **{kernel_choice.VARIABLE: "numba", aot_kernels.AOT_VARIABLE: aot})
+        out = tmp_path / aot
+        subprocess.run([sys.executable, "-m", "rpim_par", "cases/cantilever.toml", "--quiet", "--output", str(out)],
+                       cwd=ROOT, env=env, check=True, capture_output=True)
+        with h5py.File(out / "cantilever.h5") as f:
+            fields.append({name: f["fields"][name][()] for name in ("displacement", "stress")})
+    for name in fields[0]:
+        assert np.array_equal(fields[0][name], fields[1][name])
+
+
+def test_a_3d_chunk_product_is_the_same_from_both(monkeypatch):
+    """3D products (no node blocks), the built variants against numba's dispatchers."""
+    from rpim_par.core import lazy_jit, product_kernel
+
+    rng = np.random.default_rng(8)
+    npts, k, ndof = 40, 6, 300
+    b = scipy.sparse.random(k * npts, ndof + 1, density=0.05, random_state=9, format="csr")
+    b.indices = b.indices.astype(np.int32)
+    weights = rng.random(npts)
+    D = np.ascontiguousarray(np.broadcast_to(np.eye(k) + 0.1, (npts, k, k)))
+    args = (b, weights, D, ndof, 1, True, np.empty(ndof + 1, dtype=np.int64))
+    built_product = product_kernel.chunk_product(*args)
+    kernels = {n: v for n, v in vars(product_kernel).items() if isinstance(v, lazy_jit.Kernel)}
+    assert kernels and all(v.jit is None for v in kernels.values())  # the built variants served it
+    try:
+        lazy_jit.jit_module(product_kernel)
+        jit_product = product_kernel.chunk_product(*args)
+    finally:
+        for name, kernel in kernels.items():
+            kernel.jit = None
+            setattr(product_kernel, name, kernel)
+    for a, c in zip(built_product, jit_product):
+        assert np.array_equal(a, c)
 
 
 def test_an_edited_kernel_is_not_served_by_the_older_build(monkeypatch, tmp_path):

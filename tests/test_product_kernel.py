@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 pytest.importorskip("numba")
 
 from rpim_par.core import nodes as gen  # noqa: E402
-from rpim_par.core import product_kernel, rowsum, summation_kernel  # noqa: E402
+from rpim_par.core import kernel_choice, product_kernel, rowsum, summation_kernel  # noqa: E402
 from rpim_par.core.discretisation import Discretisation  # noqa: E402
 from rpim_par.core.geometry import Rectangle  # noqa: E402
 from rpim_par.core.integration import GaussIntegration, SmoothedIntegration  # noqa: E402
@@ -231,5 +231,7 @@ def test_the_kernel_variable(monkeypatch):
     with pytest.raises(ValueError, match=rowsum.KERNEL_VARIABLE):
         rowsum.use_kernels(10)
     monkeypatch.delenv(rowsum.KERNEL_VARIABLE)
+    assert rowsum.use_kernels(1000)  # built ahead of time (core.aot_kernels): nothing to load
+    monkeypatch.setattr(kernel_choice, "ahead_of_time", lambda name: False)  # just in time:
     assert not rowsum.use_kernels(1000)  # a small problem: not worth loading the kernels
     assert rowsum.use_kernels(10 * rowsum.KERNEL_MIN_DOFS_COLD)

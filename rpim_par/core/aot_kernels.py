@@ -39,7 +39,8 @@ import numpy as np
 AOT_VARIABLE = "RPIM_PAR_AOT"
 FOLDER = os.path.dirname(os.path.abspath(__file__))
 # the files whose contents the build depends on
-SOURCES = ("shape_kernel.py", "shape_kernel_abi.py", "support_kernel.py", "aot_kernels.py")
+SOURCES = ("shape_kernel.py", "shape_kernel_abi.py", "support_kernel.py", "product_kernel.py", "summation_kernel.py",
+           "operator_kernel.py", "lazy_jit.py", "aot_kernels.py")
 # (kernel module, function, return type, argument types exported): the types its
 # callers pass (core.shape._with_kernel, core.support.nearest_nodes).  The compiled
 # functions do not check their arguments (an array of another dtype is read as
@@ -49,9 +50,47 @@ ENTRIES = (
      "f8[:, ::1], f8[:, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], i8, f8, f8, i8, f8, f8, f8, f8, "
      "f8[:, ::1], f8[:, :, ::1], i1[::1]"),
     ("support_kernel", "select_nearest", "Tuple((f8[:, :], i8[:, :]))", "f8[:, :], i8[:, :], u8[:], i8"),
-)
+) + tuple((module, function, None, arguments) for module, function, arguments in (
+    # the modules whose functions are core.lazy_jit Kernels (result types inferred by the
+    # build); the types the callers pass (32-bit indices), and 64-bit ones for
+    # problems past 2^31 entries (anything else is compiled just in time)
+    ("product_kernel", "_local_groups", "i4[::1], i8, i8, i8[::1], i8[::1], i8[::1]"),
+    ("product_kernel", "_local_groups", "i8[::1], i8, i8, i8[::1], i8[::1], i8[::1]"),
+    ("product_kernel", "_point_sizes", "i4[::1], i8[::1], i8, i8, i8[::1], i8[::1]"),
+    ("product_kernel", "_point_sizes", "i8[::1], i8[::1], i8, i8, i8[::1], i8[::1]"),
+    ("product_kernel", "_point_blocks", "f8[::1], i4[::1], i4[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
+                                        "i8[::1], i8[::1], i8[::1], f8[::1], i8[::1], f8[::1], f8[::1]"),
+    ("product_kernel", "_point_blocks", "f8[::1], i8[::1], i8[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
+                                        "i8[::1], i8[::1], i8[::1], f8[::1], i8[::1], f8[::1], f8[::1]"),
+    ("product_kernel", "_points_of_groups", "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1]"),
+    ("product_kernel", "_product_rows", "i8[::1], i8[::1], f8[::1], f8[::1], i8, i8[::1], i8[::1], i8[::1], i8, i8, "
+                                        "b1, i8[::1], i8[::1], f8[::1]"),
+    ("product_kernel", "_transposed_blocks", "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1]"),
+    ("product_kernel", "_count_entries", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1]"),
+    ("product_kernel", "_global_coo", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1], i8[::1], "
+                                      "i8[::1], i8[::1], i8[::1], i4[::1], i4[::1], f8[::1]"),
+    ("product_kernel", "_global_coo", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1], i8[::1], "
+                                      "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], f8[::1]"),
+    ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, i4[::1], i4[::1], f8[::1], i8[::1]"),
+    ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, i8[::1], i8[::1], f8[::1], i8[::1]"),
+    ("summation_kernel", "count_rows", "i4[::1], i8[::1], i8"),
+    ("summation_kernel", "count_rows", "i8[::1], i8[::1], i8"),
+    ("summation_kernel", "_scatter_rows", "i4[::1], i4[::1], f8[::1], i8, i8[::1], i4[::1], f8[::1]"),
+    ("summation_kernel", "_scatter_rows", "i8[::1], i8[::1], f8[::1], i8, i8[::1], i8[::1], f8[::1]"),
+    ("summation_kernel", "_sum_rows", "i8[::1], i4[::1], f8[::1], i8[::1]"),
+    ("summation_kernel", "_sum_rows", "i8[::1], i8[::1], f8[::1], i8[::1]"),
+    ("operator_kernel", "smoothed_csr", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], i8, "
+                                        "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, i4[::1], i4[::1], f8[::1], "
+                                        "i8[::1]"),
+    ("operator_kernel", "smoothed_csr", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], i8, "
+                                        "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, i8[::1], i8[::1], f8[::1], "
+                                        "i8[::1]"),
+))
+# the modules served by a stand-in (kernels()); the others import without numba
+# (core.lazy_jit) and take their variants by variants()
+STAND_INS = ("shape_kernel", "support_kernel")
 _DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "u8": np.uint64}
-_SCALARS = {"f8": numbers.Real, "i8": numbers.Integral}
+_SCALARS = {"f8": numbers.Real, "i8": numbers.Integral, "b1": (bool, np.bool_)}
 # the numba-free names a kernel module's callers also use, by module
 HELPERS = {"shape_kernel": "shape_kernel_abi"}
 
@@ -77,12 +116,32 @@ def load():
         return None
 
 
-def kernels(name):
-    """A stand-in for the module core.<name>: its exported functions from the
-    ahead-of-time module with the numba-free names its callers use, or None."""
+def _exported():
+    """[(module, function, exported name, result, arguments)] of ENTRIES, the variants
+    of a function numbered in order."""
+    out, seen = [], {}
+    for mod, fn, result, arguments in ENTRIES:
+        i = seen[mod, fn] = seen.get((mod, fn), -1) + 1
+        out.append((mod, fn, f"{mod}__{fn}__{i}", result, arguments))
+    return out
+
+
+def variants(name, function):
+    """[(argument specs, compiled function)] of core.<name>.<function> in the current
+    build (none without one)."""
     module = load()
-    functions = {fn: _checked(getattr(module, f"{mod}__{fn}"), f"{mod}.{fn}", arguments)
-                 for mod, fn, _, arguments in ENTRIES if mod == name} if module else {}
+    if module is None:
+        return []
+    return [(argument_specs(arguments), getattr(module, exported))
+            for mod, fn, exported, _, arguments in _exported() if (mod, fn) == (name, function)]
+
+
+def kernels(name):
+    """A stand-in for the module core.<name> (STAND_INS): its exported functions from
+    the ahead-of-time module with the numba-free names its callers use, or None."""
+    module = load() if name in STAND_INS else None
+    functions = {fn: _checked(getattr(module, exported), f"{mod}.{fn}", arguments)
+                 for mod, fn, exported, _, arguments in _exported() if mod == name} if module else {}
     if not functions:
         return None
     helpers = {}
@@ -102,7 +161,8 @@ def argument_specs(arguments):
     return specs
 
 
-def _matches(value, spec):
+def matches(value, spec):
+    """Whether value is of the type (argument_specs) `spec`."""
     code, ndim, contiguous = spec
     if ndim == 0:
         return isinstance(value, _SCALARS[code])
@@ -116,7 +176,7 @@ def _checked(function, name, arguments):
     specs = argument_specs(arguments)
 
     def call(*args):
-        if len(args) != len(specs) or not all(map(_matches, args, specs)):
+        if len(args) != len(specs) or not all(map(matches, args, specs)):
             got = ", ".join(f"{a.dtype}[{a.ndim}d]" if isinstance(a, np.ndarray) else type(a).__name__ for a in args)
             raise TypeError(f"{name} (built ahead of time) takes ({arguments}), got ({got})")
         return function(*args)
@@ -142,8 +202,23 @@ def _entry_points():
     def select_entry(dist, index, keys, k):
         return select(dist, index, keys, k)
 
+    from numba.core import sigutils
+
+    from . import lazy_jit
+
     python = {("shape_kernel", "shape_kernel"): shape_entry, ("support_kernel", "select_nearest"): select_entry}
-    return {f"{mod}__{fn}": (python[mod, fn], f"{result}({arguments})") for mod, fn, result, arguments in ENTRIES}
+    entries = {}
+    for mod, fn, exported, result, arguments in _exported():
+        if mod in STAND_INS:
+            entries[exported] = (python[mod, fn], f"{result}({arguments})")
+            continue
+        module = importlib.import_module(f"{__package__}.{mod}")
+        lazy_jit.jit_module(module)
+        dispatcher = getattr(module, fn)
+        types_, _ = sigutils.normalize_signature(f"({arguments},)")
+        dispatcher.compile(types_)  # the result type, as numba infers it
+        entries[exported] = (dispatcher.py_func, dispatcher.overloads[types_].signature)
+    return entries
 
 
 def build():
@@ -169,6 +244,8 @@ def build():
 
 
 def main():
+    os.environ[AOT_VARIABLE] = "0"  # the kernels compile from numba's dispatchers
+    load.cache_clear()
     t0 = time.perf_counter()
     try:
         path = build()

@@ -28,7 +28,7 @@ rows are all lists of puts (plus the hoop entries): one kernel for every variant
 """
 
 import numpy as np
-from numba import njit
+from .lazy_jit import njit  # numba's, or the build ahead of time (core.aot_kernels)
 
 # a cell's nodes are sorted by insertion up to this many (a cell of 1-point edges
 # and 8-node supports has ~15), by numba's quicksort beyond

@@ -26,7 +26,7 @@ and none), and fresh work arrays cost a third of the products' time.
 """
 
 import numpy as np
-from numba import njit
+from .lazy_jit import njit  # numba's, or the build ahead of time (core.aot_kernels)
 
 # Hot loops index with unsigned integers (U): numba handles negative signed
 # indices, a compare per access that also keeps LLVM from vectorising (measured: an

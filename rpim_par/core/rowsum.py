@@ -96,10 +96,12 @@ def _summation_module():
 
 def use_kernels(ndof, dim=2):
     """Whether the products and summations of a problem of ndof DOFs in `dim`
-    dimensions use the compiled kernels (core.kernel_choice; unset: in 3D always, in
-    2D from KERNEL_MIN_DOFS_COLD DOFs on, KERNEL_MIN_DOFS_WARM once numba is loaded)."""
+    dimensions use the compiled kernels (core.kernel_choice; unset: built ahead of
+    time or in 3D always, in 2D from KERNEL_MIN_DOFS_COLD DOFs on, KERNEL_MIN_DOFS_WARM
+    once numba is loaded)."""
     threshold = KERNEL_MIN_DOFS_WARM if "numba" in sys.modules else KERNEL_MIN_DOFS_COLD
-    return kernel_choice.compiled(_kernel_module, dim == 3 or ndof >= threshold) is not None
+    pays = dim == 3 or ndof >= threshold or kernel_choice.ahead_of_time("product_kernel")
+    return kernel_choice.compiled(_kernel_module, pays) is not None
 
 
 def _float_array(a):

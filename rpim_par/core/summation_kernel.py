@@ -12,7 +12,7 @@ duplicates summed.
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from .lazy_jit import njit  # numba's, or the build ahead of time (core.aot_kernels)
 
 from . import allocator
 
