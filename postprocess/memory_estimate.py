@@ -80,7 +80,7 @@ def estimate(dim, nodes, ranks):
         after_nodes = sum(run["resident_after_stage_mb"]["nodes"]) * MB
         startup = after_nodes / r - 8 * dim * n
         distributed = (sum(run["peak_rss_mb"]) * MB - after_nodes) / n
-    else:  # each process's fixed part, numba's kernels loaded (postprocess/scaling.py --baseline)
+    else:  # each process's fixed part, every compiled kernel loaded (postprocess/scaling.py --baseline)
         startup = fixed
         distributed = (sum(run["peak_rss_mb"]) * MB - r * fixed) / n
     held = run["holdings"]
@@ -104,7 +104,7 @@ def estimate(dim, nodes, ranks):
     generator = generator_bytes_per_node(run["case_file"])
     rows = {"own share (distributed, at the peak)": distributed * share,
             "ghost layer (support nodes beyond the owned)": ghosts * support_node_bytes,
-            "start-up (Python, numpy, scipy, MPI, PETSc, numba)": startup,
+            "start-up (Python, numpy, scipy, MPI, PETSc, the compiled kernels)": startup,
             "whole arrays, through the partition stage": whole * nodes,
             "node generator's peak, in the nodes stage": generator * nodes}
     source = (f"{run['case']} ({n:,} nodes, {r} rank(s)): {distributed / 1e3:.1f} kB per node distributed, "

@@ -292,7 +292,8 @@ def physical_total(run):
 
 def measure_baseline(args, ranks):
     """The memory every process holds whatever the problem (the interpreter, numpy,
-    scipy, PETSc, MPI and numba's compiler with the kernels loaded): the small case
+    scipy, PETSc, MPI and every compiled kernel loaded: built ahead of time, or numba's
+    compiler with them where they are not): the small case
     args.baseline run on 1 and on `ranks` ranks with every compiled kernel forced
     (RPIM_PAR_KERNEL=numba, as the large runs load them); with peak = b + d / R (d its
     data, divided over the ranks) the per-process part is b = (R p_R - p_1) / (R - 1),
