@@ -29,7 +29,14 @@ BASES = {"multiquadric": {}, "gaussian": {}, "thin_plate_spline": {}}
 
 
 def built():
+    """The shape kernel's stand-in; fails where `make setup` did not build the kernels
+    (skips only where this numba has no ahead-of-time compiler to build them with)."""
     module = aot_kernels.kernels("shape_kernel")
+    if module is None:
+        try:
+            import numba.pycc  # noqa: F401
+        except ImportError:
+            pytest.skip("this numba has no numba.pycc: the kernels run just in time")
     assert module is not None, "the kernels are not built ahead of time: run `make setup`"
     return module
 
@@ -89,6 +96,7 @@ def test_failing_points_get_the_same_status_from_both():
 
 
 def test_the_built_support_selection_gives_the_just_in_time_nodes():
+    built()
     lattice = gen.grid(Rectangle(0.0, 1.0, 0.0, 1.0), (11, 11))  # many equal distances
     tree = cKDTree(lattice)
     dist, index = tree.query(POINTS_2D / 2.0, k=16)
@@ -103,6 +111,7 @@ def test_the_built_support_selection_gives_the_just_in_time_nodes():
 def test_a_run_with_every_kernel_imports_no_numba(case, tmp_path):
     """RPIM_PAR_KERNEL=numba: every compiled kernel at any size (the shape functions,
     the support selection, the smoothed operator, the chunk products, the summation)."""
+    built()
     probe = ("import json, sys; import rpim_par.__main__ as cli; "
              f"code = cli.main(['cases/{case}', '--quiet', '--output', {str(tmp_path)!r}]); "
              "from rpim_par.core import rowsum, shape; "
@@ -118,6 +127,7 @@ def test_a_run_with_every_kernel_imports_no_numba(case, tmp_path):
 def test_the_built_products_summation_and_operator_give_the_just_in_time_matrix_bit_for_bit(tmp_path):
     """The cantilever with every kernel, built ahead of time and just in time
     (RPIM_PAR_AOT=0): the same fields to the last bit (one rank: no run-to-run noise)."""
+    built()
     fields = []
     for aot in ("1", "0"):
         env = dict(os.environ, **{kernel_choice.VARIABLE: "numba", aot_kernels.AOT_VARIABLE: aot})
@@ -132,6 +142,7 @@ def test_the_built_products_summation_and_operator_give_the_just_in_time_matrix_
 
 def test_a_3d_chunk_product_is_the_same_from_both(monkeypatch):
     """3D products (no node blocks), the built variants against numba's dispatchers."""
+    built()
     from rpim_par.core import lazy_jit, product_kernel
 
     rng = np.random.default_rng(8)
