@@ -17,6 +17,10 @@ number first, and core.support.tie_order (the one used).
         then the selection alone on the case's smoothing-cell edge points)
     .venv/bin/python benchmarks/support_ties.py --trees CASE.toml ...
         (the k + margin query on the edge points: cKDTree against core.node_tree.NodeTree)
+    .venv/bin/python benchmarks/support_ties.py --margins CASE.toml ...
+        (nearest_nodes as a run calls it, NodeTree, keys computed once, the compiled
+        selection, in chunks of the edge points, with margins 1, 2, 3, 4, 6, 8, best of
+        3, the supports checked equal across margins: core.support.TIE_MARGIN)
 """
 
 import os
@@ -156,7 +160,35 @@ def time_trees(path):
     print(f"{path}: {len(points):,} edge points, k = {k}: " + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()))
 
 
+def time_margins(path, margins=(1, 2, 3, 4, 6, 8)):
+    """Seconds of nearest_nodes on the case's smoothing-cell edge points with each tie
+    margin (a run's search: NodeTree, keys once, chunks of ~12,000 points), best of 3;
+    the supports are checked equal across margins (they are by the tie rule)."""
+    from rpim_par.core.node_tree import NodeTree
+    case = load_case(path)
+    nodes = make_problem(case).nodes
+    k = case.rpim.n_support
+    points = edge_points(case, nodes)
+    tree = NodeTree(nodes)
+    keys = tie_order(tree.data)
+    chunks = np.array_split(points, max(1, len(points) // 12_000))
+    best, answers = {}, {}
+    for _ in range(3):
+        for m in margins:
+            t0 = time.perf_counter()
+            answers[m] = np.concatenate([nearest_nodes(tree, c, k, margin=m, keys=keys)[1] for c in chunks])
+            best[m] = min(best.get(m, np.inf), time.perf_counter() - t0)
+    assert all(np.array_equal(answers[m], answers[margins[0]]) for m in margins)
+    dist, _ = tree.query(points, k=k + 1)
+    print(f"{path}: {len(points):,} edge points, k = {k}, tie at the k-th node {np.mean(dist[:, k - 1] == dist[:, k]):.1%}: "
+          + ", ".join(f"margin {m} {t:.3f} s" for m, t in best.items()))
+
+
 def main():
+    if sys.argv[1:2] == ["--margins"]:
+        for path in sys.argv[2:]:
+            time_margins(path)
+        return
     if sys.argv[1:2] == ["--trees"]:
         for path in sys.argv[2:]:
             time_trees(path)

@@ -11,7 +11,7 @@ from scipy.spatial import cKDTree
 
 from rpim_par.core.kernel_choice import VARIABLE as KERNEL_VARIABLE
 from rpim_par.core.node_tree import NodeTree
-from rpim_par.core.support import find_supports, nearest_nodes, tie_order
+from rpim_par.core.support import NEAR_TIE, TIE_MARGIN, find_supports, nearest_nodes, tie_order
 
 # a 2D lattice and query points on its cell edges, centres and corners: shells of 4
 # and 8 equally far nodes
@@ -73,13 +73,49 @@ def test_the_node_tree_gives_the_supports_of_the_definition(nodes, points, k):
 
 def test_k_reaching_into_a_shell_of_ties_wider_than_the_margin():
     """The 6th nearest of a cell centre sits in a shell of 8 equally far nodes: the
-    first query (k + 4) ends inside the shell and must be widened."""
+    first query (k + margin) ends inside the shell and must be widened."""
     centre = np.array([[9.5, 7.5]])
     dist, _ = cKDTree(LATTICE_2D).query(centre, k=12)
-    assert dist[0, 5] == dist[0, 4 + 6 - 1]  # the tie runs past k + margin
+    assert dist[0, 5] == dist[0, 6 + TIE_MARGIN[2] - 1]  # the tie runs past k + margin
     want = by_definition(LATTICE_2D, centre, 6)[1]
     for options in TREES:
         assert np.array_equal(nearest_nodes(cKDTree(LATTICE_2D, **options), centre, 6)[1], want)
+
+
+class MissingTree(cKDTree):
+    """A tree whose k-nearest query with k = `short` leaves out node `missing` and
+    returns the next one instead: what pykdtree did at a point of punch3d_0086k,
+    where the left-out node and the returned one are 1 ulp apart."""
+
+    def __init__(self, nodes, short, missing):
+        super().__init__(nodes)
+        self.short, self.missing = short, missing
+
+    def query(self, x, k=1, **options):
+        if k != self.short:
+            return super().query(x, k=k, **options)
+        dist, index = super().query(x, k=k + 1, **options)
+        keep = index != self.missing
+        return dist[keep].reshape(len(x), k), index[keep].reshape(len(x), k)
+
+
+def test_a_node_left_out_a_few_ulps_before_the_last_one_returned_is_found():
+    """Two nodes equally far from the point, tied for its nearest (k = 1), and a third
+    one 1 ulp farther: the tree's k + margin query leaves out the tied node that the
+    tie rule takes.  The last distance returned is then not equal to the k-th, but
+    within NEAR_TIE of it, so the point is queried again and gets the rule's node."""
+    one_ulp = np.nextafter(1.0, 2.0)
+    nodes = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, -one_ulp], [5.0, 5.0], [-5.0, 5.0], [6.0, -6.0]])
+    point = np.zeros((1, 2))
+    dist = cKDTree(nodes).query(point, k=3)[0][0]
+    assert dist[0] == dist[1] < dist[2] <= dist[0] * (1.0 + NEAR_TIE)
+    rule = by_definition(nodes, point, 1)[1][0, 0]
+    assert rule in (0, 1)
+    margin = 1  # the query of k + margin = 2 ends at the third node
+    tree = MissingTree(nodes, short=1 + margin, missing=rule)
+    assert rule not in tree.query(point, k=1 + margin)[1]  # the tree's miss, as set up
+    for keys in (None, tie_order(nodes)):  # the numpy and the compiled selection
+        assert nearest_nodes(tree, point, 1, margin=margin, keys=keys)[1][0, 0] == rule
 
 
 @pytest.mark.parametrize("rule, n_support, alpha_s", [("nearest", 8, None), ("radius", 9, 2.0)])

@@ -32,11 +32,22 @@ from .shape import KERNEL_AFTER_POINTS
 SPACING_NEIGHBOURS = 9  # in 2D; 3D: SPACING_NEIGHBOURS_3D (a 3 x 3 (x 3) block of lattice nodes)
 SPACING_NEIGHBOURS_3D = 27
 # neighbours queried beyond the k-th to see whether it ties (doubled where it does),
-# by dimension: measured on nearest-pair midpoints (benchmarks/support_ties.py --time):
-# indentation_0200k (k = 8), margins 4 / 8 / 12: 1.09 / 1.56 / 1.96 s (cKDTree's own k nearest
-# 0.56 s); punch3d_0086k (k = 16): 0.84 / 0.33 / 0.36 s (0.14 s; 78% of the points re-queried
-# with 4: the 3D lattice's shells of equally far nodes are wider)
-TIE_MARGIN = {2: 4, 3: 8}
+# by dimension.  Measured on the smoothing-cell edge points as a run searches them
+# (`benchmarks/support_ties.py --margins`: NodeTree, the compiled selection, best of
+# 3, 2026-12-22): indentation_0200k (k = 8, 51.6% of the points tie at the k-th
+# node), margins 1 / 2 / 3 / 4 / 6 / 8: 1.38 / 0.62 / 0.66 / 0.70 / 0.81 / 0.90 s;
+# punch3d_0086k (k = 16, 10.0% tie): 1.19 / 0.94 / 0.90 / 0.90 / 0.97 / 1.08 s;
+# indentation_3d: 0.054 / 0.038 / 0.037 / 0.037 / 0.040 / 0.043 s (every margin gives
+# the same supports).  They were 4 and 8, measured with cKDTree and the numpy selection.
+TIE_MARGIN = {2: 2, 3: 4}
+# A tree's k-nearest query may leave out a node a few ulps closer than the last one it
+# returns (its pruning compares rounded box distances; seen with pykdtree at a point
+# of punch3d_0086k: its 16th and 17th nearest nodes are equally far, a third one 1
+# ulp farther, and the k = 17 query returned that third one, not the 17th).  Such a
+# miss can only be within a few ulps of the last distance, so the first k are exact
+# when the last one returned is farther than the k-th by more than this (relative);
+# otherwise the point is queried again with a wider margin, as for an exact tie.
+NEAR_TIE = 1e-12
 # The selection of the k nearest under the tie rule runs compiled (core.support_kernel)
 # where the shape functions do (core.shape.kernel's rule: in 3D, and in 2D once a
 # process has searched KERNEL_AFTER_POINTS points), so it never adds numba's import.
@@ -105,8 +116,9 @@ def nearest_nodes(tree, points, k, margin=None, keys=None):
     any tree over any node set that holds them.  k + margin neighbours are queried
     (margin: TIE_MARGIN by dimension unless given; keys: tie_order(tree.data), if
     computed once for many searches);
-    points whose k-th distance ties the last of them are queried again with the
-    margin doubled, until a farther node (or every node) closes the tie."""
+    points whose k-th distance ties the last of them, or comes within NEAR_TIE of
+    it, are queried again with the margin doubled, until a clearly farther node (or
+    every node) closes the tie."""
     nnodes, npoints = tree.n, len(points)
     kq = min(k + (TIE_MARGIN[tree.m] if margin is None else margin), nnodes)
     dist, index = tree.query(points, k=kq)
@@ -118,7 +130,7 @@ def nearest_nodes(tree, points, k, margin=None, keys=None):
         _searched[0] += npoints
         near_dist, near_index = _select_nearest(tree, dist, index.astype(np.int64), k, keys)
     if kq < nnodes:
-        open_tie = np.flatnonzero(dist[:, k - 1] == dist[:, kq - 1])
+        open_tie = np.flatnonzero(dist[:, kq - 1] <= dist[:, k - 1] * (1.0 + NEAR_TIE))
         if open_tie.size:
             near_dist[open_tie], near_index[open_tie] = nearest_nodes(tree, points[open_tie], k, 2 * kq, keys)
     return near_dist, near_index
