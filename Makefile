@@ -61,7 +61,7 @@ $(STAMPS)/package: $(STAMPS)/petsc pyproject.toml
 # no numba import in a run); rebuilt when their sources
 # change.  A failed build is reported and the just-in-time kernels are used.
 KERNEL_SOURCES := $(addprefix rpim_par/core/,shape_kernel.py shape_kernel_abi.py support_kernel.py product_kernel.py \
-                    summation_kernel.py operator_kernel.py lazy_jit.py aot_kernels.py)
+                    summation_kernel.py operator_kernel.py grid_kernel.py lazy_jit.py aot_kernels.py)
 $(STAMPS)/kernels: $(STAMPS)/package $(KERNEL_SOURCES)
 	@$(PY) -m rpim_par.core.aot_kernels || true
 	@touch $@

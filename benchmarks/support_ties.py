@@ -17,6 +17,11 @@ number first, and core.support.tie_order (the one used).
         then the selection alone on the case's smoothing-cell edge points)
     .venv/bin/python benchmarks/support_ties.py --trees CASE.toml ...
         (the k + margin query on the edge points: cKDTree against core.node_tree.NodeTree)
+    .venv/bin/python benchmarks/support_ties.py --batches CASE.toml ...
+        (core.support.batch_nearest's bucket grid against nearest_nodes on the edge
+        points in Hilbert order, in batches of ~12,000 points as a chunk of 4,096 cells
+        has; best of 3, the answers checked equal to the bit; the share of points the
+        grid answered)
     .venv/bin/python benchmarks/support_ties.py --margins CASE.toml ...
         (nearest_nodes as a run calls it, NodeTree, keys computed once, the compiled
         selection, in chunks of the edge points, with margins 1, 2, 3, 4, 6, 8, best of
@@ -184,7 +189,54 @@ def time_margins(path, margins=(1, 2, 3, 4, 6, 8)):
           + ", ".join(f"margin {m} {t:.3f} s" for m, t in best.items()))
 
 
+def time_batches(path):
+    """Seconds of nearest_nodes and of batch_nearest on the case's edge points in
+    Hilbert order, in batches of ~12,000 (NodeTree, keys once), best of 3."""
+    from rpim_par.core import grid_kernel, support
+    from rpim_par.core.node_tree import NodeTree
+    from rpim_par.core.ordering import hilbert_keys
+    case = load_case(path)
+    nodes = make_problem(case).nodes
+    k = case.rpim.n_support
+    points = edge_points(case, nodes)
+    points = points[np.argsort(hilbert_keys(points, points.min(axis=0), points.max(axis=0)), kind="stable")]
+    tree = NodeTree(nodes)
+    keys = tie_order(tree.data)
+    batches = np.array_split(points, max(1, len(points) // 12_000))
+    found = [0]
+    kernel = grid_kernel.grid_nearest
+
+    def counting(*args):  # the points the grid answered
+        n = kernel(*args)
+        found[0] += n
+        return n
+
+    searches = {"nearest_nodes": lambda b: nearest_nodes(tree, b, k, keys=keys),
+                "batch_nearest": lambda b: support.batch_nearest(tree, b, k, keys=keys)}
+    support.batch_nearest(tree, batches[0], k, keys=keys)  # load or compile the kernel
+    best, answers = {}, {}
+    for _ in range(3):
+        for name, search in searches.items():
+            t0 = time.perf_counter()
+            answers[name] = [search(b) for b in batches]
+            best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+    assert all(a[0].tobytes() == b[0].tobytes() and np.array_equal(a[1], b[1])
+               for a, b in zip(answers["nearest_nodes"], answers["batch_nearest"]))
+    grid_kernel.grid_nearest = counting
+    try:
+        for b in batches:
+            support.batch_nearest(tree, b, k, keys=keys)
+    finally:
+        grid_kernel.grid_nearest = kernel
+    print(f"{path}: {len(points):,} edge points, k = {k}, {len(batches)} batches: "
+          + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()) + f"; the grid answered {found[0] / len(points):.2%}")
+
+
 def main():
+    if sys.argv[1:2] == ["--batches"]:
+        for path in sys.argv[2:]:
+            time_batches(path)
+        return
     if sys.argv[1:2] == ["--margins"]:
         for path in sys.argv[2:]:
             time_margins(path)

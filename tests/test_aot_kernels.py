@@ -166,6 +166,39 @@ def test_a_3d_chunk_product_is_the_same_from_both(monkeypatch):
         assert np.array_equal(a, c)
 
 
+def test_the_built_grid_search_gives_the_just_in_time_nodes(monkeypatch):
+    """core.grid_kernel's k nearest of a batch (core.support.batch_nearest), the built
+    variant against numba's dispatcher: the same nodes and distances, 2D and 3D."""
+    built()
+    from rpim_par.core import grid_kernel, lazy_jit, support
+    from rpim_par.core.node_tree import NodeTree
+
+    monkeypatch.setenv(kernel_choice.VARIABLE, "numba")
+    to_the_tree, search = [], support.nearest_nodes
+    monkeypatch.setattr(support, "nearest_nodes", lambda tree, points, *a, **o: to_the_tree.append(len(points)) or
+                        search(tree, points, *a, **o))
+    answers = []
+    for nodes, k in ((gen.jittered(Rectangle(0.0, 4.0, 0.0, 2.0), (61, 31), 0.3, seed=4), 9), (NODES_3D, 16)):
+        lower, upper = nodes.min(axis=0) + 0.2, nodes.max(axis=0) - 0.2
+        points = RNG.uniform(lower, upper, (800, nodes.shape[1]))
+        tree = NodeTree(nodes)
+        keys = tie_order(tree.data)
+        kernel = grid_kernel.grid_nearest
+        assert isinstance(kernel, lazy_jit.Kernel) and kernel.jit is None
+        built_answer = support.batch_nearest(tree, points, k, keys=keys)
+        assert kernel.jit is None  # the built variant served it
+        try:
+            lazy_jit.jit_module(grid_kernel)
+            jit_answer = support.batch_nearest(tree, points, k, keys=keys)
+        finally:
+            kernel.jit = None
+            grid_kernel.grid_nearest = kernel
+        answers.append((built_answer, jit_answer))
+    assert sum(to_the_tree) < 2 * 2 * 800 / 10  # the grid answered nearly every point
+    for (d_built, i_built), (d_jit, i_jit) in answers:
+        assert d_built.tobytes() == d_jit.tobytes() and np.array_equal(i_built, i_jit)
+
+
 def test_an_edited_kernel_is_not_served_by_the_older_build(monkeypatch, tmp_path):
     built()
     for name in aot_kernels.SOURCES:

@@ -11,7 +11,8 @@ from scipy.spatial import cKDTree
 
 from rpim_par.core.kernel_choice import VARIABLE as KERNEL_VARIABLE
 from rpim_par.core.node_tree import NodeTree
-from rpim_par.core.support import NEAR_TIE, TIE_MARGIN, find_supports, nearest_nodes, tie_order
+from rpim_par.core import grid_kernel, support
+from rpim_par.core.support import NEAR_TIE, TIE_MARGIN, batch_nearest, find_supports, nearest_nodes, tie_order
 
 # a 2D lattice and query points on its cell edges, centres and corners: shells of 4
 # and 8 equally far nodes
@@ -142,3 +143,74 @@ def test_the_tie_order_is_a_function_of_the_coordinates_alone():
     assert np.mean(np.diff(keys.astype(np.float64)) > 0) < 0.6  # not the generator's sweep
     assert np.array_equal(tie_order(LATTICE_3D[::-1]), keys[::-1])
     assert tie_order(np.array([[-0.0, 1.0]]))[0] == tie_order(np.array([[0.0, 1.0]]))[0]
+
+
+# batches as a chunk of cells has them: compact, more than support.BATCH_MIN_POINTS
+BIG_LATTICE_2D = np.stack(np.meshgrid(np.arange(70.0), np.arange(50.0), indexing="ij"), -1).reshape(-1, 2)
+BATCH_2D = np.stack(np.meshgrid(np.arange(20.0, 50.0, 0.5), np.arange(15.0, 35.0, 0.5), indexing="ij"),
+                    -1).reshape(-1, 2)  # cell corners, edge midpoints and centres: shells of ties
+BIG_LATTICE_3D = np.stack(np.meshgrid(*[np.arange(16.0)] * 3, indexing="ij"), -1).reshape(-1, 3)
+BATCH_3D = np.stack(np.meshgrid(*[np.arange(5.0, 10.0, 0.5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+GRADED_2D = np.concatenate([BIG_LATTICE_2D[BIG_LATTICE_2D[:, 0] < 35.0],  # spacing 1, then 3
+                            np.stack(np.meshgrid(np.arange(36.0, 70.0, 3.0), np.arange(0.0, 50.0, 3.0),
+                                                 indexing="ij"), -1).reshape(-1, 2)])
+
+
+def grid_calls(monkeypatch):
+    """[(points asked, points the grid answered)] of each grid_nearest call from now on."""
+    calls, kernel = [], grid_kernel.grid_nearest
+
+    def counting(*args):
+        n = kernel(*args)
+        calls.append((len(args[2]), n))
+        return n
+
+    monkeypatch.setattr(grid_kernel, "grid_nearest", counting)
+    return calls
+
+
+@pytest.mark.parametrize("nodes, points, k", [(BIG_LATTICE_2D, BATCH_2D, 8), (BIG_LATTICE_2D, BATCH_2D, 12),
+                                              (BIG_LATTICE_3D, BATCH_3D, 16), (BIG_LATTICE_3D, BATCH_3D, 27),
+                                              (GRADED_2D, BATCH_2D + 12.0, 9)])
+def test_the_bucket_grid_gives_the_supports_of_the_definition(nodes, points, k, monkeypatch):
+    """batch_nearest's grid (core.grid_kernel) on lattice batches full of ties, and on a
+    batch across a jump of the spacing (1 to 3): the rule's nodes, in its order, with the
+    tree's distances bit for bit; and every point answered by the grid."""
+    monkeypatch.setenv(KERNEL_VARIABLE, "numba")
+    calls = grid_calls(monkeypatch)
+    tree = NodeTree(nodes)
+    keys = tie_order(tree.data)
+    assert len(points) >= support.BATCH_MIN_POINTS
+    dist, index = batch_nearest(tree, points, k, keys=keys)
+    want_dist, want_index = by_definition(nodes, points, k)
+    assert np.array_equal(index, want_index) and dist.tobytes() == want_dist.tobytes()
+    tree_dist, tree_index = nearest_nodes(tree, points, k, keys=keys)
+    assert np.array_equal(index, tree_index) and dist.tobytes() == tree_dist.tobytes()
+    assert calls == [(len(points), len(points))]
+
+
+def test_points_the_grid_cannot_answer_go_to_the_tree(monkeypatch):
+    """With one ring the points next to the coarse nodes are not answered by the grid
+    (their k-th node is farther than a ring); they are searched in the tree, so the
+    batch still gets the rule's supports."""
+    monkeypatch.setenv(KERNEL_VARIABLE, "numba")
+    monkeypatch.setattr(support, "BATCH_RINGS", 1)
+    calls = grid_calls(monkeypatch)
+    points = BATCH_2D + 12.0
+    tree = NodeTree(GRADED_2D)
+    index = batch_nearest(tree, points, 9, keys=tie_order(tree.data))[1]
+    assert np.array_equal(index, by_definition(GRADED_2D, points, 9)[1])
+    (asked, answered), = calls
+    assert 0 < answered < asked
+
+
+@pytest.mark.parametrize("points", [BATCH_2D[:100], np.concatenate([BATCH_2D, [[-900.0, 900.0]]])])
+def test_small_or_spread_out_batches_go_to_the_tree(points, monkeypatch):
+    """Fewer than BATCH_MIN_POINTS points, or a batch whose grid would take more than
+    BATCH_BUCKETS_PER_POINT buckets a point: the tree's search, the same supports."""
+    monkeypatch.setenv(KERNEL_VARIABLE, "numba")
+    calls = grid_calls(monkeypatch)
+    tree = NodeTree(BIG_LATTICE_2D)
+    index = batch_nearest(tree, points, 8, keys=tie_order(tree.data))[1]
+    assert np.array_equal(index, by_definition(BIG_LATTICE_2D, points, 8)[1])
+    assert calls == []

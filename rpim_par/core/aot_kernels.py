@@ -40,7 +40,7 @@ AOT_VARIABLE = "RPIM_PAR_AOT"
 FOLDER = os.path.dirname(os.path.abspath(__file__))
 # the files whose contents the build depends on
 SOURCES = ("shape_kernel.py", "shape_kernel_abi.py", "support_kernel.py", "product_kernel.py", "summation_kernel.py",
-           "operator_kernel.py", "lazy_jit.py", "aot_kernels.py")
+           "operator_kernel.py", "grid_kernel.py", "lazy_jit.py", "aot_kernels.py")
 # (kernel module, function, return type, argument types exported): the types its
 # callers pass (core.shape._with_kernel, core.support.nearest_nodes).  The compiled
 # functions do not check their arguments (an array of another dtype is read as
@@ -85,11 +85,13 @@ ENTRIES = (
     ("operator_kernel", "smoothed_csr", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], i8, "
                                         "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, i8[::1], i8[::1], f8[::1], "
                                         "i8[::1]"),
+    ("grid_kernel", "grid_nearest", "f8[:, ::1], i8[::1], f8[:, ::1], u8[::1], i8, f8[::1], f8, i8[::1], i8, f8[::1], "
+                                    "f8[:, ::1], i8[:, ::1], b1[::1]"),
 ))
 # the modules served by a stand-in (kernels()); the others import without numba
 # (core.lazy_jit) and take their variants by variants()
 STAND_INS = ("shape_kernel", "support_kernel")
-_DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "u8": np.uint64}
+_DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "u8": np.uint64, "b1": np.bool_}
 _SCALARS = {"f8": numbers.Real, "i8": numbers.Integral, "b1": (bool, np.bool_)}
 # the numba-free names a kernel module's callers also use, by module
 HELPERS = {"shape_kernel": "shape_kernel_abi"}

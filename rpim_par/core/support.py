@@ -48,6 +48,17 @@ TIE_MARGIN = {2: 2, 3: 4}
 # when the last one returned is farther than the k-th by more than this (relative);
 # otherwise the point is queried again with a wider margin, as for an exact tie.
 NEAR_TIE = 1e-12
+# batch_nearest's bucket grid (core.grid_kernel): batches of at least this many
+# points; the k-th distance taken at BATCH_SAMPLES of them; the ball about the batch
+# reaches BATCH_REACH of the largest beyond the batch; buckets BATCH_CELL of their
+# median wide, at most BATCH_BUCKETS_PER_POINT a point; a point searches at most
+# BATCH_RINGS rings.
+BATCH_MIN_POINTS = 512
+BATCH_SAMPLES = 16
+BATCH_REACH = 3.0
+BATCH_CELL = 0.6
+BATCH_BUCKETS_PER_POINT = 16
+BATCH_RINGS = 6
 # The selection of the k nearest under the tie rule runs compiled (core.support_kernel)
 # where the shape functions do (core.shape.kernel's rule: in 3D, and in 2D once a
 # process has searched KERNEL_AFTER_POINTS points), so it never adds numba's import.
@@ -136,6 +147,48 @@ def nearest_nodes(tree, points, k, margin=None, keys=None):
     return near_dist, near_index
 
 
+def batch_nearest(tree, points, k, keys=None):
+    """nearest_nodes(tree, points, k, keys=keys), the same (dist, index) to the bit,
+    for a compact batch of points (those of a chunk of cells): where the compiled
+    kernels are in use (_kernel) and keys are given, the nodes within a ball about
+    the batch are put in a bucket grid and searched by core.grid_kernel; a point
+    the grid cannot answer exactly (BATCH_RINGS rings, or beyond the ball) and a
+    batch too spread out for the grid (more than BATCH_BUCKETS_PER_POINT buckets a
+    point) go to the tree."""
+    npoints, dim = len(points), tree.m
+    grid = _grid_kernel(dim) if keys is not None and npoints >= BATCH_MIN_POINTS and k < tree.n else None
+    if grid is None:
+        return nearest_nodes(tree, points, k, keys=keys)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = 0.5 * (low + high)
+    sample = points[np.linspace(0, npoints - 1, BATCH_SAMPLES).astype(np.int64)]
+    d_k = tree.query(sample, k=k)[0].reshape(len(sample), -1)[:, -1]  # the k-th distance here and there
+    radius = 0.5 * float(np.sqrt(np.sum((high - low) ** 2))) + BATCH_REACH * float(d_k.max())
+    cell = BATCH_CELL * float(np.median(d_k))
+    per_axis = int(2.0 * radius / cell) + 2 if cell > 0.0 else 0
+    if cell <= 0.0 or float(per_axis) ** dim > BATCH_BUCKETS_PER_POINT * npoints:
+        return nearest_nodes(tree, points, k, keys=keys)
+    candidates = np.asarray(tree.query_ball_point(centre, radius, return_sorted=False), dtype=np.int64)
+    shape = np.array([per_axis] * dim + [1] * (3 - dim), dtype=np.int64)
+    reach = radius - np.sqrt(np.sum((points - centre) ** 2, axis=1))
+    dist, index = np.empty((npoints, k)), np.empty((npoints, k), dtype=np.int64)
+    found = np.empty(npoints, dtype=np.bool_)
+    n_found = grid.grid_nearest(np.ascontiguousarray(tree.data), candidates, points, keys, int(k), centre - radius,
+                                cell, shape, BATCH_RINGS, reach, dist, index, found)
+    if n_found < npoints:
+        rest = np.flatnonzero(~found)
+        dist[rest], index[rest] = nearest_nodes(tree, points[rest], k, keys=keys)
+    return dist, index
+
+
+def _grid_kernel(dim):
+    """core.grid_kernel where the selection's kernel is used (_kernel), else None."""
+    if _kernel(dim) is None:
+        return None
+    return kernel_choice.compiled(lambda: kernel_choice.load("grid_kernel"), True)
+
+
 def _kernel(dim):
     """core.support_kernel when the selection uses it (see _searched), else None."""
     pays = dim != 2 or _searched[0] >= KERNEL_AFTER_POINTS or kernel_choice.ahead_of_time("support_kernel")
@@ -164,7 +217,7 @@ def find_supports(tree, points, rule, n_support, alpha_s=None, keys=None):
     nnodes, dim = tree.n, tree.m
     k_min = min(n_support, nnodes)
     if rule == "nearest":
-        dist, index = nearest_nodes(tree, points, k_min, keys=keys)
+        dist, index = batch_nearest(tree, points, k_min, keys=keys)
         count = np.full(len(points), index.shape[1], dtype=np.int64)
         radius = dist[:, -1]
     elif rule == "radius":
@@ -174,7 +227,7 @@ def find_supports(tree, points, rule, n_support, alpha_s=None, keys=None):
         r_s = alpha_s * spacing
         inside = tree.query_ball_point(points, r_s, return_length=True)
         k = int(min(max(int(np.max(inside, initial=0)), k_min), nnodes))
-        dist, index = nearest_nodes(tree, points, k, keys=keys)
+        dist, index = batch_nearest(tree, points, k, keys=keys)
         keep = (dist <= r_s[:, None]) | (np.arange(k)[None, :] < k_min)
         index = np.where(keep, index, -1)
         count = keep.sum(axis=1)
