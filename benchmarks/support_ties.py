@@ -232,23 +232,16 @@ def time_batches(path):
           + ", ".join(f"{n} {t:.3f} s" for n, t in best.items()) + f"; the grid answered {found[0] / len(points):.2%}")
 
 
+# the timing modes: option -> what runs on each case given
+MODES = {"--batches": [time_batches], "--margins": [time_margins], "--trees": [time_trees],
+         "--time": [time_rule, time_selection]}
+
+
 def main():
-    if sys.argv[1:2] == ["--batches"]:
+    if sys.argv[1:2] and sys.argv[1] in MODES:
         for path in sys.argv[2:]:
-            time_batches(path)
-        return
-    if sys.argv[1:2] == ["--margins"]:
-        for path in sys.argv[2:]:
-            time_margins(path)
-        return
-    if sys.argv[1:2] == ["--trees"]:
-        for path in sys.argv[2:]:
-            time_trees(path)
-        return
-    if sys.argv[1:2] == ["--time"]:
-        for path in sys.argv[2:]:
-            time_rule(path)
-            time_selection(path)
+            for measure in MODES[sys.argv[1]]:
+                measure(path)
         return
     for path in sys.argv[1:] or DEFAULT_CASES:
         case = load_case(os.path.join(ROOT, path) if not os.path.isabs(path) else path)
