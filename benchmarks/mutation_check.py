@@ -192,6 +192,18 @@ MUTANTS = [
      "while m > 0 and (d[m - 1] > dj or (d[m - 1] == dj and key[m - 1] > kj)):",
      "while m > 0 and d[m - 1] > dj:",
      "the compiled selection breaks ties by the tree's own order"),
+    ("grid-stops-a-ring-early", "rpim_par/core/grid_kernel.py",
+     "if gap > near_d[k - 1] + EDGE_SLACK * cell:",
+     "if gap + cell > near_d[k - 1] + EDGE_SLACK * cell:",
+     "the bucket grid stops one ring before every node at the k-th distance is seen"),
+    ("grid-ties-by-scan", "rpim_par/core/grid_kernel.py",
+     "while m > 0 and (near_d[m - 1] > d or (near_d[m - 1] == d and near_key[m - 1] > key)):",
+     "while m > 0 and near_d[m - 1] > d:",
+     "the bucket grid breaks ties at the k-th distance by its scan order"),
+    ("near-tie-not-requeried", "rpim_par/core/support.py",
+     "open_tie = np.flatnonzero(dist[:, kq - 1] <= dist[:, k - 1] * (1.0 + NEAR_TIE))",
+     "open_tie = np.flatnonzero(dist[:, kq - 1] == dist[:, k - 1])",
+     "a node the tree leaves out a few ulps before its last one is not looked for"),
 ]
 
 
