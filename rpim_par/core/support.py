@@ -52,7 +52,12 @@ NEAR_TIE = 1e-12
 # points; the k-th distance taken at BATCH_SAMPLES of them; the ball about the batch
 # reaches BATCH_REACH of the largest beyond the batch; buckets BATCH_CELL of their
 # median wide, at most BATCH_BUCKETS_PER_POINT a point; a point searches at most
-# BATCH_RINGS rings.
+# BATCH_RINGS rings.  The bucket width was measured (`benchmarks/support_ties.py
+# --batches` on indentation_0200k / punch3d_0086k, 2026-12-22: 0.45 / 0.6 / 0.8 / 1.05
+# k-th distances 1.20 / 1.35 / 1.30 / 1.34x the tree's search in 2D, 1.20 / 1.54 /
+# 1.08 / 1.09x in 3D); the other bounds only keep a batch's cost bounded (any point
+# the grid does not answer is searched in the tree): with them the grid answered
+# every edge point in 2D and 96.6% in 3D (one batch of 29 too spread out).
 BATCH_MIN_POINTS = 512
 BATCH_SAMPLES = 16
 BATCH_REACH = 3.0
