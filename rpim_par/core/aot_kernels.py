@@ -50,17 +50,15 @@ ENTRIES = (
      "f8[:, ::1], f8[:, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], i8, f8, f8, i8, f8, f8, f8, f8, "
      "f8[:, ::1], f8[:, :, ::1], i1[::1]"),
     ("support_kernel", "select_nearest", "Tuple((f8[:, :], i8[:, :]))", "f8[:, :], i8[:, :], u8[:], i8"),
-) + tuple((module, function, None, arguments) for module, function, arguments in (
+) + tuple((module, function, None, arguments.replace("ix", ix))
+          for module, function, arguments in (
     # the modules whose functions are core.lazy_jit Kernels (result types inferred by the
-    # build); the types the callers pass (32-bit indices), and 64-bit ones for
-    # problems past 2^31 entries (anything else is compiled just in time)
-    ("product_kernel", "_local_groups", "i4[::1], i8, i8, i8[::1], i8[::1], i8[::1]"),
-    ("product_kernel", "_local_groups", "i8[::1], i8, i8, i8[::1], i8[::1], i8[::1]"),
-    ("product_kernel", "_point_sizes", "i4[::1], i8[::1], i8, i8, i8[::1], i8[::1]"),
-    ("product_kernel", "_point_sizes", "i8[::1], i8[::1], i8, i8, i8[::1], i8[::1]"),
-    ("product_kernel", "_point_blocks", "f8[::1], i4[::1], i4[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
-                                        "i8[::1], i8[::1], i8[::1], f8[::1], i8[::1], f8[::1], f8[::1]"),
-    ("product_kernel", "_point_blocks", "f8[::1], i8[::1], i8[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
+    # build); the types the callers pass: "ix", the index arrays' type, is built as
+    # i4 (32-bit indices, what the callers pass) and, where it occurs, also as i8
+    # (problems past 2^31 entries); anything else is compiled just in time
+    ("product_kernel", "_local_groups", "ix[::1], i8, i8, i8[::1], i8[::1], i8[::1]"),
+    ("product_kernel", "_point_sizes", "ix[::1], i8[::1], i8, i8, i8[::1], i8[::1]"),
+    ("product_kernel", "_point_blocks", "f8[::1], ix[::1], ix[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
                                         "i8[::1], i8[::1], i8[::1], f8[::1], i8[::1], f8[::1], f8[::1]"),
     ("product_kernel", "_points_of_groups", "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1]"),
     ("product_kernel", "_product_rows", "i8[::1], i8[::1], f8[::1], f8[::1], i8, i8[::1], i8[::1], i8[::1], i8, i8, "
@@ -68,26 +66,17 @@ ENTRIES = (
     ("product_kernel", "_transposed_blocks", "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1]"),
     ("product_kernel", "_count_entries", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1]"),
     ("product_kernel", "_global_coo", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1], i8[::1], "
-                                      "i8[::1], i8[::1], i8[::1], i4[::1], i4[::1], f8[::1]"),
-    ("product_kernel", "_global_coo", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1], i8[::1], "
-                                      "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], f8[::1]"),
-    ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, i4[::1], i4[::1], f8[::1], i8[::1]"),
-    ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, i8[::1], i8[::1], f8[::1], i8[::1]"),
-    ("summation_kernel", "count_rows", "i4[::1], i8[::1], i8"),
-    ("summation_kernel", "count_rows", "i8[::1], i8[::1], i8"),
-    ("summation_kernel", "_scatter_rows", "i4[::1], i4[::1], f8[::1], i8, i8[::1], i4[::1], f8[::1]"),
-    ("summation_kernel", "_scatter_rows", "i8[::1], i8[::1], f8[::1], i8, i8[::1], i8[::1], f8[::1]"),
-    ("summation_kernel", "_sum_rows", "i8[::1], i4[::1], f8[::1], i8[::1]"),
-    ("summation_kernel", "_sum_rows", "i8[::1], i8[::1], f8[::1], i8[::1]"),
+                                      "i8[::1], i8[::1], i8[::1], ix[::1], ix[::1], f8[::1]"),
+    ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, ix[::1], ix[::1], f8[::1], i8[::1]"),
+    ("summation_kernel", "count_rows", "ix[::1], i8[::1], i8"),
+    ("summation_kernel", "_scatter_rows", "ix[::1], ix[::1], f8[::1], i8, i8[::1], ix[::1], f8[::1]"),
+    ("summation_kernel", "_sum_rows", "i8[::1], ix[::1], f8[::1], i8[::1]"),
     ("operator_kernel", "smoothed_csr", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], i8, "
-                                        "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, i4[::1], i4[::1], f8[::1], "
-                                        "i8[::1]"),
-    ("operator_kernel", "smoothed_csr", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], i8, "
-                                        "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, i8[::1], i8[::1], f8[::1], "
+                                        "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, ix[::1], ix[::1], f8[::1], "
                                         "i8[::1]"),
     ("grid_kernel", "grid_nearest", "f8[:, ::1], i8[::1], f8[:, ::1], u8[::1], i8, f8[::1], f8, i8[::1], i8, f8[::1], "
                                     "f8[:, ::1], i8[:, ::1], b1[::1]"),
-))
+) for ix in (("i4", "i8") if "ix" in arguments else ("i8",)))
 # the modules served by a stand-in (kernels()); the others import without numba
 # (core.lazy_jit) and take their variants by variants()
 STAND_INS = ("shape_kernel", "support_kernel")
