@@ -174,6 +174,38 @@ def whole_node_blocks(rows, cols, vals, block, ndof):
             np.concatenate([np.asarray(vals, dtype=float), np.zeros(int(keep.sum()))]))
 
 
+def split_at_columns(csr, lo, hi, index_dtype=np.int32):
+    """The CSR rows `csr` (scipy, sorted columns, shape (nrows, ncols)) as the two
+    blocks of PETSc's MPIAIJ matrix: ((diag_ptr, diag_cols, diag_vals), (off_ptr,
+    off_cols, off_vals)), the entries in the columns [lo, hi) (numbered from lo) and
+    the others (global columns), index arrays of index_dtype, columns sorted within
+    each row.  With the kernels (use_kernels) csr's arrays are consumed: the
+    diagonal block is written over them (its arrays are views of them)."""
+    nrows = csr.shape[0]
+    indptr = np.require(csr.indptr, dtype=index_dtype, requirements=["C", "W"])
+    cols = np.require(csr.indices, dtype=index_dtype, requirements=["C", "W"])
+    vals = _float_array(csr.data)
+    if use_kernels(csr.shape[1]):
+        kernel = _summation_module()
+        off_ptr = np.zeros(nrows + 1, dtype=index_dtype)
+        kernel.count_outside(indptr, cols, lo, hi, off_ptr)
+        np.cumsum(off_ptr, out=off_ptr)
+        n_off = int(off_ptr[-1])
+        off_cols, off_vals = np.empty(n_off, dtype=index_dtype), np.empty(n_off)
+        diag_ptr = np.empty(nrows + 1, dtype=index_dtype)
+        kernel.split_at_columns(indptr, cols, vals, lo, hi, diag_ptr, off_ptr, off_cols, off_vals)
+        n_diag = int(diag_ptr[-1])
+        return (diag_ptr, cols[:n_diag], vals[:n_diag]), (off_ptr, off_cols, off_vals)
+    row = np.repeat(np.arange(nrows), np.diff(indptr))
+    inside = (cols >= lo) & (cols < hi)
+    blocks = []
+    for keep, shift in ((inside, lo), (~inside, 0)):
+        ptr = np.zeros(nrows + 1, dtype=index_dtype)
+        np.cumsum(np.bincount(row[keep], minlength=nrows), out=ptr[1:])
+        blocks.append((ptr, (cols[keep] - shift).astype(index_dtype), vals[keep]))
+    return tuple(blocks)
+
+
 def ghost_index_type(ndof):
     """The integer type of the global DOF numbers of ghost contributions: int32 while
     they fit (half the bytes to keep and to send), else int64."""

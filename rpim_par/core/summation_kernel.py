@@ -8,6 +8,9 @@ sorted in place by merging its ascending runs (pieces of chunk_product are sorte
 within their rows: a row is one run per piece that touches it; insertion sort,
 quadratic in the inversions, took 4x longer on indentation_0050k) and its adjacent
 duplicates summed.
+
+split_at_columns: the summed rows split in place into the columns a rank owns and
+the others (the two CSR blocks PETSc's MPIAIJ matrix is made of).
 """
 
 import numpy as np
@@ -152,6 +155,43 @@ def _sum_rows(indptr, cols, vals, out_ptr):
                 vals[n] = vals[x]
                 n += 1
         out_ptr[r + 1] = n
+
+
+@njit(cache=True)
+def count_outside(indptr, cols, lo, hi, off_ptr):
+    """off_ptr[r + 1] = the entries of CSR row r whose columns lie outside [lo, hi)
+    (off_ptr (nrows + 1,), zeroed)."""
+    for r in range(len(indptr) - 1):
+        n = 0
+        for x in range(indptr[r], indptr[r + 1]):
+            if cols[x] < lo or cols[x] >= hi:
+                n += 1
+        off_ptr[r + 1] = n
+
+
+@njit(cache=True)
+def split_at_columns(indptr, cols, vals, lo, hi, diag_ptr, off_ptr, off_cols, off_vals):
+    """Split CSR rows (indptr, cols, vals) at the columns [lo, hi), in place: each
+    row's entries inside them move, in their order, to the front of cols / vals as
+    cols - lo (their row starts into diag_ptr (nrows + 1,)); the others go to
+    off_cols / off_vals at the row starts off_ptr (cumulated count_outside).  In
+    place because an entry never moves up (PETSc's MPIAIJ diagonal and
+    off-diagonal blocks, core.rowsum.split_at_columns)."""
+    n = 0
+    diag_ptr[0] = 0
+    for r in range(len(indptr) - 1):
+        o = off_ptr[r]
+        for x in range(indptr[r], indptr[r + 1]):
+            c = cols[x]
+            if lo <= c < hi:
+                cols[n] = c - lo
+                vals[n] = vals[x]
+                n += 1
+            else:
+                off_cols[o] = c
+                off_vals[o] = vals[x]
+                o += 1
+        diag_ptr[r + 1] = n
 
 
 def csr_from_pieces(pieces, shape, counts=None, row_offset=0):

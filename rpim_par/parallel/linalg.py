@@ -5,7 +5,7 @@ solver nodes ranges[r]:ranges[r+1]; the block size is dim."""
 import numpy as np
 from mpi4py import MPI
 
-from ..core import allocator
+from ..core import allocator, rowsum
 
 from .comm import COMM, event
 from .options import PREFIX
@@ -81,36 +81,23 @@ def owned_csr(owned, dof_ranges):
         return owned.owned_csr(extra=received)
 
 
-# Entries handed to PETSc at once by matrix_from_csr (12 bytes each with 32-bit
-# indices: ~100 MB of the rows resident beside PETSc's copy at a time).
-ROWS_PER_SLICE_ENTRIES = 8_000_000
-
-
 def matrix_from_csr(csr, n_global, bsize):
-    """MPIAIJ matrix of this rank's rows csr (n_owned, n_global), sorted columns,
-    exactly preallocated; a later nonzero outside the pattern is an error.  Consumes
-    csr: PETSc takes its rows in slices of ROWS_PER_SLICE_ENTRIES entries, and the
-    memory of each slice taken is dropped (its entries read as zeros afterwards), so
-    that the rows and PETSc's copy of them are not both resident."""
+    """MPIAIJ matrix (block size bsize) of this rank's rows csr (n_owned, n_global),
+    sorted columns; a later nonzero outside the pattern is an error.  Consumes csr:
+    its arrays are split in place into the columns this rank owns and the others
+    (core.rowsum.split_at_columns), and PETSc takes both blocks as they are
+    (MatCreateMPIAIJWithSplitArrays: no copy, no search per entry; the matrix keeps
+    the arrays)."""
     PETSc = init()
     n_owned = csr.shape[0]
     lo = COMM.exscan(n_owned) or 0
-    indptr = np.asarray(csr.indptr, dtype=np.int64)
     with event("RPIM MatCreate CSR"):
-        inside, outside, off_rank = diagonal_counts(indptr, csr.indices, lo, lo + n_owned)
-        nnz = (inside.astype(PETSc.IntType), outside.astype(PETSc.IntType))
-        A = PETSc.Mat().createAIJ(size=((n_owned, n_global), (n_owned, n_global)), bsize=bsize, nnz=nnz,
-                                  comm=COMM)
-        A.setOption(PETSc.Mat.Option.NO_OFF_PROC_ENTRIES, True)
-        cols = csr.indices.astype(PETSc.IntType, copy=False)
-        for first, end in row_slices(indptr, ROWS_PER_SLICE_ENTRIES):
-            a, b = indptr[first], indptr[end]
-            A.setValuesIJV((indptr[first:end + 1] - a).astype(PETSc.IntType), cols[a:b], csr.data[a:b],
-                           addv=PETSc.InsertMode.INSERT_VALUES,
-                           rowmap=np.arange(lo + first, lo + end, dtype=PETSc.IntType))
-            allocator.release_range(cols, a, b)
-            allocator.release_range(csr.data, a, b)
-        A.assemble()
+        diagonal, off = rowsum.split_at_columns(csr, lo, lo + n_owned, PETSc.IntType)
+        del csr
+        off_rank = len(np.unique(off[1]))
+        A = PETSc.Mat().createAIJWithArrays(size=((n_owned, n_global), (n_owned, n_global)), csr=(diagonal, off),
+                                            comm=COMM)
+        A.setBlockSizes(bsize, bsize)  # the layouts' (GAMG's nodes); the arrays do not depend on it
     A.setOptionsPrefix(PREFIX)
     A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
     A.setAttr(OFF_RANK_COLUMNS, off_rank)
@@ -120,39 +107,6 @@ def matrix_from_csr(csr, n_global, bsize):
 # The attribute of a matrix from matrix_from_csr: the number of distinct columns of
 # its rows outside the rank's own range (the ghost DOFs its MatMult gathers)
 OFF_RANK_COLUMNS = "rpim_off_rank_columns"
-
-
-def row_slices(indptr, entries):
-    """[(first row, end row)] of consecutive rows of a CSR matrix (row starts `indptr`)
-    holding about `entries` entries each (a longer row is a slice of its own)."""
-    n = len(indptr) - 1
-    bounds, start = [], 0
-    while start < n:
-        end = int(np.searchsorted(indptr, indptr[start] + entries, side="right")) - 1
-        end = min(max(end, start + 1), n)
-        bounds.append((start, end))
-        start = end
-    return bounds
-
-
-def diagonal_counts(indptr, cols, lo, hi):
-    """(entries of each row in the columns [lo, hi), entries outside, as int arrays
-    (nrows,): the MPIAIJ preallocation of rows with columns `cols`; the number of
-    distinct columns outside [lo, hi))."""
-    n = len(indptr) - 1
-    inside = np.zeros(n, dtype=np.int64)
-    outside_columns = []
-    for first, end in row_slices(indptr, ROWS_PER_SLICE_ENTRIES):
-        a, b = indptr[first], indptr[end]
-        c = cols[a:b]
-        starts = indptr[first:end] - a
-        filled = np.flatnonzero(indptr[first + 1:end + 1] > indptr[first:end])  # (reduceat: no empty rows)
-        mine = (c >= lo) & (c < hi)
-        if len(filled):
-            inside[first + filled] = np.add.reduceat(mine, starts[filled], dtype=np.int64)
-        outside_columns.append(np.unique(c[~mine]))
-    n_off = len(np.unique(np.concatenate(outside_columns))) if outside_columns else 0
-    return inside, np.diff(indptr) - inside, n_off
 
 
 def mark_symmetric(A, symmetric):

@@ -61,7 +61,8 @@ def rank_holdings(owned_nodes, ghost_nodes, units, arrays, A, support_nodes=None
     mine = {"owned_nodes": int(owned_nodes), "ghost_nodes": int(ghost_nodes), "integration_units": int(units),
             "support_nodes": None if support_nodes is None else int(support_nodes),
             "bytes": {name: int(sum(a.nbytes for a in parts if a is not None)) for name, parts in arrays.items()}}
-    allocated = A.getInfo(A.InfoType.LOCAL)["nz_allocated"]
+    info = A.getInfo(A.InfoType.LOCAL)  # a matrix on split arrays reports none allocated: its used are
+    allocated = max(info["nz_allocated"], info["nz_used"])
     mine["bytes"]["matrix"] = int((8 + int_bytes) * allocated + 2 * int_bytes * A.getLocalSize()[0])
     return COMM.allgather(mine)
 
