@@ -235,3 +235,38 @@ def test_the_kernel_variable(monkeypatch):
     monkeypatch.setattr(kernel_choice, "ahead_of_time", lambda name: False)  # just in time:
     assert not rowsum.use_kernels(1000)  # a small problem: not worth loading the kernels
     assert rowsum.use_kernels(10 * rowsum.KERNEL_MIN_DOFS_COLD)
+
+
+@pytest.mark.parametrize("model", ["plane_stress", "axisymmetric"])
+def test_row_blocks_are_the_coo_product_by_rows_and_sum_to_the_same_owned_rows(model):
+    """chunk_product's row blocks hold the COO product's entries row by row; OwnedRows
+    keeps its owned rows as such blocks and sends the others as ghosts: the same
+    owned CSR and ghosts as the scipy path, for a middle range of rows (ghosts on
+    both sides)."""
+    disc = _disc(model, "nearest")
+    D = LinearElastic(disc.kin, 1000.0, 0.3).evaluate(np.zeros((0, disc.kin.n_strain)))[1]
+    ndof = disc.ndof
+    lo, hi = ndof // 3 // 2 * 2, 2 * ndof // 3 // 2 * 2
+    chunks = list(_chunks(disc, "smoothed"))
+    for ch in chunks:
+        rows, cols, vals = rowsum.kernel_product(ch.b, ch.weights, D, ndof, whole_blocks=True, index_dtype=np.int32)
+        numbers, starts, bcols, bvals = rowsum.kernel_product(ch.b, ch.weights, D, ndof, whole_blocks=True,
+                                                              index_dtype=np.int32, row_blocks=True)
+        assert np.all(np.diff(numbers) > 0) and starts[0] == 0 and starts[-1] == len(bcols)
+        np.testing.assert_array_equal(np.repeat(numbers, np.diff(starts)), rows)
+        np.testing.assert_array_equal(bcols, cols)
+        np.testing.assert_array_equal(bvals, vals)
+    result = {}
+    for kernels in (False, True):
+        owned = rowsum.OwnedRows(lo, hi, ndof)
+        owned.kernels = kernels
+        for ch in chunks:
+            owned.add_product(ch.b, ch.weights, D)
+        ghosts = owned.ghosts()
+        result[kernels] = owned.owned_csr(), sp.coo_matrix((ghosts[2], (ghosts[0], ghosts[1])), shape=(ndof, ndof))
+    (a, ga), (b, gb) = result[False], result[True]
+    assert len(ga.data) > 0 and np.any(ga.row < lo) and np.any(ga.row >= hi)
+    np.testing.assert_array_equal(a.indptr, b.indptr)
+    np.testing.assert_array_equal(a.indices, b.indices)
+    np.testing.assert_allclose(b.data, a.data, rtol=1e-13, atol=1e-13 * abs(a.data).max())
+    np.testing.assert_allclose(gb.toarray(), ga.toarray(), rtol=1e-13, atol=1e-13 * abs(a.data).max())

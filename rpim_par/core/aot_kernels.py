@@ -70,6 +70,7 @@ ENTRIES = (
     ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, ix[::1], ix[::1], f8[::1], i8[::1]"),
     ("summation_kernel", "count_rows", "ix[::1], i8[::1], i8"),
     ("summation_kernel", "_scatter_rows", "ix[::1], ix[::1], f8[::1], i8, i8[::1], ix[::1], f8[::1]"),
+    ("summation_kernel", "_scatter_row_blocks", "i8[::1], i8[::1], ix[::1], f8[::1], i8, i8[::1], ix[::1], f8[::1]"),
     ("summation_kernel", "_sum_rows", "i8[::1], ix[::1], f8[::1], i8[::1]"),
     ("summation_kernel", "count_outside", "ix[::1], ix[::1], i8, i8, ix[::1]"),
     ("summation_kernel", "split_at_columns", "ix[::1], ix[::1], f8[::1], i8, i8, ix[::1], ix[::1], ix[::1], f8[::1]"),

@@ -348,10 +348,13 @@ def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low
     a row; upper: the blocks are the upper triangle of a symmetric matrix, the lower
     one their transpose (_transposed_blocks).  row_start (group nloc,): the first
     output entry of each local row (prefix sums of _count_entries); overwritten.
-    The rows of a group are written together, so each block is read once."""
+    The rows of a group are written together, so each block is read once.  An empty
+    `rows` is not written (the rows are then those of row_start: chunk_product's
+    row_blocks)."""
     nloc = len(row_ptr) - 1
     ug, undof = U(group), U(ndof)
     gg = ug * ug
+    with_rows = len(rows) > 0
     for a in range(nloc):
         rbase = ug * U(first[a])
         cursor = row_start[group * a:group * a + group]
@@ -368,7 +371,8 @@ def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low
                         v = out_val[gg * y + ug * s + r]  # the transposed block
                         if (whole or v != 0.0) and rbase + r < undof:
                             n = cursor[r]
-                            rows[n] = rbase + r
+                            if with_rows:
+                                rows[n] = rbase + r
                             cols[n] = cbase + s
                             vals[n] = v
                             cursor[r] = n + 1
@@ -383,7 +387,8 @@ def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low
                     v = out_val[gg * y + ug * r + s]
                     if (whole or v != 0.0) and cbase + s < undof:
                         n = cursor[r]
-                        rows[n] = rbase + r
+                        if with_rows:
+                            rows[n] = rbase + r
                         cols[n] = cbase + s
                         vals[n] = v
                         cursor[r] = n + 1
@@ -410,7 +415,8 @@ class _Scratch:
 _SCRATCH = _Scratch()
 
 
-def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks=False, index_dtype=np.int64):
+def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks=False, index_dtype=np.int64,
+                  row_blocks=False):
     """B^T (W (x) D) B of a chunk as COO (rows, cols, vals) (index_dtype, index_dtype,
     float64; int32 only where ndof < 2**31) in global DOF numbering, duplicates summed, exact zeros and the dummy row and
     column ndof dropped; rows ascending, columns sorted within a row.
@@ -422,7 +428,9 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     computed; workspace: int64 scratch (ndof + 1,), overwritten; whole_blocks: every
     (group x group) block with a nonzero entry is returned whole, its exact zeros
     kept (the node blocks of core.block_kernel.pad_node_blocks when group is the
-    number of DOFs per node)."""
+    number of DOFs per node); row_blocks: the result as (row numbers (m,) ascending,
+    row starts (m + 1,), cols, vals), rows without entries included (int64, int64,
+    index_dtype, float64): the CSR of the chunk's rows, without a row per entry."""
     npts = len(weights)
     k = D.shape[1]
     shift = int(group).bit_length() - 1
@@ -432,6 +440,9 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
         raise ValueError(f"strain operator of {b.shape[0]} rows and {D.shape[0]} tangents for {npts} points "
                          f"of {k} components")
     empty = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+    if row_blocks:
+        empty = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=index_dtype),
+                 np.zeros(0))
     if b.nnz == 0 or npts == 0:
         return empty
     data, indices, indptr = b.data, b.indices, b.indptr
@@ -473,9 +484,14 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     row_start[0] = 0
     np.cumsum(row_start, out=row_start)
     n = int(row_start[-1])
-    rows = np.empty(n, dtype=index_dtype)
+    rows = np.empty(0 if row_blocks else n, dtype=index_dtype)
     cols = np.empty(n, dtype=index_dtype)
     vals = np.empty(n)
+    if row_blocks:
+        row_numbers = (group * first[:, None] + np.arange(group)).ravel()
+        starts = row_start.copy()  # (the scratch array is overwritten below)
     _global_coo(first, row_ptr, out_col, out_val, ndof, group, symmetric, whole_blocks, *low, row_start, rows,
                 cols, vals)
+    if row_blocks:
+        return row_numbers, starts, cols, vals
     return rows, cols, vals

@@ -109,11 +109,12 @@ def _float_array(a):
     return np.require(a, dtype=np.float64, requirements=["C", "W"])
 
 
-def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, index_dtype=np.int64):
+def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, index_dtype=np.int64, row_blocks=False):
     """compressed_product by core.product_kernel (same arguments and result; rows
     ascending, columns sorted within a row); whole_blocks: every COLUMN_GROUP x
     COLUMN_GROUP block with a nonzero entry whole, its exact zeros kept (whole_node_blocks
-    of the result, in 2D); index_dtype: of the rows and columns (int32 where ndof < 2**31)."""
+    of the result, in 2D); index_dtype: of the rows and columns (int32 where ndof < 2**31);
+    row_blocks: the rows as chunk_product's row blocks (row numbers, row starts)."""
     if workspace is None:
         workspace = np.empty(ndof + 1, dtype=np.int64)
     D = np.asarray(D)
@@ -126,7 +127,7 @@ def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, inde
     if b.data.dtype != np.float64 or not b.data.flags.writeable:
         b = sp.csr_matrix((_float_array(b.data), b.indices, b.indptr), shape=b.shape)
     return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace,
-                                          whole_blocks, index_dtype)
+                                          whole_blocks, index_dtype, row_blocks)
 
 
 def compressed_product(b, weights, D, ndof, workspace=None, kernels=None):
@@ -195,6 +196,8 @@ def split_at_columns(csr, lo, hi, index_dtype=np.int32):
         diag_ptr = np.empty(nrows + 1, dtype=index_dtype)
         kernel.split_at_columns(indptr, cols, vals, lo, hi, diag_ptr, off_ptr, off_cols, off_vals)
         n_diag = int(diag_ptr[-1])
+        allocator.release_tail(cols, n_diag)  # the moved entries' room
+        allocator.release_tail(vals, n_diag)
         return (diag_ptr, cols[:n_diag], vals[:n_diag]), (off_ptr, off_cols, off_vals)
     row = np.repeat(np.arange(nrows), np.diff(indptr))
     inside = (cols >= lo) & (cols < hi)
@@ -219,7 +222,8 @@ class OwnedRows:
     node blocks of dim DOFs (WHOLE_BLOCK_DIMS; the kernel product writes its node
     blocks whole, the numpy path pads the summed rows instead: the same pattern).
     The kernels' pieces keep global row numbers of ghost_index_type: a product's rows
-    ascend, so its owned rows are one slice of it, kept without a copy."""
+    ascend, so its owned rows are one slice of it, kept without a copy, as row blocks
+    (row numbers, row starts, cols, vals: summation_kernel.csr_from_pieces)."""
 
     def __init__(self, lo, hi, ndof, dim=2):
         self.lo, self.hi, self.ndof, self.dim = lo, hi, ndof, dim
@@ -265,18 +269,22 @@ class OwnedRows:
         if whole and COLUMN_GROUP != self.dim:
             raise ValueError(f"whole node blocks of {self.dim} DOFs need the column group {self.dim}")
         index = ghost_index_type(self.ndof)
-        rows, cols, vals = kernel_product(b, weights, D, self.ndof, self.workspace, whole, index)
-        if len(rows) == 0:
+        rows, starts, cols, vals = kernel_product(b, weights, D, self.ndof, self.workspace, whole, index,
+                                                  row_blocks=True)
+        if len(cols) == 0:
             return
-        # the rows ascend; bounds of their own type (mixed types would copy the rows)
-        start, stop = np.searchsorted(rows, np.array((self.lo, self.hi), dtype=rows.dtype))
+        # the rows ascend: the owned ones are one slice, kept as row blocks (no row per entry)
+        start, stop = np.searchsorted(rows, (self.lo, self.hi))
         if start < stop:
-            own = rows[start:stop], cols[start:stop], vals[start:stop]
-            _summation_module().count_rows(own[0], self._row_counts(), self.lo)
-            self._own.append(own)
-        for a, b in ((0, start), (stop, len(rows))):
+            a, b = starts[start], starts[stop]
+            counts = self._row_counts()
+            counts[rows[start:stop] - self.lo + 1] += np.diff(starts[start:stop + 1])
+            self._own.append((rows[start:stop], starts[start:stop + 1] - a, cols[a:b], vals[a:b]))
+        for first, end in ((0, start), (stop, len(rows))):
+            a, b = starts[first], starts[end]
             if a < b:
-                self._ghost.append((rows[a:b].copy(), cols[a:b].copy(), vals[a:b].copy()))
+                ghost_rows = np.repeat(rows[first:end], np.diff(starts[first:end + 1])).astype(index)
+                self._ghost.append((ghost_rows, cols[a:b].copy(), vals[a:b].copy()))
 
     def ghosts(self):
         """(rows, cols, vals) of the contributions to rows of other ranks, global DOF

@@ -11,7 +11,7 @@ from contextlib import nullcontext
 import numpy as np
 import scipy.sparse as sp
 
-from . import kernel_choice, smoothing
+from . import allocator, kernel_choice, smoothing
 from .rowsum import use_kernels
 
 
@@ -102,7 +102,9 @@ def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, 
     nnz = mod.smoothed_csr(i64(local_cell), i64(seg_of_inc), f64(w), f64(phi), f64(normals), i64(nodes), kin.dim,
                            spec, k, ncells, i64(hoop_nodes), f64(hoop_vals), hoop_row, indptr, indices, data,
                            mod.workspace(ndof // kin.dim + 1))
-    b = sp.csr_matrix((data[:nnz].copy(), indices[:nnz].copy(), indptr), shape=(k * ncells, ndof + 1))
+    for array in (data, indices):  # the bound's unused pages back to the system (not copied)
+        allocator.release_tail(array, nnz)
+    b = sp.csr_matrix((data[:nnz], indices[:nnz], indptr), shape=(k * ncells, ndof + 1))
     b.has_sorted_indices = True
     b.has_canonical_format = True
     return b

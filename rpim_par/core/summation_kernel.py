@@ -78,6 +78,20 @@ def _scatter_rows(rows, cols, vals, offset, fill, out_cols, out_vals):
 
 
 @njit(cache=True)
+def _scatter_row_blocks(rows, starts, cols, vals, offset, fill, out_cols, out_vals):
+    """Place the entries of each row rows[i] (cols / vals[starts[i]:starts[i + 1]])
+    at fill[rows[i] - offset] (then advanced) in out_cols, out_vals: _scatter_rows
+    for a piece of row blocks."""
+    for i in range(len(rows)):
+        a, n = starts[i], starts[i + 1] - starts[i]
+        x = fill[rows[i] - offset]
+        for y in range(n):
+            out_cols[x + y] = cols[a + y]
+            out_vals[x + y] = vals[a + y]
+        fill[rows[i] - offset] = x + n
+
+
+@njit(cache=True)
 def _merge_runs(cols, vals, start, stop, tmp_cols, tmp_vals):
     """Sort cols[start:stop] (vals along) by merging its ascending runs pairwise
     (natural merge sort; a row of the summation is a few runs, one per piece)."""
@@ -195,17 +209,21 @@ def split_at_columns(indptr, cols, vals, lo, hi, diag_ptr, off_ptr, off_cols, of
 
 
 def csr_from_pieces(pieces, shape, counts=None, row_offset=0):
-    """CSR `shape` with sorted columns and duplicates summed of the COO pieces, a list
-    of (rows, cols, vals) (integer, integer, float64), the rows numbered from
-    row_offset (the first owned row); the list is emptied as the pieces are placed
+    """CSR `shape` with sorted columns and duplicates summed of the pieces, a list of
+    COO (rows, cols, vals) (integer, integer, float64) or row blocks (rows (m,),
+    row starts (m + 1,) (int64, int64; distinct rows), cols, vals), the rows numbered
+    from row_offset (the first owned row); the list is emptied as the pieces are placed
     (their memory freed on the way).  counts: the entries of each row r of all the
     pieces at r - row_offset + 1 ((nrows + 1,), e.g. from split_owned; modified),
     else counted here."""
     nrows, ncols = shape
     if counts is None:
         counts = np.zeros(nrows + 1, dtype=np.int64)
-        for rows, _, _ in pieces:
-            count_rows(rows, counts, row_offset)
+        for piece in pieces:
+            if len(piece) == 4:
+                counts[piece[0] - row_offset + 1] += np.diff(piece[1])
+            else:
+                count_rows(piece[0], counts, row_offset)
     indptr = np.cumsum(counts, out=counts)
     total = int(indptr[-1])
     index_type = np.int32 if max(total, ncols) < 2**31 else np.int64
@@ -215,9 +233,12 @@ def csr_from_pieces(pieces, shape, counts=None, row_offset=0):
     release_every = max(1, len(pieces) // RELEASES)
     placed = 0
     while pieces:
-        rows, cols, vals = pieces.pop(0)
-        _scatter_rows(rows, cols, vals, row_offset, fill, cols_out, vals_out)
-        del rows, cols, vals
+        piece = pieces.pop(0)
+        if len(piece) == 4:
+            _scatter_row_blocks(*piece, row_offset, fill, cols_out, vals_out)
+        else:
+            _scatter_rows(*piece, row_offset, fill, cols_out, vals_out)
+        del piece
         placed += 1
         if placed % release_every == 0:  # the placed pieces' memory back to the system
             allocator.release_free_heap()
