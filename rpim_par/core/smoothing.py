@@ -22,6 +22,7 @@ divergence theorem again holds cell by cell).
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -63,11 +64,15 @@ class SmoothingCells:
     def dim(self):
         return self.centres.shape[1]
 
+    @cached_property
+    def inc_start(self):
+        """(ncells + 1,): the first incidence row of each cell (inc_cell is sorted)."""
+        return np.searchsorted(self.inc_cell, np.arange(self.ncells + 1))
+
     def incidences(self, cells):
         """Incidence rows of the (sorted) `cells`."""
-        lo = np.searchsorted(self.inc_cell, cells, side="left")
-        hi = np.searchsorted(self.inc_cell, cells, side="right")
-        counts = hi - lo
+        lo = self.inc_start[cells]
+        counts = self.inc_start[np.asarray(cells) + 1] - lo
         starts = np.repeat(lo - np.cumsum(counts) + counts, counts)
         return np.arange(counts.sum()) + starts
 
