@@ -65,8 +65,8 @@ ENTRIES = (
                                         "b1, i8[::1], i8[::1], f8[::1]"),
     ("product_kernel", "_transposed_blocks", "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1]"),
     ("product_kernel", "_count_entries", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1]"),
-    ("product_kernel", "_global_coo", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1], i8[::1], "
-                                      "i8[::1], i8[::1], i8[::1], ix[::1], ix[::1], f8[::1]"),
+    ("product_kernel", "_global_rows", "i8[::1], i8[::1], i8[::1], f8[::1], i8, i8, b1, b1, i8[::1], i8[::1], "
+                                       "i8[::1], i8[::1], i8[::1], ix[::1], f8[::1]"),
     ("summation_kernel", "split_owned", "i8[::1], i8[::1], f8[::1], i8, i8, ix[::1], ix[::1], f8[::1], i8[::1]"),
     ("summation_kernel", "count_rows", "ix[::1], i8[::1], i8"),
     ("summation_kernel", "_scatter_rows", "ix[::1], ix[::1], f8[::1], i8, i8[::1], ix[::1], f8[::1]"),

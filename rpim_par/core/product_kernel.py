@@ -15,7 +15,7 @@ chunk_product, for a chunk's strain operator b (k rows per evaluation point):
      bitmap and read back in order, the blocks accumulated into them (dense-row
      accumulator).  With symmetric D_p only the upper triangle is computed and the
      lower one is its transpose.
-  Output: COO, rows ascending, columns sorted within a row, exact zeros dropped
+  Output: CSR rows (row blocks) or COO, rows ascending, columns sorted within a row, exact zeros dropped
   (as scipy's sparse product drops them).
 
 The large arrays are allocated in Python and passed to the compiled stages, the
@@ -318,7 +318,7 @@ def _block_kept(out_val, y, gg, whole):
 
 @njit(cache=True)
 def _count_entries(first, row_ptr, out_col, out_val, ndof, group, upper, whole, row_count):
-    """Entries per row (local row group a, member r) that _global_coo writes into
+    """Entries per row (local row group a, member r) that _global_rows writes into
     row_count[group a + r] (zeroed here): nonzero (whole: every entry of a block
     with a nonzero one), within ndof; with upper an off-diagonal block also counts,
     transposed, in the rows of its column group."""
@@ -339,22 +339,19 @@ def _count_entries(first, row_ptr, out_col, out_val, ndof, group, upper, whole, 
 
 
 @njit(cache=True)
-def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low_ptr, low_end, low_block,
-                low_row, row_start, rows, cols, vals):
-    """The blocks of _product_rows as COO (rows, cols, vals) in global numbering
+def _global_rows(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low_ptr, low_end, low_block,
+                 low_row, row_start, cols, vals):
+    """The blocks of _product_rows as the (cols, vals) of the CSR rows row_start, in global numbering
     (first: the global group of each local one), exact zeros dropped (whole: a
     block with a nonzero entry is written whole, its zeros kept; an all-zero block
     is dropped) and entries past ndof dropped, rows ascending, columns sorted within
     a row; upper: the blocks are the upper triangle of a symmetric matrix, the lower
     one their transpose (_transposed_blocks).  row_start (group nloc,): the first
     output entry of each local row (prefix sums of _count_entries); overwritten.
-    The rows of a group are written together, so each block is read once.  An empty
-    `rows` is not written (the rows are then those of row_start: chunk_product's
-    row_blocks)."""
+    The rows of a group are written together, so each block is read once."""
     nloc = len(row_ptr) - 1
     ug, undof = U(group), U(ndof)
     gg = ug * ug
-    with_rows = len(rows) > 0
     for a in range(nloc):
         rbase = ug * U(first[a])
         cursor = row_start[group * a:group * a + group]
@@ -371,8 +368,6 @@ def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low
                         v = out_val[gg * y + ug * s + r]  # the transposed block
                         if (whole or v != 0.0) and rbase + r < undof:
                             n = cursor[r]
-                            if with_rows:
-                                rows[n] = rbase + r
                             cols[n] = cbase + s
                             vals[n] = v
                             cursor[r] = n + 1
@@ -387,8 +382,6 @@ def _global_coo(first, row_ptr, out_col, out_val, ndof, group, upper, whole, low
                     v = out_val[gg * y + ug * r + s]
                     if (whole or v != 0.0) and cbase + s < undof:
                         n = cursor[r]
-                        if with_rows:
-                            rows[n] = rbase + r
                         cols[n] = cbase + s
                         vals[n] = v
                         cursor[r] = n + 1
@@ -430,7 +423,8 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     kept (the node blocks of core.block_kernel.pad_node_blocks when group is the
     number of DOFs per node); row_blocks: the result as (row numbers (m,) ascending,
     row starts (m + 1,), cols, vals), rows without entries included (int64, int64,
-    index_dtype, float64): the CSR of the chunk's rows, without a row per entry."""
+    index_dtype, float64): the CSR of the chunk's rows as computed (the COO rows are
+    these row numbers repeated)."""
     npts = len(weights)
     k = D.shape[1]
     shift = int(group).bit_length() - 1
@@ -439,12 +433,9 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     if b.shape[0] != k * npts or D.shape[0] not in (1, npts):
         raise ValueError(f"strain operator of {b.shape[0]} rows and {D.shape[0]} tangents for {npts} points "
                          f"of {k} components")
-    empty = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
-    if row_blocks:
-        empty = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=index_dtype),
-                 np.zeros(0))
+    empty = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=index_dtype), np.zeros(0))
     if b.nnz == 0 or npts == 0:
-        return empty
+        return empty if row_blocks else _coo(*empty)
     data, indices, indptr = b.data, b.indices, b.indptr
     nnz = len(indices)
     get = _SCRATCH.get
@@ -452,7 +443,7 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     local = get("local", nnz)
     nloc = _local_groups(indices, ndof, shift, workspace, first, local)
     if nloc == 0:
-        return empty
+        return empty if row_blocks else _coo(*empty)
     first = first[:nloc]
     pc_ptr = get("pc_ptr", npts + 1)
     mark = get("mark", nloc)
@@ -484,14 +475,13 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     row_start[0] = 0
     np.cumsum(row_start, out=row_start)
     n = int(row_start[-1])
-    rows = np.empty(0 if row_blocks else n, dtype=index_dtype)
     cols = np.empty(n, dtype=index_dtype)
     vals = np.empty(n)
-    if row_blocks:
-        row_numbers = (group * first[:, None] + np.arange(group)).ravel()
-        starts = row_start.copy()  # (the scratch array is overwritten below)
-    _global_coo(first, row_ptr, out_col, out_val, ndof, group, symmetric, whole_blocks, *low, row_start, rows,
-                cols, vals)
-    if row_blocks:
-        return row_numbers, starts, cols, vals
-    return rows, cols, vals
+    result = (group * first[:, None] + np.arange(group)).ravel(), row_start.copy(), cols, vals
+    _global_rows(first, row_ptr, out_col, out_val, ndof, group, symmetric, whole_blocks, *low, row_start, cols, vals)
+    return result if row_blocks else _coo(*result)
+
+
+def _coo(rows, starts, cols, vals):
+    """Row blocks as COO (rows, cols, vals), the rows of the columns' type."""
+    return np.repeat(rows, np.diff(starts)).astype(cols.dtype), cols, vals

@@ -277,8 +277,7 @@ class OwnedRows:
         start, stop = np.searchsorted(rows, (self.lo, self.hi))
         if start < stop:
             a, b = starts[start], starts[stop]
-            counts = self._row_counts()
-            counts[rows[start:stop] - self.lo + 1] += np.diff(starts[start:stop + 1])
+            _summation_module().count_row_blocks(rows[start:stop], starts[start:stop + 1], self._row_counts(), self.lo)
             self._own.append((rows[start:stop], starts[start:stop + 1] - a, cols[a:b], vals[a:b]))
         for first, end in ((0, start), (stop, len(rows))):
             a, b = starts[first], starts[end]

@@ -60,6 +60,12 @@ def count_rows(rows, counts, offset=0):
         e = stop
 
 
+def count_row_blocks(rows, starts, counts, offset=0):
+    """counts[r - offset + 1] += the entries of row r of a piece of row blocks (rows
+    distinct, row starts `starts`): count_rows for row blocks."""
+    counts[rows - offset + 1] += np.diff(starts)
+
+
 @njit(cache=True)
 def _scatter_rows(rows, cols, vals, offset, fill, out_cols, out_vals):
     """Place the COO entries at fill[row - offset] (then advanced) in out_cols,
@@ -221,7 +227,7 @@ def csr_from_pieces(pieces, shape, counts=None, row_offset=0):
         counts = np.zeros(nrows + 1, dtype=np.int64)
         for piece in pieces:
             if len(piece) == 4:
-                counts[piece[0] - row_offset + 1] += np.diff(piece[1])
+                count_row_blocks(piece[0], piece[1], counts, row_offset)
             else:
                 count_rows(piece[0], counts, row_offset)
     indptr = np.cumsum(counts, out=counts)
