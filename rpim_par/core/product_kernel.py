@@ -349,6 +349,10 @@ def _global_rows(first, row_ptr, out_col, out_val, ndof, group, upper, whole, lo
     one their transpose (_transposed_blocks).  row_start (group nloc,): the first
     output entry of each local row (prefix sums of _count_entries); overwritten.
     The rows of a group are written together, so each block is read once."""
+    if whole and group == 2 and ndof % 2 == 0:
+        _whole_pairs(first, row_ptr, out_col, out_val, upper, low_ptr, low_end, low_block, low_row, row_start,
+                     cols, vals)
+        return
     nloc = len(row_ptr) - 1
     ug, undof = U(group), U(ndof)
     gg = ug * ug
@@ -385,6 +389,40 @@ def _global_rows(first, row_ptr, out_col, out_val, ndof, group, upper, whole, lo
                         cols[n] = cbase + s
                         vals[n] = v
                         cursor[r] = n + 1
+
+
+@njit(cache=True)
+def _whole_pairs(first, row_ptr, out_col, out_val, upper, low_ptr, low_end, low_block, low_row, row_start, cols,
+                 vals):
+    """_global_rows for whole 2 x 2 blocks and an even ndof (2D node blocks): every
+    column of a real group is below ndof, so a kept block is written as two entries
+    in each of its two rows without a test per entry (the same entries in the same
+    order; measured 1.5x faster than the general loops, benchmarks/rank_stiffness.py)."""
+    for a in range(len(row_ptr) - 1):
+        n0, n1 = row_start[2 * a], row_start[2 * a + 1]
+        if upper:
+            for x in range(low_ptr[a], low_end[a]):
+                y = U(low_block[x])
+                if not _block_kept(out_val, y, U(4), True):
+                    continue
+                c = 2 * first[low_row[x]]
+                v = U(4) * y
+                cols[n0], cols[n0 + 1], cols[n1], cols[n1 + 1] = c, c + 1, c, c + 1
+                vals[n0], vals[n0 + 1] = out_val[v], out_val[v + U(2)]  # the transposed block
+                vals[n1], vals[n1 + 1] = out_val[v + U(1)], out_val[v + U(3)]
+                n0 += 2
+                n1 += 2
+        for y in range(U(row_ptr[a]), U(row_ptr[a + 1])):
+            if not _block_kept(out_val, y, U(4), True):
+                continue
+            c = 2 * first[out_col[y]]
+            v = U(4) * y
+            cols[n0], cols[n0 + 1], cols[n1], cols[n1 + 1] = c, c + 1, c, c + 1
+            vals[n0], vals[n0 + 1] = out_val[v], out_val[v + U(1)]
+            vals[n1], vals[n1 + 1] = out_val[v + U(2)], out_val[v + U(3)]
+            n0 += 2
+            n1 += 2
+        row_start[2 * a], row_start[2 * a + 1] = n0, n1
 
 
 class _Scratch:

@@ -65,6 +65,11 @@ class ShapeFunctions:
     phi: np.ndarray
     grad: np.ndarray
 
+    def subset(self, rows, width):
+        """The shape functions of the points `rows`, the first `width` support
+        entries (that of core.support.Supports.subset of the same rows)."""
+        return ShapeFunctions(self.phi[rows, :width], self.grad[rows, :width])
+
 
 def _describe(point, count):
     coords = ", ".join(f"{c:.6g}" for c in point)

@@ -130,10 +130,19 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     pts, wts = smoothing.segment_points(cells, segs, edge_order)
     t0 = time.perf_counter()
     flat = pts.reshape(-1, dim)
+    # the edge points and, in axisymmetry, the cell centres (hoop strain) in one search
+    # and one shape-function call: the batch's grid built once
+    centres = cells.centres[chosen] if kin.hoop is not None else None
+    evaluated = flat if centres is None else np.concatenate([flat, centres])
     with event(events, "RPIM shape functions"):
-        sup = disc.find(flat)
-        sf = disc.shape_functions(flat, sup)
+        sup = disc.find(evaluated)
+        sf = disc.shape_functions(evaluated, sup)
     t_shape = time.perf_counter() - t0
+    if centres is not None:
+        edges, at_centres = slice(0, len(flat)), slice(len(flat), None)
+        whole_sup, whole_sf = sup, sf
+        sup, csup = whole_sup.subset(edges), whole_sup.subset(at_centres)
+        sf, csf = whole_sf.subset(edges, sup.index.shape[1]), whole_sf.subset(at_centres, csup.index.shape[1])
     width = sup.index.shape[1]
     kernels = use_kernels(ndof, dim)
     w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
@@ -150,12 +159,6 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
         rows, cols, vals = _edge_entries(kin, local_cell, w[..., None] * phi, normals, dofs, gradient)
     hoop_entries = None
     if kin.hoop is not None:  # hoop strain at the cell centres
-        centres = cells.centres[chosen]
-        t0 = time.perf_counter()
-        with event(events, "RPIM shape functions"):
-            csup = disc.find(centres)
-            csf = disc.shape_functions(centres, csup)
-        t_shape += time.perf_counter() - t0
         hoop = csf.phi / centres[:, 0:1]
         hoop_entries = disc.solver_index(csup.index), hoop
         if not kernels:

@@ -165,7 +165,8 @@ def batch_nearest(tree, points, k, keys=None):
     if grid is None:
         return nearest_nodes(tree, points, k, keys=keys)
     points = np.ascontiguousarray(points, dtype=np.float64)
-    low, high = points.min(axis=0), points.max(axis=0)
+    # column by column: numpy's reductions along axis 0 of an (n, 2) array are ~30x slower
+    low, high = np.array([c.min() for c in points.T]), np.array([c.max() for c in points.T])
     centre = 0.5 * (low + high)
     sample = points[np.linspace(0, npoints - 1, BATCH_SAMPLES).astype(np.int64)]
     d_k = tree.query(sample, k=k)[0].reshape(len(sample), -1)[:, -1]  # the k-th distance here and there
@@ -176,7 +177,7 @@ def batch_nearest(tree, points, k, keys=None):
         return nearest_nodes(tree, points, k, keys=keys)
     candidates = np.asarray(tree.query_ball_point(centre, radius, return_sorted=False), dtype=np.int64)
     shape = np.array([per_axis] * dim + [1] * (3 - dim), dtype=np.int64)
-    reach = radius - np.sqrt(np.sum((points - centre) ** 2, axis=1))
+    reach = radius - np.sqrt(_squared_norms(points - centre))
     dist, index = np.empty((npoints, k)), np.empty((npoints, k), dtype=np.int64)
     found = np.empty(npoints, dtype=np.bool_)
     n_found = grid.grid_nearest(np.ascontiguousarray(tree.data), candidates, points, keys, int(k), centre - radius,
@@ -185,6 +186,15 @@ def batch_nearest(tree, points, k, keys=None):
         rest = np.flatnonzero(~found)
         dist[rest], index[rest] = nearest_nodes(tree, points[rest], k, keys=keys)
     return dist, index
+
+
+def _squared_norms(x):
+    """(n,) the squared norms of the rows of x (n, dim), the squares summed column by
+    column as np.sum(x**2, axis=1) sums them (the same bits; ~3x faster for dim 2-3)."""
+    out = x[:, 0] * x[:, 0]
+    for a in range(1, x.shape[1]):
+        out += x[:, a] * x[:, a]
+    return out
 
 
 def _grid_kernel(dim):
