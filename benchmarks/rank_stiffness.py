@@ -4,8 +4,9 @@ target for (250,000 / s / rank), without PETSc, MPI or the machine's other ranks
 
 Rank 0's share of a partition over --ranks ranks (made as the driver makes it:
 rpim_par.driver.discretisation, rpim_par.rank_integration) is integrated --repeat
-times: core.assembly.stiffness_rows over the integration's chunks, then the owned
-rows' CSR (core.rowsum.OwnedRows.owned_csr, what the matrix is created from).
+times: core.assembly.stiffness_rows over the integration's chunks (made as the driver
+makes them: cell_blocks=True), then the owned rows' CSR (core.rowsum.OwnedRows.
+owned_csr, what the matrix is created from).
 Printed: seconds of each repeat and the best, evaluation points per second, and a
 checksum of the CSR (to see that two code versions give the same rows).  To compare
 two checkouts, run this file from each in turn (interleaved): the machine is noisy.
@@ -49,7 +50,7 @@ def integrate(problem, disc, integration, rows):
 
     tangent = problem.law.evaluate(np.zeros((0, problem.kin.n_strain)))[1]
     integration.prepare(disc)
-    owned, stats, _ = assembly.stiffness_rows(disc, integration.chunks(disc), tangent, rows)
+    owned, stats, _ = assembly.stiffness_rows(disc, integration.chunks(disc, cell_blocks=True), tangent, rows)
     t0 = time.perf_counter()
     csr = owned.owned_csr()
     return csr, (stats["shape_functions"], stats["assembly"], time.perf_counter() - t0), stats["evaluations"]

@@ -99,7 +99,7 @@ def stiffness(problem, disc, integration, groups, system, dof_rows, timings):
                         condense=system.condensed_bulk(problem.vol))
     tangent = problem.law.evaluate(np.zeros((0, problem.kin.n_strain)))[1]  # linear: one D everywhere
     with comm.Stage("shape_functions", timings):
-        chunks = integration.chunks(disc, volume_rows=problem.vol is not None, events=comm.event)
+        chunks = integration.chunks(disc, volume_rows=problem.vol is not None, events=comm.event, cell_blocks=True)
         rows, stats, (vol_rows, vol_weights) = assembly.stiffness_rows(
             disc, chunks, tangent, dof_rows, events=comm.event, **vol_args)
     # the chunked kernel interleaves both; report their shares (max over ranks)

@@ -60,6 +60,10 @@ ENTRIES = (
     ("product_kernel", "_point_sizes", "ix[::1], i8[::1], i8, i8, i8[::1], i8[::1]"),
     ("product_kernel", "_point_blocks", "f8[::1], ix[::1], ix[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
                                         "i8[::1], i8[::1], i8[::1], f8[::1], i8[::1], f8[::1], f8[::1]"),
+    ("product_kernel", "_cell_groups", "i8[::1], i8, i8, i8[::1], i8[::1], i8[::1]"),
+    ("product_kernel", "_cell_point_sizes", "i8[::1], i8[::1], i8, i8[::1]"),
+    ("product_kernel", "_cell_point_blocks", "i8[::1], i8[::1], f8[::1], i8[::1], i8, f8[::1], f8[:, :, ::1], i8, i8, "
+                                             "i8[::1], f8[::1], i8[::1], f8[::1], f8[::1]"),
     ("product_kernel", "_points_of_groups", "i8[::1], i8[::1], i8[::1], i8[::1], i8[::1]"),
     ("product_kernel", "_product_rows", "i8[::1], i8[::1], f8[::1], f8[::1], i8, i8[::1], i8[::1], i8[::1], i8, i8, "
                                         "b1, i8[::1], i8[::1], f8[::1]"),
@@ -77,6 +81,9 @@ ENTRIES = (
     ("operator_kernel", "smoothed_csr", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], i8, "
                                         "i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, ix[::1], ix[::1], f8[::1], "
                                         "i8[::1]"),
+    ("operator_kernel", "smoothed_blocks", "i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], i8[:, :, ::1], "
+                                           "i8, i8[:, ::1], i8, i8, i8[:, ::1], f8[:, ::1], i8, i8[::1], i8[::1], "
+                                           "f8[::1], i8[::1]"),
     ("grid_kernel", "grid_nearest", "f8[:, ::1], i8[::1], f8[:, ::1], u8[::1], i8, f8[::1], f8, i8[::1], i8, f8[::1], "
                                     "f8[:, ::1], i8[:, ::1], b1[::1]"),
 ) for ix in (("i4", "i8") if "ix" in arguments else ("i8",)))

@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import volumetric
+from .cell_blocks import CellBlocks
 from .rowsum import OwnedRows
 from .strain_operators import event
 
@@ -43,6 +44,7 @@ class _Accumulator:
         if self.vol is None:
             return
         if point_rows is None:
+            b = b.tocsr() if isinstance(b, CellBlocks) else b
             rows = volumetric.group_rows(b, w, self.vol.m, groups, self.ngroups)
         else:
             rows = volumetric.sum_by_group(point_rows, groups, self.ngroups)

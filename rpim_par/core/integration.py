@@ -24,9 +24,16 @@ from . import smoothing
 from .quadrature import Quadrature, side_quadrature
 from .strain_operators import corrected_gauss_operator, event, gauss_strain_operator, smoothed_strain_operator
 
-# Budget of one chunk, in sum over its points of (support size)^2: bounds the memory
-# of the batched moment matrices (about 5 arrays of this many doubles).
-CHUNK_BUDGET = 1 << 22
+# Budget of one chunk, in sum over its points of (support size)^2 (smoothing cells:
+# the expected support size squared per edge point): bounds a chunk's shape
+# functions, strain operator and product (~25 MB at this budget for 2D smoothing
+# cells; the numpy shape functions work in blocks of core.shape.BLOCK points anyway).
+# Measured (rank 0's share of 2 ranks in one process, best of 3, seconds for shape
+# functions + local matrices + row summation; 2^20 .. 2^24): indentation_1000k 10.05 /
+# 9.39 / 9.10 / 8.56 / 8.64, again 2^22 / 2^23 / 2^25: 8.84 / 8.69 / 8.75;
+# punch3d_0086k (2^21 .. 2^24) 6.01 / 5.47 / 5.13 / 5.19: fewer, larger chunks sum
+# fewer shared rows twice and make fewer calls.
+CHUNK_BUDGET = 1 << 23
 
 
 @dataclass
@@ -90,10 +97,11 @@ class GaussIntegration:
         """Find the supports of all points (the chunks are cut by their sizes)."""
         self.supports = disc.find(self.quad.points)
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False):
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False, cell_blocks=False):
         """Chunks of points, by support size within `budget` (volume rows are formed
         from b by the assembly: volume_rows is ignored); gradient: b is the
-        displacement-gradient operator (finite strain) instead of the strain operator."""
+        displacement-gradient operator (finite strain) instead of the strain operator;
+        b is a CSR matrix (cell_blocks is ignored)."""
         if self.supports is None:
             self.prepare(disc)
         kin = disc.kin
@@ -149,17 +157,19 @@ class SmoothedIntegration:
     def prepare(self, disc):
         """Nothing: each chunk searches the supports of its own edge points."""
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False):
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False, cell_blocks=False):
         """Chunks of cells (sorted within a chunk, so that shared edges are found
         once); volume_rows: also the exact volume integral of div u per cell;
-        gradient: the smoothed displacement gradient instead of the smoothed strain."""
+        gradient: the smoothed displacement gradient instead of the smoothed strain;
+        cell_blocks: each chunk's b as core.cell_blocks.CellBlocks where the kernels
+        are in use (for products only: core.assembly.stiffness_rows)."""
         per_cell = 2 * disc.dim * smoothing.facet_points(self.edge_order, disc.dim) * self.support_size**2
         step = max(1, budget // per_cell)
         for start in range(0, len(self.chosen), step):
             sort = np.argsort(self.chosen[start:start + step])
             ids = self.chosen[start:start + step][sort]
-            out = smoothed_strain_operator(disc, self.cells, ids, self.edge_order,
-                                           volumetric_rows=volume_rows, events=events, gradient=gradient)
+            out = smoothed_strain_operator(disc, self.cells, ids, self.edge_order, volumetric_rows=volume_rows,
+                                           events=events, gradient=gradient, cell_blocks=cell_blocks)
             weights = self.cells.areas[ids] * disc.kin.ring_weight(self.cells.centres[ids])
             yield Chunk(start + sort, out[0], weights, out[2] if volume_rows else None, out[1], out[-1])
 
@@ -212,9 +222,10 @@ class ConsistentGaussIntegration:
     def prepare(self, disc):
         """Nothing: each chunk searches the supports of its own points."""
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False):
+    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False, cell_blocks=False):
         """Chunks of cells (sorted within a chunk); volume rows are formed from b by the
-        assembly (exact, since the corrected gradients satisfy the divergence identity)."""
+        assembly (exact, since the corrected gradients satisfy the divergence identity);
+        b is a CSR matrix (cell_blocks is ignored)."""
         nq = self.points_per_cell
         per_cell = (2 * disc.dim * smoothing.facet_points(self.edge_order, disc.dim) + nq) * self.support_size**2
         step = max(1, budget // per_cell)

@@ -25,6 +25,13 @@ Cell by cell (its incidences found by a counting sort of their cells):
   3. the flagged entries, row by row, in column order, into the output.
 The plane/axisymmetric strain rows, the displacement-gradient rows and the hoop
 rows are all lists of puts (plus the hoop entries): one kernel for every variant.
+smoothed_blocks makes steps 1 and 2 the same way and keeps each cell's sorted nodes
+and dense rows as they are (core.cell_blocks.CellBlocks), for the chunk product
+(core.product_kernel.cell_block_product), which would otherwise rebuild those dense
+rows from the CSR (measured: 10^6 nodes, rank 0 of 2 in one process,
+benchmarks/rank_stiffness.py, with the larger chunks of core.integration.CHUNK_BUDGET:
+247k / 256k -> 298k / 275k evaluation points/s, the same rows bit for bit at equal
+chunks).
 """
 
 import numpy as np
@@ -47,6 +54,107 @@ def workspace(size):
 
 
 @njit(cache=True)
+def _incidence_order(local_cell, ncells):
+    """(start (ncells + 1,), order (ninc,)): the incidences counting-sorted by cell,
+    those of cell c at order[start[c]:start[c + 1]]."""
+    ninc = len(local_cell)
+    start = np.zeros(ncells + 1, dtype=np.int64)
+    for i in range(ninc):
+        start[local_cell[i] + 1] += 1
+    for c in range(ncells):
+        start[c + 1] += start[c]
+    order = np.empty(ninc, dtype=np.int64)
+    fill = start[:-1].copy()
+    for i in range(ninc):
+        c = local_cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return start, order
+
+
+@njit(cache=True)
+def _widest_cell(start, g, n, mh):
+    """The most (node, point) entries of a cell: a bound on its distinct nodes."""
+    maxm = 1
+    for c in range(len(start) - 1):
+        maxm = max(maxm, (start[c + 1] - start[c]) * g * n + mh)
+    return maxm
+
+
+@njit(cache=True)
+def _cell_rows(c, start, order, seg_of_inc, w, phi, normals, nodes, dim, spec, k, hoop_nodes, hoop_vals, hoop_row,
+               ws, cnodes, acc, flag):
+    """Steps 1 and 2 of the module's docstring for cell c: its distinct nodes, sorted,
+    into cnodes[:m] and its dense rows (k, m dim) into acc, the entries written
+    flagged; returns m."""
+    g = phi.shape[1]
+    n = phi.shape[2]
+    mh = hoop_nodes.shape[1]
+    m = 0
+    for t in range(start[c], start[c + 1]):
+        s = seg_of_inc[order[t]]
+        for q in range(g):
+            for j in range(n):
+                node = nodes[s, q, j]
+                if node >= 0:
+                    p = ws[node]
+                    if p < 0 or p >= m or cnodes[p] != node:
+                        ws[node] = m
+                        cnodes[m] = node
+                        m += 1
+    for j in range(mh):
+        node = hoop_nodes[c, j]
+        if node >= 0:
+            p = ws[node]
+            if p < 0 or p >= m or cnodes[p] != node:
+                ws[node] = m
+                cnodes[m] = node
+                m += 1
+    if m <= INSERTION_SORT_MAX:
+        for p in range(1, m):
+            node = cnodes[p]
+            j = p - 1
+            while j >= 0 and cnodes[j] > node:
+                cnodes[j + 1] = cnodes[j]
+                j -= 1
+            cnodes[j + 1] = node
+    else:
+        cnodes[:m].sort()
+    for p in range(m):
+        ws[cnodes[p]] = p
+    width = m * dim
+    for e in range(k * width):
+        acc[e] = 0.0
+        flag[e] = False
+    for e in range(spec.shape[0]):
+        base = spec[e, 0] * width + spec[e, 1]
+        nax = spec[e, 2]
+        for t in range(start[c], start[c + 1]):
+            i = order[t]
+            s = seg_of_inc[i]
+            nv = normals[i, nax]
+            for q in range(g):
+                wq = w[i, q]
+                for j in range(n):
+                    node = nodes[s, q, j]
+                    if node >= 0:
+                        v = wq * phi[s, q, j] * nv
+                        if v != 0.0:
+                            p = base + ws[node] * dim
+                            acc[p] += v
+                            flag[p] = True
+    if mh > 0:
+        base = hoop_row * width
+        for j in range(mh):
+            node = hoop_nodes[c, j]
+            if node >= 0:
+                p = base + ws[node] * dim
+                acc[p] += hoop_vals[c, j]
+                flag[p] = True
+    return m
+
+
+@njit(cache=True)
 def smoothed_csr(local_cell, seg_of_inc, w, phi, normals, nodes, dim, spec, k, ncells, hoop_nodes, hoop_vals,
                  hoop_row, indptr, indices, data, ws):
     """Fill the CSR arrays (indptr (k ncells + 1,), indices, data: long enough for
@@ -61,96 +169,17 @@ def smoothed_csr(local_cell, seg_of_inc, w, phi, normals, nodes, dim, spec, k, n
     (ncells, mh) (mh = 0 without) the hoop entries phi / r on the u_r DOFs of the
     centres' supports, into row hoop_row; ws: int64 scratch of at least (number of
     nodes) entries (overwritten)."""
-    ninc = len(local_cell)
-    g = phi.shape[1]
-    n = phi.shape[2]
-    nput = spec.shape[0]
-    mh = hoop_nodes.shape[1]
-    start = np.zeros(ncells + 1, dtype=np.int64)
-    for i in range(ninc):
-        start[local_cell[i] + 1] += 1
-    for c in range(ncells):
-        start[c + 1] += start[c]
-    order = np.empty(ninc, dtype=np.int64)
-    fill = start[:-1].copy()
-    for i in range(ninc):
-        c = local_cell[i]
-        order[fill[c]] = i
-        fill[c] += 1
-    maxm = 1
-    for c in range(ncells):
-        m = (start[c + 1] - start[c]) * g * n + mh
-        if m > maxm:
-            maxm = m
+    start, order = _incidence_order(local_cell, ncells)
+    maxm = _widest_cell(start, phi.shape[1], phi.shape[2], hoop_nodes.shape[1])
     cnodes = np.empty(maxm, dtype=np.int64)
     acc = np.empty(k * maxm * dim)
     flag = np.empty(k * maxm * dim, dtype=np.bool_)
     nnz = 0
     indptr[0] = 0
     for c in range(ncells):
-        # 1. the cell's distinct nodes, sorted (their DOFs: sorted columns)
-        m = 0
-        for t in range(start[c], start[c + 1]):
-            s = seg_of_inc[order[t]]
-            for q in range(g):
-                for j in range(n):
-                    node = nodes[s, q, j]
-                    if node >= 0:
-                        p = ws[node]
-                        if p < 0 or p >= m or cnodes[p] != node:
-                            ws[node] = m
-                            cnodes[m] = node
-                            m += 1
-        for j in range(mh):
-            node = hoop_nodes[c, j]
-            if node >= 0:
-                p = ws[node]
-                if p < 0 or p >= m or cnodes[p] != node:
-                    ws[node] = m
-                    cnodes[m] = node
-                    m += 1
-        if m <= INSERTION_SORT_MAX:
-            for p in range(1, m):
-                node = cnodes[p]
-                j = p - 1
-                while j >= 0 and cnodes[j] > node:
-                    cnodes[j + 1] = cnodes[j]
-                    j -= 1
-                cnodes[j + 1] = node
-        else:
-            cnodes[:m].sort()
-        for p in range(m):
-            ws[cnodes[p]] = p
+        m = _cell_rows(c, start, order, seg_of_inc, w, phi, normals, nodes, dim, spec, k, hoop_nodes, hoop_vals,
+                       hoop_row, ws, cnodes, acc, flag)
         width = m * dim
-        for e in range(k * width):
-            acc[e] = 0.0
-            flag[e] = False
-        # 2. the puts and the hoop entries into the dense rows
-        for e in range(nput):
-            base = spec[e, 0] * width + spec[e, 1]
-            nax = spec[e, 2]
-            for t in range(start[c], start[c + 1]):
-                i = order[t]
-                s = seg_of_inc[i]
-                nv = normals[i, nax]
-                for q in range(g):
-                    wq = w[i, q]
-                    for j in range(n):
-                        node = nodes[s, q, j]
-                        if node >= 0:
-                            v = wq * phi[s, q, j] * nv
-                            if v != 0.0:
-                                p = base + ws[node] * dim
-                                acc[p] += v
-                                flag[p] = True
-        if mh > 0:
-            base = hoop_row * width
-            for j in range(mh):
-                node = hoop_nodes[c, j]
-                if node >= 0:
-                    p = base + ws[node] * dim
-                    acc[p] += hoop_vals[c, j]
-                    flag[p] = True
         # 3. out, row by row
         for r in range(k):
             base = r * width
@@ -164,3 +193,32 @@ def smoothed_csr(local_cell, seg_of_inc, w, phi, normals, nodes, dim, spec, k, n
                         nnz += 1
             indptr[c * k + r + 1] = nnz
     return nnz
+
+
+@njit(cache=True)
+def smoothed_blocks(local_cell, seg_of_inc, w, phi, normals, nodes, dim, spec, k, ncells, hoop_nodes, hoop_vals,
+                    hoop_row, node_ptr, cell_nodes, blocks, ws):
+    """The smoothed operator as dense cell blocks (core.cell_blocks.CellBlocks):
+    cell c's distinct solver nodes, ascending, into cell_nodes[node_ptr[c]:node_ptr[c
+    + 1]] and its rows (k, m dim) (column dim p + a: axis a of its p-th node; the
+    entries smoothed_csr leaves out are zeros) row-major into blocks from k dim
+    node_ptr[c]; node_ptr (ncells + 1,) filled; cell_nodes, blocks long enough for
+    every raw entry.  Arguments otherwise as smoothed_csr's.  Returns the number of
+    node entries (node_ptr[ncells])."""
+    start, order = _incidence_order(local_cell, ncells)
+    maxm = _widest_cell(start, phi.shape[1], phi.shape[2], hoop_nodes.shape[1])
+    cnodes = np.empty(maxm, dtype=np.int64)
+    acc = np.empty(k * maxm * dim)
+    flag = np.empty(k * maxm * dim, dtype=np.bool_)
+    node_ptr[0] = 0
+    for c in range(ncells):
+        m = _cell_rows(c, start, order, seg_of_inc, w, phi, normals, nodes, dim, spec, k, hoop_nodes, hoop_vals,
+                       hoop_row, ws, cnodes, acc, flag)
+        first = node_ptr[c]
+        for p in range(m):
+            cell_nodes[first + p] = cnodes[p]
+        base = k * dim * first
+        for e in range(k * m * dim):
+            blocks[base + e] = acc[e]
+        node_ptr[c + 1] = first + m
+    return node_ptr[ncells]

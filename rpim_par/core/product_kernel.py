@@ -17,6 +17,9 @@ chunk_product, for a chunk's strain operator b (k rows per evaluation point):
      lower one is its transpose.
   Output: CSR rows (row blocks) or COO, rows ascending, columns sorted within a row, exact zeros dropped
   (as scipy's sparse product drops them).
+cell_block_product does stages 1 and 2 from dense cell blocks (core.cell_blocks:
+each point's sorted nodes and rows, as the smoothed operator kernel makes them)
+instead of a CSR, and stage 3 the same way: the same entries to the bit.
 
 The large arrays are allocated in Python and passed to the compiled stages, the
 work arrays of the products kept from one chunk to the next (_Scratch): numba's own
@@ -138,19 +141,101 @@ def _point_blocks(data, indices, indptr, local, nloc, weights, D, k, shift, pc_p
                 g = local[e]
                 if g < nloc:
                     bp[row + ug * U(slot[g]) + (U(indices[e]) & member)] += data[e]
-        d = p if per_point_D else 0
-        w = weights[p]
-        base = uk * ug * U(start)
-        for i in range(uk):
-            row = base + i * width
-            for t in range(width):
-                wb[row + t] = w * bp[i * width + t]
-                db[row + t] = 0.0
-            for j in range(uk):
-                dij = D[d, i, j]
-                if dij != 0.0:
-                    for t in range(width):
-                        db[row + t] += dij * bp[j * width + t]
+        _weigh(bp, width, weights[p], D, p if per_point_D else 0, k, uk * ug * U(start), wb, db)
+
+
+@njit(cache=True)
+def _weigh(bp, width, w, D, d, k, base, wb, db):
+    """A point's dense blocks from its rows bp (k, width): w bp into wb and D[d] bp
+    into db, row-major from `base` (unsigned offsets)."""
+    uk = U(k)
+    for i in range(uk):
+        row = base + i * width
+        for t in range(width):
+            wb[row + t] = w * bp[i * width + t]
+            db[row + t] = 0.0
+        for j in range(uk):
+            dij = D[d, i, j]
+            if dij != 0.0:
+                for t in range(width):
+                    db[row + t] += dij * bp[j * width + t]
+
+
+@njit(cache=True)
+def _cell_groups(cell_nodes, dim, shift, workspace, first, local):
+    """_local_groups for cell blocks (core.cell_blocks.CellBlocks): the sorted
+    distinct groups (dim node + a) >> shift of the cells' columns into first[:n]
+    (returns n) and the position of each column's group among them into local
+    (dim len(cell_nodes),: column dim x + a is axis a of node entry x)."""
+    for x in range(len(cell_nodes)):
+        for a in range(dim):
+            g = (dim * cell_nodes[x] + a) >> shift
+            local[dim * x + a] = g
+            workspace[g] = dim * x + a
+    n = 0
+    for e in range(dim * len(cell_nodes)):
+        g = local[e]
+        if workspace[g] == e:
+            first[n] = g
+            n += 1
+    first[:n].sort()
+    for i in range(n):
+        workspace[first[i]] = i
+    for e in range(dim * len(cell_nodes)):
+        local[e] = workspace[local[e]]
+    return n
+
+
+@njit(cache=True)
+def _cell_point_sizes(node_ptr, local, dim, pc_ptr):
+    """_point_sizes for cell blocks: a cell's column groups ascend (its nodes do), so
+    its distinct groups are the runs of local; returns the most of a cell."""
+    pc_ptr[0] = 0
+    widest = 0
+    for p in range(len(node_ptr) - 1):
+        n_p = 0
+        previous = -1
+        for e in range(dim * node_ptr[p], dim * node_ptr[p + 1]):
+            if local[e] != previous:
+                previous = local[e]
+                n_p += 1
+        pc_ptr[p + 1] = pc_ptr[p] + n_p
+        widest = max(widest, n_p)
+    return widest
+
+
+@njit(cache=True)
+def _cell_point_blocks(node_ptr, cell_nodes, blocks, local, dim, weights, D, k, shift, pc_ptr, bp, pc_col, wb, db):
+    """_point_blocks for cell blocks: each cell's groups into pc_col and its dense
+    blocks w B, D B into wb, db, the cell's columns (k rows of m dim entries from
+    k dim node_ptr[p] in blocks) placed in its groups' slots (bp: float scratch
+    (k group widest,))."""
+    per_point_D = D.shape[0] > 1
+    group = 1 << shift
+    ug, uk = U(group), U(k)
+    member = U(group - 1)
+    for p in range(len(weights)):
+        start = pc_ptr[p]
+        width = ug * U(pc_ptr[p + 1] - start)
+        for x in range(uk * width):
+            bp[x] = 0.0
+        e0 = dim * node_ptr[p]
+        ncols = U(dim * node_ptr[p + 1] - e0)
+        source = uk * U(e0)
+        t = -1
+        previous = -1
+        for x in range(node_ptr[p], node_ptr[p + 1]):
+            for a in range(dim):
+                e = dim * x + a
+                if local[e] != previous:
+                    previous = local[e]
+                    t += 1
+                    pc_col[start + t] = previous
+                column = ug * U(t) + (U(dim * cell_nodes[x] + a) & member)
+                j = U(e - e0)
+                for i in range(uk):
+                    bp[i * width + column] += blocks[source + i * ncols + j]
+        _weigh(bp, width, weights[p], D, p if per_point_D else 0, k, uk * ug * U(start), wb, db)
 
 
 @njit(cache=True)
@@ -465,15 +550,12 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     these row numbers repeated)."""
     npts = len(weights)
     k = D.shape[1]
-    shift = int(group).bit_length() - 1
-    if group != 1 << shift:
-        raise ValueError(f"the column group must be a power of two (got {group})")
+    shift = _shift(group)
     if b.shape[0] != k * npts or D.shape[0] not in (1, npts):
         raise ValueError(f"strain operator of {b.shape[0]} rows and {D.shape[0]} tangents for {npts} points "
                          f"of {k} components")
-    empty = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=index_dtype), np.zeros(0))
     if b.nnz == 0 or npts == 0:
-        return empty if row_blocks else _coo(*empty)
+        return _product(None, k, group, symmetric, ndof, whole_blocks, index_dtype, row_blocks)
     data, indices, indptr = b.data, b.indices, b.indptr
     nnz = len(indices)
     get = _SCRATCH.get
@@ -481,8 +563,7 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     local = get("local", nnz)
     nloc = _local_groups(indices, ndof, shift, workspace, first, local)
     if nloc == 0:
-        return empty if row_blocks else _coo(*empty)
-    first = first[:nloc]
+        return _product(None, k, group, symmetric, ndof, whole_blocks, index_dtype, row_blocks)
     pc_ptr = get("pc_ptr", npts + 1)
     mark = get("mark", nloc)
     widest = _point_sizes(indptr, local, nloc, k, mark, pc_ptr)
@@ -492,6 +573,59 @@ def chunk_product(b, weights, D, ndof, group, symmetric, workspace, whole_blocks
     db = get("db", k * group * ntot, np.float64)
     _point_blocks(data, indices, indptr, local, nloc, weights, D, k, shift, pc_ptr, mark, get("slot", nloc),
                   get("bp", k * group * widest, np.float64), pc_col, wb, db)
+    return _product((first[:nloc], pc_ptr, pc_col, wb, db, widest), k, group, symmetric, ndof, whole_blocks,
+                    index_dtype, row_blocks)
+
+
+def cell_block_product(node_ptr, cell_nodes, blocks, dim, weights, D, ndof, group, symmetric, workspace,
+                       whole_blocks=False, index_dtype=np.int64, row_blocks=False):
+    """chunk_product of a strain operator held as dense cell blocks
+    (core.cell_blocks.CellBlocks: node_ptr (npoints + 1,), cell_nodes the solver
+    nodes of each point ascending, blocks its (k, dim m) rows; dim DOFs per node):
+    the same entries, bit for bit, without a CSR in between."""
+    npts = len(weights)
+    k = D.shape[1]
+    shift = _shift(group)
+    if len(node_ptr) != npts + 1 or D.shape[0] not in (1, npts):
+        raise ValueError(f"cell blocks of {len(node_ptr) - 1} points and {D.shape[0]} tangents for {npts} points")
+    ncols = dim * len(cell_nodes)
+    if ncols == 0:
+        return _product(None, k, group, symmetric, ndof, whole_blocks, index_dtype, row_blocks)
+    get = _SCRATCH.get
+    first = get("first", ncols)
+    local = get("local", ncols)
+    nloc = _cell_groups(cell_nodes, dim, shift, workspace, first, local)
+    pc_ptr = get("pc_ptr", npts + 1)
+    widest = _cell_point_sizes(node_ptr, local, dim, pc_ptr)
+    ntot = int(pc_ptr[-1])
+    pc_col = get("pc_col", ntot)
+    wb = get("wb", k * group * ntot, np.float64)
+    db = get("db", k * group * ntot, np.float64)
+    _cell_point_blocks(node_ptr, cell_nodes, blocks, local, dim, weights, D, k, shift, pc_ptr,
+                       get("bp", k * group * widest, np.float64), pc_col, wb, db)
+    return _product((first[:nloc], pc_ptr, pc_col, wb, db, widest), k, group, symmetric, ndof, whole_blocks,
+                    index_dtype, row_blocks)
+
+
+def _shift(group):
+    """log2 of the column group, which must be a power of two."""
+    shift = int(group).bit_length() - 1
+    if group != 1 << shift:
+        raise ValueError(f"the column group must be a power of two (got {group})")
+    return shift
+
+
+def _product(blocks, k, group, symmetric, ndof, whole_blocks, index_dtype, row_blocks):
+    """Stage 3 of the module's docstring and the rows written out, from the points'
+    groups and dense blocks (first, pc_ptr, pc_col, wb, db, widest), or None for an
+    empty product: chunk_product's result."""
+    if blocks is None:
+        empty = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=index_dtype),
+                 np.zeros(0))
+        return empty if row_blocks else _coo(*empty)
+    first, pc_ptr, pc_col, wb, db, widest = blocks
+    nloc, ntot = len(first), len(pc_col)
+    get = _SCRATCH.get
     col_ptr = get("col_ptr", nloc + 1)
     col_point = get("col_point", ntot)
     col_pos = get("col_pos", ntot)

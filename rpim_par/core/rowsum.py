@@ -22,6 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import allocator, kernel_choice
+from .cell_blocks import CellBlocks
 
 # 'numba' (the compiled kernels) or 'numpy' (the code here): core.kernel_choice
 KERNEL_VARIABLE = kernel_choice.VARIABLE
@@ -128,6 +129,19 @@ def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, inde
         b = sp.csr_matrix((_float_array(b.data), b.indices, b.indptr), shape=b.shape)
     return _kernel_module().chunk_product(b, _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace,
                                           whole_blocks, index_dtype, row_blocks)
+
+
+def kernel_cell_product(cells, weights, D, ndof, workspace=None, whole_blocks=False, index_dtype=np.int64,
+                        row_blocks=False):
+    """kernel_product of a strain operator held as core.cell_blocks.CellBlocks
+    `cells` (the same result, bit for bit, as for its CSR from the operator kernel)."""
+    if workspace is None:
+        workspace = np.empty(ndof + 1, dtype=np.int64)
+    D = _float_array(np.asarray(D).reshape((-1,) + np.shape(D)[-2:]))
+    symmetric = bool(np.array_equal(D, D.transpose(0, 2, 1)))
+    return _kernel_module().cell_block_product(cells.node_ptr, cells.nodes, cells.blocks, cells.dim,
+                                               _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace,
+                                               whole_blocks, index_dtype, row_blocks)
 
 
 def compressed_product(b, weights, D, ndof, workspace=None, kernels=None):
@@ -260,8 +274,11 @@ class OwnedRows:
         return self._counts
 
     def add_product(self, b, weights, D):
-        """Add a chunk's B^T (W (x) D) B (compressed_product's arguments)."""
+        """Add a chunk's B^T (W (x) D) B (compressed_product's arguments; b may also be
+        core.cell_blocks.CellBlocks)."""
         whole = self.dim in WHOLE_BLOCK_DIMS
+        if not self.kernels and isinstance(b, CellBlocks):
+            b = b.tocsr()
         if not self.kernels:
             self._pad_summed = whole  # the numpy path pads the summed rows (owned_csr)
             self.add(*scipy_product(b, weights, D, self.ndof, self.workspace))
@@ -269,8 +286,8 @@ class OwnedRows:
         if whole and COLUMN_GROUP != self.dim:
             raise ValueError(f"whole node blocks of {self.dim} DOFs need the column group {self.dim}")
         index = ghost_index_type(self.ndof)
-        rows, starts, cols, vals = kernel_product(b, weights, D, self.ndof, self.workspace, whole, index,
-                                                  row_blocks=True)
+        product = kernel_cell_product if isinstance(b, CellBlocks) else kernel_product
+        rows, starts, cols, vals = product(b, weights, D, self.ndof, self.workspace, whole, index, row_blocks=True)
         if len(cols) == 0:
             return
         # the rows ascend: the owned ones are one slice, kept as row blocks (no row per entry)

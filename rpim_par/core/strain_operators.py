@@ -12,6 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import allocator, kernel_choice, smoothing
+from .cell_blocks import CellBlocks
 from .rowsum import use_kernels
 
 
@@ -79,11 +80,13 @@ def _operator_kernel():
     return kernel_choice.load("operator_kernel")
 
 
-def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, nodes, gradient=False, hoop=None):
+def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, nodes, gradient=False, hoop=None,
+                    cell_blocks=False):
     """The CSR (k ncells, ndof + 1) of smoothed_strain_operator by core.operator_kernel:
     w (ninc, g) weights / area, phi (nseg, g, n), nodes (nseg, g, n) solver nodes of the
     supports (-1 padding; DOFs kin.dofs) per segment, seg_of_inc / normals (ninc, ...)
-    per incidence; hoop: (solver nodes, phi / r) (ncells, m) at the cell centres, or None."""
+    per incidence; hoop: (solver nodes, phi / r) (ncells, m) at the cell centres, or None.
+    cell_blocks: the same operator as core.cell_blocks.CellBlocks instead."""
     k = len(kin.gradients) if gradient else kin.n_strain
     spec = _puts(kin, gradient)
     if hoop is None:
@@ -91,17 +94,26 @@ def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, 
     else:
         hoop_nodes, hoop_vals = hoop
         hoop_row = len(kin.gradients) - 1 if gradient else kin.hoop
+    mod = _operator_kernel()
+    f64 = lambda a: np.require(a, dtype=np.float64, requirements="C")  # noqa: E731
+    i64 = lambda a: np.require(a, dtype=np.int64, requirements="C")  # noqa: E731
+    arguments = (i64(local_cell), i64(seg_of_inc), f64(w), f64(phi), f64(normals), i64(nodes), kin.dim, spec, k,
+                 ncells, i64(hoop_nodes), f64(hoop_vals), hoop_row)
+    workspace = mod.workspace(ndof // kin.dim + 1)
+    if cell_blocks:
+        bound = w.shape[0] * phi.shape[1] * phi.shape[2] + hoop_nodes.size  # node entries
+        node_ptr, cell_nodes, blocks = (np.empty(ncells + 1, dtype=np.int64), np.empty(bound, dtype=np.int64),
+                                        np.empty(k * kin.dim * bound))
+        n = mod.smoothed_blocks(*arguments, node_ptr, cell_nodes, blocks, workspace)
+        for array, used in ((cell_nodes, n), (blocks, k * kin.dim * n)):  # the unused pages back (not copied)
+            allocator.release_tail(array, used)
+        return CellBlocks(node_ptr, cell_nodes[:n], blocks[:k * kin.dim * n], k, kin.dim, ndof)
     bound = len(spec) * w.shape[0] * phi.shape[1] * phi.shape[2] + hoop_nodes.size
     idx = np.int32 if max(bound, ndof + 1) < np.iinfo(np.int32).max else np.int64
     indptr = np.empty(k * ncells + 1, dtype=idx)
     indices = np.empty(bound, dtype=idx)
     data = np.empty(bound)
-    mod = _operator_kernel()
-    f64 = lambda a: np.require(a, dtype=np.float64, requirements="C")  # noqa: E731
-    i64 = lambda a: np.require(a, dtype=np.int64, requirements="C")  # noqa: E731
-    nnz = mod.smoothed_csr(i64(local_cell), i64(seg_of_inc), f64(w), f64(phi), f64(normals), i64(nodes), kin.dim,
-                           spec, k, ncells, i64(hoop_nodes), f64(hoop_vals), hoop_row, indptr, indices, data,
-                           mod.workspace(ndof // kin.dim + 1))
+    nnz = mod.smoothed_csr(*arguments, indptr, indices, data, workspace)
     for array in (data, indices):  # the bound's unused pages back to the system (not copied)
         allocator.release_tail(array, nnz)
     # the views set after construction: scipy's constructor copies a view of a buffer
@@ -114,7 +126,8 @@ def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, 
     return b
 
 
-def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None, gradient=False):
+def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None, gradient=False,
+                             cell_blocks=False):
     """Smoothed-strain operator B~ of the smoothing cells `chosen` (sorted ids in
     `cells`, a core.smoothing.SmoothingCells): the boundary integral of phi n over each
     cell divided by its area.  In axisymmetry the hoop strain u_r / r is taken at the
@@ -122,7 +135,9 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     number of evaluation points); with volumetric_rows also bv (nchosen, ndof + 1):
     int_{boundary} (ring weight) u . n dGamma, by the divergence theorem exactly
     int_cell (2 pi r) div u dA, also where the cell-centre hoop strain is approximate.
-    gradient: the smoothed displacement gradient (rows kin.gradients) instead of B~."""
+    gradient: the smoothed displacement gradient (rows kin.gradients) instead of B~;
+    cell_blocks: B~ as core.cell_blocks.CellBlocks where the compiled kernels are in
+    use (for a product only: core.rowsum.OwnedRows.add_product)."""
     kin, ndof, dim = disc.kin, disc.ndof, disc.dim
     inc = cells.incidences(chosen)
     local_cell = np.searchsorted(chosen, cells.inc_cell[inc])
@@ -172,7 +187,7 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     if kernels:
         nodes = disc.solver_index(sup.index).reshape(len(segs), g, width)
         b = kernel_operator(kin, ndof, len(chosen), local_cell, seg_of_inc, w, phi_seg, normals, nodes,
-                            gradient, hoop_entries)
+                            gradient, hoop_entries, cell_blocks)
     else:
         b = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(k * len(chosen), ndof + 1)).tocsr()
