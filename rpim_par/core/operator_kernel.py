@@ -102,7 +102,7 @@ def _cell_rows(c, start, order, seg_of_inc, w, phi, normals, nodes, dim, spec, k
                         ws[node] = m
                         cnodes[m] = node
                         m += 1
-    for j in range(mh):
+    for j in range(mh):  # (the same set insertion written out: as a helper, 1.35x slower)
         node = hoop_nodes[c, j]
         if node >= 0:
             p = ws[node]

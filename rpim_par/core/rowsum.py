@@ -110,6 +110,16 @@ def _float_array(a):
     return np.require(a, dtype=np.float64, requirements=["C", "W"])
 
 
+def _tangents(D):
+    """(D as (1 or npoints, k, k) C-contiguous float64, whether every D_p is symmetric)
+    from one (k, k) tangent, a broadcast of it, or (npoints, k, k)."""
+    D = np.asarray(D)
+    if D.ndim == 3 and D.strides[0] == 0:  # a broadcast constant tangent
+        D = D[:1]
+    D = _float_array(D.reshape((-1,) + D.shape[-2:]))
+    return D, bool(np.array_equal(D, D.transpose(0, 2, 1)))
+
+
 def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, index_dtype=np.int64, row_blocks=False):
     """compressed_product by core.product_kernel (same arguments and result; rows
     ascending, columns sorted within a row); whole_blocks: every COLUMN_GROUP x
@@ -118,11 +128,7 @@ def kernel_product(b, weights, D, ndof, workspace=None, whole_blocks=False, inde
     row_blocks: the rows as chunk_product's row blocks (row numbers, row starts)."""
     if workspace is None:
         workspace = np.empty(ndof + 1, dtype=np.int64)
-    D = np.asarray(D)
-    if D.ndim == 3 and D.strides[0] == 0:  # a broadcast constant tangent
-        D = D[:1]
-    D = _float_array(D.reshape((-1,) + D.shape[-2:]))
-    symmetric = bool(np.array_equal(D, D.transpose(0, 2, 1)))
+    D, symmetric = _tangents(D)
     if b.format != "csr":
         b = sp.csr_matrix(b)
     if b.data.dtype != np.float64 or not b.data.flags.writeable:
@@ -137,8 +143,7 @@ def kernel_cell_product(cells, weights, D, ndof, workspace=None, whole_blocks=Fa
     `cells` (the same result, bit for bit, as for its CSR from the operator kernel)."""
     if workspace is None:
         workspace = np.empty(ndof + 1, dtype=np.int64)
-    D = _float_array(np.asarray(D).reshape((-1,) + np.shape(D)[-2:]))
-    symmetric = bool(np.array_equal(D, D.transpose(0, 2, 1)))
+    D, symmetric = _tangents(D)
     return _kernel_module().cell_block_product(cells.node_ptr, cells.nodes, cells.blocks, cells.dim,
                                                _float_array(weights), D, ndof, COLUMN_GROUP, symmetric, workspace,
                                                whole_blocks, index_dtype, row_blocks)
