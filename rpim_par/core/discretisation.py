@@ -60,4 +60,6 @@ class Discretisation:
 
 def _padded_take(values, index):
     """values[index] where index >= 0, -1 where it is padding (-1)."""
+    if index.size and index.min() >= 0:  # no padding (e.g. nearest supports): one take
+        return values[index]
     return np.where(index >= 0, values[np.where(index >= 0, index, 0)], -1)

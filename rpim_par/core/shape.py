@@ -157,7 +157,10 @@ def _with_kernel(compiled, points, nodes, supports, basis, degree, phi, grad):
     count = np.ascontiguousarray(supports.count, dtype=np.int64)
     if count.max() > supports.index.shape[1]:
         raise ValueError("a support count exceeds the width of the support index")
-    order = np.argsort(count, kind="stable")  # the kernel solves equal sizes side by side
+    # the kernel solves equal sizes side by side (equal sizes everywhere, e.g. nearest
+    # supports: the stable sort is the identity)
+    uniform = len(count) == 0 or count.min() == count.max()
+    order = np.arange(len(count)) if uniform else np.argsort(count, kind="stable")
     status = np.zeros(len(count), dtype=np.int8)
     code, p1, p2 = compiled.basis_parameters(basis)
     compiled.shape_kernel(
