@@ -25,15 +25,17 @@ from .quadrature import Quadrature, side_quadrature
 from .strain_operators import corrected_gauss_operator, event, gauss_strain_operator, smoothed_strain_operator
 
 # Budget of one chunk, in sum over its points of (support size)^2 (smoothing cells:
-# the expected support size squared per edge point): bounds a chunk's shape
-# functions, strain operator and product (~25 MB at this budget for 2D smoothing
-# cells; the numpy shape functions work in blocks of core.shape.BLOCK points anyway).
-# Measured (rank 0's share of 2 ranks in one process, best of 3, seconds for shape
-# functions + local matrices + row summation; 2^20 .. 2^24): indentation_1000k 10.05 /
-# 9.39 / 9.10 / 8.56 / 8.64, again 2^22 / 2^23 / 2^25: 8.84 / 8.69 / 8.75;
-# punch3d_0086k (2^21 .. 2^24) 6.01 / 5.47 / 5.13 / 5.19: fewer, larger chunks sum
-# fewer shared rows twice and make fewer calls.
-CHUNK_BUDGET = 1 << 23
+# the expected support size squared per edge point), by dimension: bounds a chunk's
+# shape functions, strain operator and product (~25 MB for 2D smoothing cells; the
+# numpy shape functions work in blocks of core.shape.BLOCK points anyway).  Measured
+# (rank 0's share of 2 ranks in one process, best of 3, seconds for shape functions +
+# local matrices + row summation; 2^20 .. 2^24): indentation_1000k 10.05 / 9.39 /
+# 9.10 / 8.56 / 8.64, again 2^22 / 2^23 / 2^25: 8.84 / 8.69 / 8.75: fewer, larger
+# chunks sum fewer shared rows twice and make fewer calls, and a 2D run peaks later
+# (GAMG's set-up).  punch3d_0086k (2^21 .. 2^24) 6.01 / 5.47 / 5.13 / 5.19, but a 3D
+# run peaks with its chunks in flight: on 2 ranks 684 -> 752 MB from 2^22 to 2^23, for
+# 6.03 -> 5.60 s; 3D keeps 2^22.
+CHUNK_BUDGET = {2: 1 << 23, 3: 1 << 22}
 
 
 @dataclass
@@ -56,7 +58,12 @@ class Chunk:
     evaluations: int = 0
 
 
-def chunks_by_cost(counts, budget=CHUNK_BUDGET):
+def _budget(disc, budget):
+    """A chunk's budget: `budget`, or None: CHUNK_BUDGET of the problem's dimension."""
+    return CHUNK_BUDGET[disc.dim] if budget is None else budget
+
+
+def chunks_by_cost(counts, budget):
     """Consecutive slices of points whose sum of counts^2 stays within `budget`."""
     cost = np.cumsum(np.asarray(counts, dtype=np.int64) ** 2)
     start = 0
@@ -97,7 +104,7 @@ class GaussIntegration:
         """Find the supports of all points (the chunks are cut by their sizes)."""
         self.supports = disc.find(self.quad.points)
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False, cell_blocks=False):
+    def chunks(self, disc, volume_rows=False, budget=None, events=None, gradient=False, cell_blocks=False):
         """Chunks of points, by support size within `budget` (volume rows are formed
         from b by the assembly: volume_rows is ignored); gradient: b is the
         displacement-gradient operator (finite strain) instead of the strain operator;
@@ -105,7 +112,7 @@ class GaussIntegration:
         if self.supports is None:
             self.prepare(disc)
         kin = disc.kin
-        for sl in chunks_by_cost(self.supports.count, budget):
+        for sl in chunks_by_cost(self.supports.count, _budget(disc, budget)):
             sup = self.supports.subset(sl)
             x = self.quad.points[sl]
             t0 = time.perf_counter()
@@ -157,14 +164,14 @@ class SmoothedIntegration:
     def prepare(self, disc):
         """Nothing: each chunk searches the supports of its own edge points."""
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False, cell_blocks=False):
+    def chunks(self, disc, volume_rows=False, budget=None, events=None, gradient=False, cell_blocks=False):
         """Chunks of cells (sorted within a chunk, so that shared edges are found
         once); volume_rows: also the exact volume integral of div u per cell;
         gradient: the smoothed displacement gradient instead of the smoothed strain;
         cell_blocks: each chunk's b as core.cell_blocks.CellBlocks where the kernels
         are in use (for products only: core.assembly.stiffness_rows)."""
         per_cell = 2 * disc.dim * smoothing.facet_points(self.edge_order, disc.dim) * self.support_size**2
-        step = max(1, budget // per_cell)
+        step = max(1, _budget(disc, budget) // per_cell)
         for start in range(0, len(self.chosen), step):
             sort = np.argsort(self.chosen[start:start + step])
             ids = self.chosen[start:start + step][sort]
@@ -222,13 +229,13 @@ class ConsistentGaussIntegration:
     def prepare(self, disc):
         """Nothing: each chunk searches the supports of its own points."""
 
-    def chunks(self, disc, volume_rows=False, budget=CHUNK_BUDGET, events=None, gradient=False, cell_blocks=False):
+    def chunks(self, disc, volume_rows=False, budget=None, events=None, gradient=False, cell_blocks=False):
         """Chunks of cells (sorted within a chunk); volume rows are formed from b by the
         assembly (exact, since the corrected gradients satisfy the divergence identity);
         b is a CSR matrix (cell_blocks is ignored)."""
         nq = self.points_per_cell
         per_cell = (2 * disc.dim * smoothing.facet_points(self.edge_order, disc.dim) + nq) * self.support_size**2
-        step = max(1, budget // per_cell)
+        step = max(1, _budget(disc, budget) // per_cell)
         kin = disc.kin
         hoop = None if kin.hoop is None else (len(kin.gradients) - 1 if gradient else kin.hoop)
         for start in range(0, len(self.chosen), step):
