@@ -12,6 +12,7 @@ checksum of the CSR (to see that two code versions give the same rows).  To comp
 two checkouts, run this file from each in turn (interleaved): the machine is noisy.
 
     .venv/bin/python benchmarks/rank_stiffness.py cases/scaling/indentation_1000k.toml --ranks 2 --repeat 3
+    .venv/bin/python benchmarks/rank_stiffness.py CASE --budget 22   (chunk budget 2^22: CHUNK_BUDGET's study)
 """
 
 import argparse
@@ -44,13 +45,15 @@ def rank_share(case_path, nranks):
     return problem, disc, integration, rows
 
 
-def integrate(problem, disc, integration, rows):
-    """(owned CSR, seconds {shape functions, local matrices, row summation}, evaluation points)."""
+def integrate(problem, disc, integration, rows, budget=None):
+    """(owned CSR, seconds {shape functions, local matrices, row summation}, evaluation
+    points); budget: the chunks' (None: core.integration.CHUNK_BUDGET)."""
     from rpim_par.core import assembly
 
     tangent = problem.law.evaluate(np.zeros((0, problem.kin.n_strain)))[1]
     integration.prepare(disc)
-    owned, stats, _ = assembly.stiffness_rows(disc, integration.chunks(disc, cell_blocks=True), tangent, rows)
+    chunks = integration.chunks(disc, cell_blocks=True, budget=budget)
+    owned, stats, _ = assembly.stiffness_rows(disc, chunks, tangent, rows)
     t0 = time.perf_counter()
     csr = owned.owned_csr()
     return csr, (stats["shape_functions"], stats["assembly"], time.perf_counter() - t0), stats["evaluations"]
@@ -61,11 +64,14 @@ def main():
     ap.add_argument("case")
     ap.add_argument("--ranks", type=int, default=2, help="partition size (rank 0's share is measured)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--budget", type=int, default=None, metavar="B",
+                    help="chunks of budget 2^B (default: core.integration.CHUNK_BUDGET)")
     args = ap.parse_args()
     problem, disc, integration, rows = rank_share(args.case, args.ranks)
+    budget = None if args.budget is None else 1 << args.budget
     best = None
     for r in range(args.repeat):
-        csr, seconds, points = integrate(problem, disc, integration, rows)
+        csr, seconds, points = integrate(problem, disc, integration, rows, budget)
         total = sum(seconds)
         best = total if best is None else min(best, total)
         print(f"repeat {r}: shape functions {seconds[0]:.2f} s, local matrices {seconds[1]:.2f} s, "

@@ -29,7 +29,8 @@ from .strain_operators import corrected_gauss_operator, event, gauss_strain_oper
 # shape functions, strain operator and product (~25 MB for 2D smoothing cells; the
 # numpy shape functions work in blocks of core.shape.BLOCK points anyway).  Measured
 # (rank 0's share of 2 ranks in one process, best of 3, seconds for shape functions +
-# local matrices + row summation; 2^20 .. 2^24): indentation_1000k 10.05 / 9.39 /
+# local matrices + row summation, `benchmarks/rank_stiffness.py CASE --budget B`;
+# 2^20 .. 2^24): indentation_1000k 10.05 / 9.39 /
 # 9.10 / 8.56 / 8.64, again 2^22 / 2^23 / 2^25: 8.84 / 8.69 / 8.75: fewer, larger
 # chunks sum fewer shared rows twice and make fewer calls, and a 2D run peaks later
 # (GAMG's set-up).  punch3d_0086k (2^21 .. 2^24) 6.01 / 5.47 / 5.13 / 5.19, but a 3D

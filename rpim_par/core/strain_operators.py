@@ -126,6 +126,23 @@ def kernel_operator(kin, ndof, ncells, local_cell, seg_of_inc, w, phi, normals, 
     return b
 
 
+def _edge_and_centre_shape_functions(disc, edge_points, centres):
+    """((supports, shape functions) at the edge points, the same at the cell centres,
+    or (None, None) without centres), from one search and one shape-function call over
+    both (the batch's grid built once)."""
+    if centres is None:
+        sup = disc.find(edge_points)
+        return (sup, disc.shape_functions(edge_points, sup)), (None, None)
+    evaluated = np.concatenate([edge_points, centres])
+    sup = disc.find(evaluated)
+    sf = disc.shape_functions(evaluated, sup)
+    out = []
+    for rows in (slice(0, len(edge_points)), slice(len(edge_points), None)):
+        part = sup.subset(rows)
+        out.append((part, sf.subset(rows, part.index.shape[1])))
+    return tuple(out)
+
+
 def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=False, events=None, gradient=False,
                              cell_blocks=False):
     """Smoothed-strain operator B~ of the smoothing cells `chosen` (sorted ids in
@@ -145,19 +162,10 @@ def smoothed_strain_operator(disc, cells, chosen, edge_order, volumetric_rows=Fa
     pts, wts = smoothing.segment_points(cells, segs, edge_order)
     t0 = time.perf_counter()
     flat = pts.reshape(-1, dim)
-    # the edge points and, in axisymmetry, the cell centres (hoop strain) in one search
-    # and one shape-function call: the batch's grid built once
     centres = cells.centres[chosen] if kin.hoop is not None else None
-    evaluated = flat if centres is None else np.concatenate([flat, centres])
     with event(events, "RPIM shape functions"):
-        sup = disc.find(evaluated)
-        sf = disc.shape_functions(evaluated, sup)
+        (sup, sf), (csup, csf) = _edge_and_centre_shape_functions(disc, flat, centres)
     t_shape = time.perf_counter() - t0
-    if centres is not None:
-        edges, at_centres = slice(0, len(flat)), slice(len(flat), None)
-        whole_sup, whole_sf = sup, sf
-        sup, csup = whole_sup.subset(edges), whole_sup.subset(at_centres)
-        sf, csf = whole_sf.subset(edges, sup.index.shape[1]), whole_sf.subset(at_centres, csup.index.shape[1])
     width = sup.index.shape[1]
     kernels = use_kernels(ndof, dim)
     w = wts[seg_of_inc] / cells.areas[chosen][local_cell][:, None]  # (ninc, g)
