@@ -18,10 +18,10 @@ What it reads and measures:
   nodes (3D, where the study predates the support-node count) per owned node, scaled
   to the estimated share by (measured nodes per rank / estimated)^(1/dim) (a
   surface-to-volume ratio), at the bytes per support node of --metrics' holdings;
-- what every rank still holds whole through the nodes and partition stages
-  (docs/architecture.md, "What each rank holds"): the coordinates, the partition's
-  order and inverse (8 B each), the k-d tree over all nodes (coordinates and 8 B of
-  index) and its tie keys (8 B), per node;
+- what every rank still holds whole in the nodes stage (docs/architecture.md, "What
+  each rank holds"): the generated coordinates, before it keeps its share (the
+  partition stage holds no whole array since the partition became a sample sort and
+  the ghost layer the nodes in the cells around a rank's region);
 - the node generator's peak per node, traced now (benchmarks/node_memory.py's
   measurement: tracemalloc around make_problem) on the largest case of each study.
 """
@@ -100,12 +100,12 @@ def estimate(dim, nodes, ranks):
     share = nodes / ranks
     ghosts = share * extra * (per_rank_measured / share) ** (1.0 / dim)
     support_node_bytes = 8 * dim + 8 + 8 + 8  # coordinates, tree index, solver and case numbers
-    whole = 8 * dim + 8 + 8 + 8 * dim + 8 + 8  # coordinates, order, inverse, tree (points, index), tie keys
+    whole = 8 * dim  # the generated coordinates (the partition stage holds no whole array: ghost_layer.py)
     generator = generator_bytes_per_node(run["case_file"])
     rows = {"own share (distributed, at the peak)": distributed * share,
             "ghost layer (support nodes beyond the owned)": ghosts * support_node_bytes,
             "start-up (Python, numpy, scipy, MPI, PETSc, the compiled kernels)": startup,
-            "whole arrays, through the partition stage": whole * nodes,
+            "whole node set, in the nodes stage (before each rank cuts its share)": whole * nodes,
             "node generator's peak, in the nodes stage": generator * nodes}
     source = (f"{run['case']} ({n:,} nodes, {r} rank(s)): {distributed / 1e3:.1f} kB per node distributed, "
               f"start-up {startup / MB:.0f} MB, ghost layer {extra:.1%} at {per_rank_measured:,.0f} nodes per rank "

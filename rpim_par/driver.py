@@ -1,6 +1,6 @@
 """One case, start to end, as named steps around a few objects:
 
-    problem      = make_problem(case)              nodes, sets, law, BCs (rpim_par.problem)
+    problem      = rank_problem(case)              law, BCs, this rank's share of the nodes (rpim_par.problem)
     disc         = Discretisation(...)             supports, basis, partition (core)
     integration  = rank_integration(...)           Gauss points or smoothing cells of this rank
     rows         = assembly.stiffness_rows(...)    B^T C B of this rank's chunks (core.assembly)
@@ -26,7 +26,9 @@ from . import finite_strain_run
 from .io import output
 from .parallel import comm, halo, linalg, metrics
 from .parallel.systems import DisplacementSystem, MixedSystem
-from .problem import make_problem, owned_loads
+from .ghost_layer import CoveredTree, held_nodes
+from .parallel.hilbert_sort import hilbert_partition
+from .problem import owned_loads, rank_problem
 from .rank_integration import rank_integration
 from .rank_nodes import gathered_sets, in_case_order, rank_nodes
 from .support_nodes import support_nodes
@@ -54,11 +56,13 @@ def discretisation(case, problem, nranks):
 
 
 def restricted(case, disc, ids):
-    """disc on the nodes `ids` (sorted case indices) only, with a k-d tree over them:
+    """disc on its nodes `ids` (sorted positions) only, with a k-d tree over them:
     the same supports wherever they lie within those nodes (support_nodes)."""
     tree = NodeTree(disc.nodes[ids])
+    case_ids = ids if disc.ids is None else disc.ids[ids]
+    total = len(disc.nodes) if disc.total_nodes is None else disc.total_nodes
     return dataclasses.replace(disc, nodes=tree.data, order=disc.order[ids], find=_finder(case, tree), tree=tree,
-                               ids=ids, total_nodes=len(disc.nodes))
+                               ids=case_ids, total_nodes=total)
 
 
 def rank_discretisation(case, disc, integration, points, owned):
@@ -70,12 +74,12 @@ def rank_discretisation(case, disc, integration, points, owned):
     return disc if len(ids) == len(disc.nodes) else restricted(case, disc, ids)
 
 
-def evaluated_nodes(case, pts, owned, rank):
+def evaluated_nodes(case, owned_points, rank):
     """Points outside the integration where this rank evaluates shape functions: its
-    owned nodes (stress recovery), on rank 0 also the probes."""
+    owned nodes owned_points (n, dim) (stress recovery), on rank 0 then the probes."""
     if rank == 0 and case.output.probes:
-        return np.concatenate([pts[owned], np.asarray(case.output.probes, dtype=float)])
-    return pts[owned]
+        return np.concatenate([owned_points, np.asarray(case.output.probes, dtype=float)])
+    return owned_points
 
 
 def linear_system(problem, ranges, rank, groups, formulation):
@@ -165,12 +169,15 @@ def run(case, output_dir=None, log=None, measure=False):
         return comm.Stage(name, timings)
 
     with stage("nodes"):
-        problem = make_problem(case)
+        problem, share = rank_problem(case, rank, nranks)
         dim = problem.dim
-    say(f"nodes: {len(problem.nodes)}  DOFs: {dim * len(problem.nodes)}  ranks: {nranks}")
+    say(f"nodes: {share.total}  DOFs: {dim * share.total}  ranks: {nranks}")
     with stage("partition"):
-        problem, disc, mine, curve, integration, groups, n_units = partitioned(case, problem, rank, nranks)
+        disc, mine, curve, integration, groups, n_units, rings = partitioned(case, problem, share, rank, nranks)
+        del share
         system = linear_system(problem, curve.ranges, rank, groups, case.formulation)
+    if rings > 1:
+        say(f"partition: ghost layer widened to {rings} rings of cells")
     if problem.finite_strain:
         return finite_strain_run.run(case, problem, disc, mine, integration, groups, system, timings,
                                      say, output_dir, lambda dofs, vals: gathered_reactions(case, mine, dofs, vals, dim))
@@ -211,19 +218,33 @@ def run(case, output_dir=None, log=None, measure=False):
     return results
 
 
-def partitioned(case, problem, rank, nranks):
-    """The partition stage: (the problem without its whole-node arrays, this rank's
-    discretisation over its support nodes, its RankNodes, the partition's Curve, its
-    integration, VolumetricGroups and the number of units over all ranks;
-    collective).  What is whole on every rank (the nodes, the sets, the partition's
-    permutation, the tree over all nodes) is used here and freed on return."""
-    pts = problem.nodes
-    disc, part = discretisation(case, problem, nranks)
-    owned = part.owned_nodes(rank)
-    integration, groups, n_units = rank_integration(case, pts, disc.tree, part.curve, rank, problem.vol is not None)
-    disc = rank_discretisation(case, disc, integration, evaluated_nodes(case, pts, owned, rank), owned)
-    mine = rank_nodes(problem, part, rank)
-    return problem.without_nodes(), disc, mine, part.curve, integration, groups, n_units
+def partitioned(case, problem, share, rank, nranks):
+    """The partition stage (collective): (this rank's discretisation over its support
+    nodes, its RankNodes, the partition's Curve, its integration, VolumetricGroups,
+    the number of units over all ranks, the ghost layer's rings).  No rank holds all
+    nodes: the ranks' shares (problem.NodeShare) are sorted along the Hilbert curve
+    across the ranks (parallel.hilbert_sort); each rank then holds its own nodes and
+    the others' in the cells around its region (ghost_layer), on which it refines
+    its smoothing cells and finds its support nodes; where a query reaches beyond
+    them, on any rank, every rank doubles the rings and does it again."""
+    rp = case.rpim
+    points, ids, curve = hilbert_partition(share.points, share.ids)
+    mine = rank_nodes(case, problem, points, ids, curve.ranges[rank], share.total)
+    evaluated = evaluated_nodes(case, mine.points, rank)
+    basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
+    rings = 1
+    while True:
+        held = held_nodes(case, curve, rank, rings, mine, evaluated[len(mine.ids):])
+        tree = CoveredTree(held, share.total, rp.n_support)
+        disc = Discretisation(held.points, held.order, problem.kin, basis, rp.polynomial, _finder(case, tree), tree,
+                              held.ids, share.total)
+        integration, groups, n_units = rank_integration(case, held.points, tree, curve, rank,
+                                                        problem.vol is not None)
+        disc = rank_discretisation(case, disc, integration, evaluated, np.searchsorted(held.ids, mine.ids))
+        if not comm.max_over_ranks(tree.escaped):
+            tree.settle()
+            return disc, mine, curve, integration, groups, n_units, rings
+        rings *= 2
 
 
 def case_fields(problem, mine, u_owned, sigma_owned):

@@ -12,6 +12,7 @@ from .core.exact import BentBar, LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.hyperelastic import NeoHookean
 from .core.kinematics import Kinematics, kinematics
+from .core.ordering import balanced_ranges
 from .errors import CaseError
 from .io import node_files
 from .parallel import comm, linalg
@@ -43,14 +44,42 @@ class Problem:
     def finite_strain(self):
         return isinstance(self.law, NeoHookean)
 
-    def without_nodes(self):
-        """This problem without its whole-node arrays (nodes, sets, prescribed DOFs:
-        rank_nodes keeps each rank's share of them)."""
-        return replace(self, nodes=None, sets=None, prescribed=None)
-
 
 def make_problem(case):
-    """The Problem of a case (io.case.Case); a CaseError names what is wrong."""
+    """The Problem of a case (io.case.Case) with its whole-node arrays (tools and
+    tests; a run uses rank_problem); a CaseError names what is wrong."""
+    problem = _problem(case)
+    pts = build_nodes(case, problem.dim)
+    sets = node_sets(case, pts)
+    prescribed = prescribed_dofs(case, pts, sets, problem.exact, problem.dim)
+    return replace(problem, nodes=pts, sets=sets, prescribed=prescribed)
+
+
+@dataclass(frozen=True)
+class NodeShare:
+    """A rank's share of the case's nodes before the partition: points (n, dim) and
+    their case indices ids (n,); total the case's node count."""
+
+    points: np.ndarray
+    ids: np.ndarray
+    total: int
+
+
+def rank_problem(case, rank, nranks):
+    """(the Problem without whole-node arrays, this rank's NodeShare: the nodes of
+    case indices balanced_ranges(N, nranks)[rank:rank + 2]).  The node set is still
+    made whole on every rank and cut here (the generators and node files are not yet
+    rank-local: docs/architecture.md, "What each rank holds"); the node sets and the
+    prescribed DOFs are evaluated on the owned nodes after the partition
+    (rank_nodes)."""
+    problem = _problem(case)
+    pts = build_nodes(case, problem.dim)
+    lo, hi = balanced_ranges(len(pts), nranks)[rank:rank + 2]
+    return problem, NodeShare(pts[lo:hi].copy(), np.arange(lo, hi, dtype=np.int64), len(pts))
+
+
+def _problem(case):
+    """The Problem of a case without nodes (nodes, sets, prescribed None)."""
     kin = kinematics(case.model)
     law = materials.LinearElastic(kin, case.material.E, case.material.nu)
     projected = case.formulation.type == "projected"
@@ -59,10 +88,7 @@ def make_problem(case):
     if case.material.law == "neo_hookean":  # the same (E, nu) and bulk split, at finite strain
         law = NeoHookean(kin, case.material.E, case.material.nu,
                          None if vol is None else vol.kappa - vol.kappa_cells)
-    pts = build_nodes(case, kin.dim)
-    sets = node_sets(case, pts)
-    prescribed = prescribed_dofs(case, pts, sets, exact, kin.dim)
-    return Problem(kin, law, vol, projected and case.formulation.solve == "mixed", exact, pts, sets, prescribed)
+    return Problem(kin, law, vol, projected and case.formulation.solve == "mixed", exact, None, None, None)
 
 
 def build_nodes(case, dim=2):
@@ -111,13 +137,21 @@ def _point(p):
 
 def node_sets(case, pts):
     """{name: sorted node ids}; an empty set is a CaseError."""
-    sets = {}
-    for name, rule in case.sets.items():
-        ids = select_nodes(pts, rule, case.geometry)
-        if ids.size == 0:
-            raise CaseError(f"{case.path}: [sets.{name}] selects no node")
-        sets[name] = ids
+    sets = selected_nodes(case, pts)
+    check_sets(case, {name: len(ids) for name, ids in sets.items()})
     return sets
+
+
+def selected_nodes(case, pts):
+    """{name: sorted positions (into pts (n, dim)) of the nodes each [sets] rule selects}."""
+    return {name: select_nodes(pts, rule, case.geometry) for name, rule in case.sets.items()}
+
+
+def check_sets(case, sizes):
+    """A CaseError for the first set of sizes {name: members} that selects no node."""
+    for name, size in sizes.items():
+        if size == 0:
+            raise CaseError(f"{case.path}: [sets.{name}] selects no node")
 
 
 def exact_solution(case, D):
@@ -142,9 +176,10 @@ def exact_solution(case, D):
     )
 
 
-def prescribed_dofs(case, pts, sets, exact, dim):
-    """Constrained node DOFs (case order, dim * node + c) and their values; conflicting
-    values for one DOF are a CaseError."""
+def prescribed_dofs(case, pts, sets, exact, dim, ids=None):
+    """Constrained node DOFs (dim * node + c, node a position in pts (n, dim), which
+    sets {name: positions} index) and their values; conflicting values for one DOF
+    are a CaseError, which names the node by its case index ids[node] (default node)."""
     values = {}
     origin = {}
     for bc in case.displacements:
@@ -160,7 +195,7 @@ def prescribed_dofs(case, pts, sets, exact, dim):
                 if dof in values and abs(values[dof] - v) > 1e-12 * max(1.0, abs(v)):
                     raise CaseError(
                         f"{case.path}: [[displacement]] sets {origin[dof]!r} and {bc.set!r} prescribe "
-                        f"different values for u_{'xyz'[c]} of node {node}"
+                        f"different values for u_{'xyz'[c]} of node {node if ids is None else ids[node]}"
                     )
                 values[dof] = float(v)
                 origin[dof] = bc.set

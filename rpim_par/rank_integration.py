@@ -96,7 +96,7 @@ def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
         return leaves(case.geometry, qs.cells, qs.subcells, roots=roots)
     tree = tree or NodeTree(pts)
     dim = pts.shape[1]
-    k = min(spacing_neighbours(dim), len(pts))
+    k = min(spacing_neighbours(dim), getattr(tree, "total_nodes", tree.n))
     box = case.geometry
 
     def target(centres):

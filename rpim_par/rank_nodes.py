@@ -1,8 +1,7 @@
 """What a rank keeps of the problem's nodes after the partition stage (issue #14,
 docs/architecture.md "What each rank holds"): the nodes it owns, in solver order,
-their members of each node set and its constrained DOFs.  The whole node array, the
-sets, the prescribed DOFs and the partition's permutation go with the partition
-stage; only rank 0 gathers, for what it writes, every node's case index and
+their members of each node set and its constrained DOFs.  They are evaluated on the
+owned nodes alone, after the partition (parallel.hilbert_sort); only rank 0 gathers, for what it writes, every node's case index and
 coordinates (in_case_order, gathered_sets)."""
 
 from dataclasses import dataclass
@@ -10,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .parallel import comm, linalg
+from .problem import check_sets, prescribed_dofs, selected_nodes
 
 
 @dataclass(frozen=True)
@@ -31,26 +31,16 @@ class RankNodes:
         return (dim * (self.first + self.sets[name]))[:, None] + np.arange(dim)
 
 
-def rank_nodes(problem, part, rank):
-    """The RankNodes of `rank` from the whole problem (core.partition.Partition `part`)."""
-    lo, hi = int(part.ranges[rank]), int(part.ranges[rank + 1])
-    ids = part.node_of[lo:hi].copy()
-    sets = {}
-    for name, members in problem.sets.items():
-        solver = part.order[members]
-        sets[name] = np.sort(solver[(solver >= lo) & (solver < hi)] - lo)
-    return RankNodes(ids, problem.nodes[ids], lo, len(problem.nodes), sets,
-                     owned_constraints(problem.prescribed, part.order, problem.dim, lo, hi))
-
-
-def owned_constraints(prescribed, order, dim, lo, hi):
-    """(the constrained solver DOFs of the nodes lo..hi-1 of the solver numbering,
-    sorted; their values) from prescribed (case DOFs dim * node + c, values)."""
-    dofs_case, values = prescribed
-    dofs = dim * order[dofs_case // dim] + dofs_case % dim  # solver numbering
-    mine = (dofs >= dim * lo) & (dofs < dim * hi)
-    sort = np.argsort(dofs[mine])
-    return dofs[mine][sort], values[mine][sort]
+def rank_nodes(case, problem, points, ids, first, total):
+    """The RankNodes of the owned nodes points (n, dim) in solver order from `first`,
+    case indices ids (n,), of `total` nodes: their members of each node set and
+    their prescribed DOFs, evaluated on them alone (collective: a set that selects no
+    node of any rank is a CaseError on every rank, as is a conflict on one rank)."""
+    sets = selected_nodes(case, points)
+    sizes = comm.sum_over_ranks(np.array([len(members) for members in sets.values()], dtype=np.int64))
+    check_sets(case, dict(zip(sets, sizes)))
+    dofs, values = comm.collectively(prescribed_dofs, case, points, sets, problem.exact, problem.dim, ids)
+    return RankNodes(ids, points, int(first), int(total), sets, (problem.dim * int(first) + dofs, values))
 
 
 def in_case_order(nodes, *owned_rows):

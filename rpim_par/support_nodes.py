@@ -59,21 +59,41 @@ def unit_boxes(integration):
     return points, points
 
 
+def _cover(case, tree, boxes, balls, radii):
+    """In the partition stage (tree a ghost_layer.CoveredTree): record whether the held
+    nodes hold every support of the boxes (a list of (lower, upper), each (n, dim)),
+    whose blocks of BLOCK have the balls (centres, _) and `radii` (all lists' balls
+    in order).  A block whose ball reaches out is checked box by box: a box's own
+    ball is smaller than its block's."""
+    rp = case.rpim
+    first = 0
+    for (lo, hi), (centres, _) in zip(boxes, balls):
+        out = np.flatnonzero(~tree.holds(centres, radii[first:first + len(centres)]))
+        first += len(centres)
+        if len(out):
+            units = (out[:, None] * BLOCK + np.arange(BLOCK)).ravel()
+            units = units[units < len(lo)]
+            c, a = 0.5 * (lo[units] + hi[units]), 0.5 * np.linalg.norm(hi[units] - lo[units], axis=1)
+            tree.cover(c, support_reach(tree, c, a, rp.support, rp.n_support, rp.alpha_s))
+
+
 def support_nodes(case, disc, integration, points, owned):
     """Sorted ids (into disc's nodes) of every node that a support of this rank can
     hold: of its integration units, of its share of the boundary loads' points and of
     `points` (npoints, dim): its owned nodes, and on rank 0 the probes (the driver's);
-    owned: the case ids of its owned nodes, which are kept.  Only the balls that reach
+    owned: the positions (into disc's nodes) of its owned nodes, which are kept.  Only the balls that reach
     a node of another rank are searched, on a tree over those nodes near the rank."""
     rp = case.rpim
     boxes = [unit_boxes(integration), (points, points)]
     for side in sorted({t.side for t in case.tractions}):
         quad = integration.boundary(side)
         boxes.append((quad.points, quad.points))
-    balls = [block_boxes(np.asarray(lo, float), np.asarray(hi, float)) for lo, hi in boxes]
+    boxes = [(np.asarray(lo, float), np.asarray(hi, float)) for lo, hi in boxes]
+    balls = [block_boxes(lo, hi) for lo, hi in boxes]
     centres = np.concatenate([c for c, _ in balls])
     half = np.concatenate([a for _, a in balls])
     radii = support_reach(disc.tree, centres, half, rp.support, rp.n_support, rp.alpha_s)
+    _cover(case, disc.tree, boxes, balls, radii)
     nodes = disc.nodes
     foreign = np.ones(len(nodes), dtype=bool)
     foreign[owned] = False

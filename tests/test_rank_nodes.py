@@ -1,8 +1,9 @@
 """After the partition stage a rank keeps its own nodes only (rpim_par/rank_nodes.py,
-driver.partitioned): on 3 ranks, every node's coordinates and every node set come
-back whole on rank 0 in case order, each rank's constrained DOFs are exactly its
-share of the prescribed ones (in solver numbering, with their values), and the
-problem that goes on holds no whole-node array."""
+driver.partitioned): on 3 ranks, from each rank's share of the nodes, the
+partition is make_partition's of all nodes, every node's coordinates and every node
+set come back whole on rank 0 in case order, each rank's constrained DOFs are
+exactly its share of the prescribed ones (in solver numbering, with their values),
+and the problem that goes on holds no whole-node array."""
 
 import pytest
 
@@ -15,7 +16,7 @@ from mpi4py import MPI
 from rpim_par import driver
 from rpim_par.core.partition import make_partition
 from rpim_par.io.case import load_case
-from rpim_par.problem import make_problem
+from rpim_par.problem import make_problem, rank_problem
 from rpim_par.rank_nodes import gathered_sets, in_case_order
 
 comm = MPI.COMM_WORLD
@@ -23,10 +24,14 @@ rank, size = comm.rank, comm.size
 case = load_case(sys.argv[1])
 whole = make_problem(case)
 dim = whole.dim
-problem, disc, mine, curve, integration, groups, n_units = driver.partitioned(case, whole, rank, size)
+problem, share = rank_problem(case, rank, size)
+disc, mine, curve, integration, groups, n_units, rings = driver.partitioned(case, problem, share, rank, size)
 part = make_partition(whole.nodes, size)  # the same partition, to check against
 checks = {}
 checks["no whole arrays"] = problem.nodes is None and problem.sets is None and problem.prescribed is None
+checks["a share"] = np.array_equal(share.points, whole.nodes[share.ids]) and len(share.ids) < len(whole.nodes)
+checks["curve"] = (np.array_equal(curve.ranges, part.ranges) and np.array_equal(curve.key_bounds, part.curve.key_bounds)
+                   and np.array_equal(curve.lower, part.curve.lower) and np.array_equal(curve.upper, part.curve.upper))
 checks["owned ids"] = np.array_equal(mine.ids, part.owned_nodes(rank)) and mine.total == len(whole.nodes)
 checks["owned points"] = np.array_equal(mine.points, whole.nodes[mine.ids])
 lo, hi = part.ranges[rank], part.ranges[rank + 1]

@@ -1,5 +1,6 @@
 """Each rank's discretisation keeps only the nodes its supports can reach
-(rpim_par/support_nodes.py, driver.rank_discretisation): on 3 ranks, at points all
+(rpim_par/support_nodes.py, driver.partitioned: found on the nodes of its ghost
+layer, rpim_par/ghost_layer.py, not on all nodes): on 3 ranks, at points all
 over each rank's cells (their corners, edge midpoints and random interior points),
 its owned nodes and its boundary-load points, the rank's tree finds the supports of
 the tree over all nodes, bit for bit, in the 2D and 3D shipped cases of each support
@@ -16,29 +17,27 @@ import numpy as np
 from mpi4py import MPI
 from rpim_par import driver
 from rpim_par.io.case import load_case
-from rpim_par.problem import make_problem
-from rpim_par.rank_integration import rank_integration
+from rpim_par.problem import make_problem, rank_problem
 from rpim_par.support_nodes import unit_boxes
 
 comm = MPI.COMM_WORLD
 rank = comm.rank
 case = load_case(sys.argv[1])
-problem = make_problem(case)
-disc, part = driver.discretisation(case, problem, comm.size)
-integration, _, _ = rank_integration(case, problem.nodes, disc.tree, part.curve, rank, problem.vol is not None)
-owned = part.owned_nodes(rank)
-local = driver.rank_discretisation(case, disc, integration, driver.evaluated_nodes(case, problem.nodes, owned, rank), owned)
+whole = make_problem(case)
+disc, part = driver.discretisation(case, whole, comm.size)  # the tree over all nodes
+problem, share = rank_problem(case, rank, comm.size)
+local, mine, curve, integration, groups, n_units, rings = driver.partitioned(case, problem, share, rank, comm.size)
 lower, upper = unit_boxes(integration)
 rng = np.random.default_rng(rank)
 dim = lower.shape[1]
 corners = [np.where(np.array([(c >> a) & 1 for a in range(dim)], bool), upper, lower) for c in range(2 ** dim)]
 points = np.concatenate(corners + [0.5 * (lower + upper), lower + rng.uniform(size=lower.shape) * (upper - lower),
-                                   problem.nodes[owned]]
+                                   mine.points]
                         + [integration.boundary(t.side).points for t in case.tractions])
 want, got = disc.find(points), local.find(points)
 same = (np.array_equal(local.case_index(got.index), want.index) and np.array_equal(got.count, want.count)
         and np.array_equal(got.radius, want.radius) and np.array_equal(got.dc, want.dc))
-rows = comm.gather((rank, len(points), len(local.nodes), len(disc.nodes), bool(same)))
+rows = comm.gather((rank, len(points), len(local.nodes), len(disc.nodes), bool(same), rings))
 if rank == 0:
     for row in rows:
         print(*row)
@@ -56,7 +55,7 @@ def test_a_rank_tree_over_its_support_nodes_finds_every_support(case):
     rows = script_rows(SCRIPT, 3, [f"{CASES}/{case}.toml"])
     print(case, rows)
     assert len(rows) == 3
-    for rank, npoints, held, total, same in rows:
+    for rank, npoints, held, total, same, rings in rows:
         assert same == "True", f"rank {rank}: supports differ"
         assert int(npoints) > 100
         if case.startswith("scaling"):  # its share (1/3) and a ghost layer, not all nodes

@@ -32,12 +32,23 @@ def fast_tree_class():
 
 class NodeTree(cKDTree):
     """cKDTree over nodes (n, dim) whose query(points (m, dim), k) for 1 <= k <= n,
-    without other options, goes to pykdtree (fast=False: never)."""
+    without other options, goes to pykdtree (fast=False: never).  total_nodes: the
+    number of nodes of the problem (n here; more in a tree over a rank's share:
+    rpim_par/ghost_layer.CoveredTree)."""
 
     def __init__(self, data, leafsize=16, fast=True):
         super().__init__(data, leafsize=leafsize)
         cls = fast_tree_class() if fast else None
         self.fast = None if cls is None or self.n == 0 else cls(self.data, leafsize=leafsize)
+        self.total_nodes = self.n
+
+    def holds(self, centres, radii):
+        """bool (n,): whether the tree holds every node of each ball (centres (n, dim),
+        radii (n,)) that the tree over all nodes holds: here always."""
+        return np.ones(len(centres), dtype=bool)
+
+    def cover(self, centres, radii):
+        """Nothing to record: the tree holds every node (holds)."""
 
     def query(self, x, k=1, **options):
         """cKDTree.query; (dist, index as intp) from pykdtree where it answers the same."""

@@ -266,7 +266,7 @@ def support_reach(tree, centres, half_widths, rule, n_support, alpha_s=None):
     tree over all nodes (the tie rule, nearest_nodes)."""
     centres = np.asarray(centres, dtype=float)
     a = np.asarray(half_widths, dtype=float)
-    nnodes, dim = tree.n, tree.m
+    nnodes, dim = getattr(tree, "total_nodes", tree.n), tree.m
     k_min = min(n_support, nnodes)
     k_near = min(spacing_neighbours(dim), nnodes) if rule == "radius" else k_min
     d, _ = tree.query(centres, k=max(k_min, k_near))

@@ -1,0 +1,62 @@
+"""A uniform grid of cells over a box, and sets of its cells as masks: the region
+whose nodes a rank holds through the partition stage (rpim_par/ghost_layer.py).
+Pure numpy, any dimension."""
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """shape (dim,) cells of size `size` (dim,) from `lower` (dim,); a mask is a bool
+    array of `shape` (C order).  Points outside the box belong to its edge cells."""
+
+    lower: np.ndarray
+    size: np.ndarray
+    shape: tuple
+
+    def _index(self, x):
+        """Integer cell coordinates (n, dim) of points x (n, dim), clipped to the grid
+        (computed in floating point first, so that infinite x clip too)."""
+        q = np.floor((np.asarray(x, dtype=float) - self.lower) / self.size)
+        return np.clip(q, 0, np.asarray(self.shape) - 1).astype(np.int64)
+
+    def cells_of(self, points):
+        """Flat (C order) cell index (n,) of each of points (n, dim)."""
+        return np.ravel_multi_index(tuple(self._index(points).T), self.shape) if len(points) else \
+            np.zeros(0, dtype=np.int64)
+
+    def dilated(self, mask, rings):
+        """mask with every cell within `rings` cells of one of its cells (diagonals
+        included) added."""
+        out = np.asarray(mask, dtype=bool).reshape(self.shape)
+        for _ in range(int(rings)):
+            grown = out.copy()
+            for offset in itertools.product((-1, 0, 1), repeat=len(self.shape)):
+                src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(offset, self.shape))
+                dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(offset, self.shape))
+                grown[dst] |= out[src]
+            out = grown
+        return out
+
+    def balls_inside(self, mask, centres, radii):
+        """bool (n,): whether every cell that the bounding box of the ball (centre,
+        radius) meets is in mask, so that the ball holds no point of a cell outside
+        it.  Counted by a summed-area table of the mask, so that a ball over many
+        cells costs no more than one over a single cell."""
+        centres = np.asarray(centres, dtype=float).reshape(-1, len(self.shape))
+        if len(centres) == 0:
+            return np.zeros(0, dtype=bool)
+        r = np.asarray(radii, dtype=float).reshape(-1, 1)
+        lo, hi = self._index(centres - r), self._index(centres + r) + 1  # [lo, hi) per axis
+        table = np.asarray(mask, dtype=np.int64).reshape(self.shape)
+        for axis in range(table.ndim):
+            table = np.cumsum(table, axis=axis)
+        table = np.pad(table, [(1, 0)] * table.ndim)  # table[i] = cells of mask below i
+        count = np.zeros(len(centres), dtype=np.int64)
+        for corner in itertools.product((0, 1), repeat=table.ndim):
+            at = tuple(np.where(c, hi[:, a], lo[:, a]) for a, c in enumerate(corner))
+            count += (-1) ** (table.ndim - sum(corner)) * table[at]
+        return count == np.prod(hi - lo, axis=1)
