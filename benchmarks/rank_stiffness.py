@@ -39,7 +39,7 @@ def rank_share(case_path, nranks):
     disc, part = driver.discretisation(case, problem, nranks)
     owned = part.owned_nodes(0)
     integration, _, _ = rank_integration(case, problem.nodes, disc.tree, part.curve, 0, problem.vol is not None)
-    disc = driver.rank_discretisation(case, disc, integration, driver.evaluated_nodes(case, problem.nodes, owned, 1),
+    disc = driver.rank_discretisation(case, disc, integration, driver.evaluated_nodes(case, problem.nodes[owned], 1),
                                       owned)
     rows = (problem.dim * part.ranges[0], problem.dim * part.ranges[1])
     return problem, disc, integration, rows

@@ -173,7 +173,7 @@ def run(case, output_dir=None, log=None, measure=False):
         dim = problem.dim
     say(f"nodes: {share.total}  DOFs: {dim * share.total}  ranks: {nranks}")
     with stage("partition"):
-        disc, mine, curve, integration, groups, n_units, rings = partitioned(case, problem, share, rank, nranks)
+        disc, mine, curve, integration, groups, n_units, rings = partitioned(case, problem, share, rank)
         del share
         system = linear_system(problem, curve.ranges, rank, groups, case.formulation)
     if rings > 1:
@@ -218,7 +218,7 @@ def run(case, output_dir=None, log=None, measure=False):
     return results
 
 
-def partitioned(case, problem, share, rank, nranks):
+def partitioned(case, problem, share, rank):
     """The partition stage (collective): (this rank's discretisation over its support
     nodes, its RankNodes, the partition's Curve, its integration, VolumetricGroups,
     the number of units over all ranks, the ghost layer's rings).  No rank holds all
@@ -229,6 +229,8 @@ def partitioned(case, problem, share, rank, nranks):
     them, on any rank, every rank doubles the rings and does it again."""
     rp = case.rpim
     points, ids, curve = hilbert_partition(share.points, share.ids)
+    if not share.numbered:  # the case order is the partition's
+        ids = curve.ranges[rank] + np.arange(len(points), dtype=np.int64)
     mine = rank_nodes(case, problem, points, ids, curve.ranges[rank], share.total)
     evaluated = evaluated_nodes(case, mine.points, rank)
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)

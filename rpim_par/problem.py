@@ -58,24 +58,44 @@ def make_problem(case):
 @dataclass(frozen=True)
 class NodeShare:
     """A rank's share of the case's nodes before the partition: points (n, dim) and
-    their case indices ids (n,); total the case's node count."""
+    ids (n,), their case indices, or where numbered is False keys that order ties
+    (nodes.lattice_keys: the case order is then the partition's, by Hilbert key and
+    these keys); total the case's node count."""
 
     points: np.ndarray
     ids: np.ndarray
     total: int
+    numbered: bool = True
 
 
 def rank_problem(case, rank, nranks):
-    """(the Problem without whole-node arrays, this rank's NodeShare: the nodes of
-    case indices balanced_ranges(N, nranks)[rank:rank + 2]).  The node set is still
-    made whole on every rank and cut here (the generators and node files are not yet
-    rank-local: docs/architecture.md, "What each rank holds"); the node sets and the
-    prescribed DOFs are evaluated on the owned nodes after the partition
-    (rank_nodes)."""
+    """(the Problem without whole-node arrays, this rank's NodeShare; collective).
+    Quadtree nodes are made in parts, each rank its share of the regions
+    (core.nodes.quadtree_share); other node sets are still made whole on every rank
+    and cut into equal ranges of case indices (docs/architecture.md, "What each rank
+    holds").  The node sets and the prescribed DOFs are evaluated on the owned nodes
+    after the partition (rank_nodes)."""
     problem = _problem(case)
-    pts = build_nodes(case, problem.dim)
+    spec, dim = case.nodes, problem.dim
+    if spec.generator == "quadtree":
+        pts, keys = comm.collectively(_quadtree_share, case, rank, nranks)
+        total = comm.sum_over_ranks(len(pts))
+        if total < dim + 1:
+            raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
+        return problem, NodeShare(pts, keys, total, numbered=False)
+    pts = build_nodes(case, dim)
     lo, hi = balanced_ranges(len(pts), nranks)[rank:rank + 2]
     return problem, NodeShare(pts[lo:hi].copy(), np.arange(lo, hi, dtype=np.int64), len(pts))
+
+
+def _quadtree_share(case, rank, nranks):
+    """(points, lattice keys) of this rank's share of the case's quadtree nodes, checked
+    as build_nodes checks a whole node set (its corners are distinct by construction:
+    cells of at least h0 / 2 on a lattice of 1e-9 x the size)."""
+    spec = case.nodes
+    pts, keys = node_gen.quadtree_share(case.geometry, spec.h0[0], spec.slope, spec.focus, spec.h_max, rank, nranks)
+    _check_nodes(case, pts)
+    return pts, keys
 
 
 def _problem(case):
@@ -100,8 +120,8 @@ def build_nodes(case, dim=2):
         pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
     elif spec.generator == "octree":
         pts = octree.graded_nodes(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
-    elif spec.generator == "quadtree":
-        pts = node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
+    elif spec.generator == "quadtree":  # in the order of the parts that ranks make (rank_problem)
+        pts = node_gen.in_curve_order(rect, node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max))
     elif spec.generator == "expanding":
         pts = node_gen.expanding(rect, spec.h0, spec.fine, spec.growth, spec.toward, spec.jitter, spec.seed)
     elif spec.generator == "graded":
@@ -114,13 +134,7 @@ def build_nodes(case, dim=2):
     pts = np.ascontiguousarray(pts, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != dim or len(pts) < dim + 1:
         raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
-    if not np.all(np.isfinite(pts)):
-        raise CaseError(f"{case.path}: [nodes] contains non-finite coordinates")
-    tol = 1e-6 * case.geometry.size
-    outside = ~case.geometry.contains(pts, tol)
-    if np.any(outside):
-        i = int(np.flatnonzero(outside)[0])
-        raise CaseError(f"{case.path}: [nodes] node {i} at {_point(pts[i])} lies outside [geometry]")
+    _check_nodes(case, pts)
     pairs = node_gen.coincident_pairs(pts, 1e-10 * case.geometry.size)
     if len(pairs):
         i, j = pairs[0]
@@ -129,6 +143,17 @@ def build_nodes(case, dim=2):
             "RPIM needs distinct nodes"
         )
     return pts
+
+
+def _check_nodes(case, pts):
+    """A CaseError for non-finite coordinates or a node outside [geometry] in pts (n, dim)."""
+    if not np.all(np.isfinite(pts)):
+        raise CaseError(f"{case.path}: [nodes] contains non-finite coordinates")
+    tol = 1e-6 * case.geometry.size
+    outside = ~case.geometry.contains(pts, tol)
+    if np.any(outside):
+        i = int(np.flatnonzero(outside)[0])
+        raise CaseError(f"{case.path}: [nodes] node {i} at {_point(pts[i])} lies outside [geometry]")
 
 
 def _point(p):

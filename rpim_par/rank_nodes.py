@@ -1,8 +1,9 @@
 """What a rank keeps of the problem's nodes after the partition stage (issue #14,
 docs/architecture.md "What each rank holds"): the nodes it owns, in solver order,
-their members of each node set and its constrained DOFs.  They are evaluated on the
-owned nodes alone, after the partition (parallel.hilbert_sort); only rank 0 gathers, for what it writes, every node's case index and
-coordinates (in_case_order, gathered_sets)."""
+their members of each node set and its constrained DOFs, evaluated on the owned
+nodes alone after the partition (parallel.hilbert_sort); only rank 0 gathers, for
+what it writes, every node's case index and coordinates (in_case_order,
+gathered_sets)."""
 
 from dataclasses import dataclass
 

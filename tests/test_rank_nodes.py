@@ -14,6 +14,7 @@ import sys
 import numpy as np
 from mpi4py import MPI
 from rpim_par import driver
+from rpim_par.core.nodes import lattice_keys
 from rpim_par.core.partition import make_partition
 from rpim_par.io.case import load_case
 from rpim_par.problem import make_problem, rank_problem
@@ -25,11 +26,17 @@ case = load_case(sys.argv[1])
 whole = make_problem(case)
 dim = whole.dim
 problem, share = rank_problem(case, rank, size)
-disc, mine, curve, integration, groups, n_units, rings = driver.partitioned(case, problem, share, rank, size)
+disc, mine, curve, integration, groups, n_units, rings = driver.partitioned(case, problem, share, rank)
 part = make_partition(whole.nodes, size)  # the same partition, to check against
 checks = {}
 checks["no whole arrays"] = problem.nodes is None and problem.sets is None and problem.prescribed is None
-checks["a share"] = np.array_equal(share.points, whole.nodes[share.ids]) and len(share.ids) < len(whole.nodes)
+if share.numbered:  # an equal range of case indices
+    checks["a share"] = np.array_equal(share.points, whole.nodes[share.ids]) and len(share.ids) < len(whole.nodes)
+else:  # quadtree corners made in parts, with their lattice keys
+    keys = lattice_keys(case.geometry, whole.nodes)
+    at = np.searchsorted(np.sort(keys), share.ids)
+    checks["a share"] = (len(share.ids) < len(whole.nodes) and np.array_equal(np.sort(keys)[at], share.ids)
+                         and np.array_equal(whole.nodes[np.argsort(keys)[at]], share.points))
 checks["curve"] = (np.array_equal(curve.ranges, part.ranges) and np.array_equal(curve.key_bounds, part.curve.key_bounds)
                    and np.array_equal(curve.lower, part.curve.lower) and np.array_equal(curve.upper, part.curve.upper))
 checks["owned ids"] = np.array_equal(mine.ids, part.owned_nodes(rank)) and mine.total == len(whole.nodes)

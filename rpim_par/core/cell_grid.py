@@ -44,19 +44,36 @@ class CellGrid:
     def balls_inside(self, mask, centres, radii):
         """bool (n,): whether every cell that the bounding box of the ball (centre,
         radius) meets is in mask, so that the ball holds no point of a cell outside
-        it.  Counted by a summed-area table of the mask, so that a ball over many
-        cells costs no more than one over a single cell."""
+        it."""
         centres = np.asarray(centres, dtype=float).reshape(-1, len(self.shape))
-        if len(centres) == 0:
-            return np.zeros(0, dtype=bool)
         r = np.asarray(radii, dtype=float).reshape(-1, 1)
         lo, hi = self._index(centres - r), self._index(centres + r) + 1  # [lo, hi) per axis
+        return self._masked(mask, lo, hi) == np.prod(hi - lo, axis=1)
+
+    def boxes_meet(self, mask, lower, upper):
+        """bool (n,): whether the box [lower, upper] (n, dim) meets a cell of mask."""
+        lo, hi = self._index(lower), self._index(upper) + 1
+        return self._masked(mask, lo, hi) > 0
+
+    def _masked(self, mask, lo, hi):
+        """(n,) the number of mask's cells in the index boxes [lo, hi) (n, dim), by a
+        summed-area table: a box over many cells costs no more than one cell."""
+        if len(lo) == 0:
+            return np.zeros(0, dtype=np.int64)
         table = np.asarray(mask, dtype=np.int64).reshape(self.shape)
         for axis in range(table.ndim):
             table = np.cumsum(table, axis=axis)
         table = np.pad(table, [(1, 0)] * table.ndim)  # table[i] = cells of mask below i
-        count = np.zeros(len(centres), dtype=np.int64)
+        count = np.zeros(len(lo), dtype=np.int64)
         for corner in itertools.product((0, 1), repeat=table.ndim):
             at = tuple(np.where(c, hi[:, a], lo[:, a]) for a, c in enumerate(corner))
             count += (-1) ** (table.ndim - sum(corner)) * table[at]
-        return count == np.prod(hi - lo, axis=1)
+        return count
+
+
+def region_grid(box, nregions):
+    """A CellGrid of about nregions nearly square cells over box (core.geometry.Box)."""
+    lengths = box.lengths
+    per_axis = lengths * (nregions / np.prod(lengths)) ** (1.0 / len(lengths))
+    shape = tuple(int(n) for n in np.maximum(1, np.round(per_axis)))
+    return CellGrid(np.asarray(box.lower, dtype=float), lengths / np.asarray(shape), shape)

@@ -4,6 +4,9 @@ Every generator is deterministic (seeded), so all ranks build the same node set 
 the same order."""
 
 import numpy as np
+
+from .cell_grid import region_grid
+from .ordering import hilbert_keys
 from .spatial import cKDTree
 
 
@@ -100,11 +103,15 @@ def _local_spacing(axes):
     return np.column_stack([hx.ravel(), hy.ravel()])
 
 
-def quadtree(rectangle, h0, slope, focus, h_max=None):
+def quadtree(rectangle, h0, slope, focus, h_max=None, region=None):
     """Corners of a quadtree of square-ish cells refined until each cell is no larger
     than h(x) = h0 + slope * (distance from x to the nearest focus point), capped at
     h_max.  Cells stay nearly square at every level, so the node set is locally
-    isotropic however strong the grading (unlike tensor grids)."""
+    isotropic however strong the grading (unlike tensor grids).  region: None (every
+    corner, each where it first appears over the tree's levels) or (CellGrid, mask):
+    only the corners whose lattice point (lattice_keys) lies in the mask's cells,
+    from the cells that meet them: the same coordinates as those corners of the
+    whole tree (quadtree_share)."""
     focus = np.atleast_2d(np.asarray(focus, dtype=float))
     lx, ly = rectangle.x1 - rectangle.x0, rectangle.y1 - rectangle.y0
     h_top = min(lx, ly) if h_max is None else min(h_max, lx, ly)
@@ -112,8 +119,11 @@ def quadtree(rectangle, h0, slope, focus, h_max=None):
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     lo = np.column_stack([rectangle.x0 + i.ravel() * lx / nx, rectangle.y0 + j.ravel() * ly / ny])
     size = np.array([lx / nx, ly / ny])
+    margin = 4 * LATTICE * rectangle.size  # a corner's lattice point may round across a region's side
     leaves = []
     while len(lo):
+        if region is not None:  # the cells that may have a corner in the region (and so their children)
+            lo = lo[region[0].boxes_meet(region[1], lo - margin, lo + size + margin)]
         centre = lo + 0.5 * size
         dist = np.min(np.linalg.norm(centre[:, None, :] - focus[None, :, :], axis=2), axis=1)
         target = h0 + slope * np.maximum(dist - 0.5 * np.hypot(*size), 0.0)
@@ -124,7 +134,52 @@ def quadtree(rectangle, h0, slope, focus, h_max=None):
         size = 0.5 * size
         lo = lo[split]
         lo = np.concatenate([lo, lo + [size[0], 0.0], lo + [0.0, size[1]], lo + size])
-    return _distinct_corners(rectangle, leaves)
+    return _distinct_corners(rectangle, leaves, region)
+
+
+# The lattice on which corners are told apart, in units of the rectangle's size.
+LATTICE = 1e-9
+
+# Regions per rank of quadtree_share: many small regions dealt out in turn spread a
+# graded node set's dense part over the ranks.  Measured (indentation_1000k's
+# quadtree, 8 ranks, one process each in turn): 64 per rank, 17,101-46,891 of a mean
+# 31,437 nodes at 251,492 nodes; 256 per rank, 24,478-40,297 (and 97,476-160,111 of
+# 124,971 at 999,767 nodes, 0.11 s at most per rank against 0.74 s for the whole tree).
+REGIONS_PER_RANK = 256
+
+
+def quadtree_share(rectangle, h0, slope, focus, h_max, rank, nranks):
+    """(this rank's share of quadtree(...)'s corners (n, 2), their lattice_keys):
+    those in the regions (core.cell_grid.region_grid, REGIONS_PER_RANK per rank)
+    dealt to it in turn, in a fixed random order of the regions; every corner is in
+    one rank's share."""
+    grid = region_grid(rectangle, REGIONS_PER_RANK * nranks)
+    mask = np.zeros(grid.shape, dtype=bool)
+    dealt = np.random.default_rng(0).permutation(mask.size)  # in a fixed random order, not in stripes
+    mask.flat[dealt[rank::nranks]] = True
+    pts = quadtree(rectangle, h0, slope, focus, h_max, region=(grid, mask))
+    return pts, lattice_keys(rectangle, pts)
+
+
+def lattice_keys(rectangle, points):
+    """int64 (n,): the point on a lattice of LATTICE x the rectangle's size (its cell
+    index, x major), the same for coordinates a few ulps apart."""
+    unit = LATTICE * rectangle.size
+    k = np.round((np.asarray(points) - [rectangle.x0, rectangle.y0]) / unit).astype(np.int64)
+    return k[:, 0] * _lattice_width(rectangle) + k[:, 1]
+
+
+def _lattice_width(rectangle):
+    """Lattice points along y, with room for rounding (a key's x stride)."""
+    return int(np.ceil((rectangle.y1 - rectangle.y0) / (LATTICE * rectangle.size))) + 2
+
+
+def in_curve_order(rectangle, points):
+    """points (n, 2) in the case order of node sets made in parts (quadtree_share): along
+    the Hilbert curve of their box (core.ordering.hilbert_keys), ties by lattice_keys;
+    the partition's order, so it does not depend on the number of ranks."""
+    keys = hilbert_keys(points, points.min(axis=0), points.max(axis=0))
+    return points[np.lexsort((lattice_keys(rectangle, points), keys))]
 
 
 def _corner_blocks(leaves):
@@ -139,28 +194,30 @@ def _corner_blocks(leaves):
             yield c, s
 
 
-def _distinct_corners(rectangle, leaves):
+def _distinct_corners(rectangle, leaves, region=None):
     """The distinct corners of the leaves, each where it first appears in the
-    _corner_blocks order.  Each point is given one int64 key on a lattice of 1e-9 x
-    the rectangle's size; the blocks are formed once for the keys and again only for
-    the points kept, so that no array of all corners' coordinates (4 per leaf) exists
-    (measured, 999,767 nodes, tracemalloc: the generator's peak +281 MB with it, +159 MB
-    without; the nodes themselves are 15 MB)."""
-    origin, unit = np.array([rectangle.x0, rectangle.y0]), 1e-9 * rectangle.size
+    _corner_blocks order (in region's cells only, region as quadtree's).  Each point
+    is given its lattice_keys; the blocks are formed once for the keys and again only
+    for the points kept, so that no array of all corners' coordinates (4 per leaf)
+    exists (measured, 999,767 nodes, tracemalloc: the generator's peak +281 MB with
+    it, +159 MB without; the nodes themselves are 15 MB)."""
 
     def points(c, offset):
         return c if offset is None else c + offset
 
-    def lattice(c, offset):
-        return np.round((points(c, offset) - origin) / unit).astype(np.int64)
-
-    width = max(int(lattice(c, offset)[:, 1].max()) for c, offset in _corner_blocks(leaves)) + 1
-    keys = np.concatenate([k[:, 0] * width + k[:, 1] for k in (lattice(c, o) for c, o in _corner_blocks(leaves))])
-    _, first = np.unique(keys, return_index=True)  # one int64 per point (< 2^61)
+    blocks = list(_corner_blocks(leaves))
+    if not blocks:
+        return np.zeros((0, 2))
+    keys = np.concatenate([lattice_keys(rectangle, points(c, o)) for c, o in blocks])
+    unique, first = np.unique(keys, return_index=True)  # one int64 per point (< 2^61)
     del keys
+    if region is not None:
+        width, unit = _lattice_width(rectangle), LATTICE * rectangle.size
+        at = np.column_stack([unique // width, unique % width]) * unit + [rectangle.x0, rectangle.y0]
+        first = first[region[1].flat[region[0].cells_of(at)]]
     kept = np.sort(first)
     out, start = [], 0
-    for c, offset in _corner_blocks(leaves):
+    for c, offset in blocks:
         lo, hi = np.searchsorted(kept, [start, start + len(c)])
         out.append(points(c[kept[lo:hi] - start], offset))
         start += len(c)
