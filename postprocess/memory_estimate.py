@@ -7,7 +7,7 @@ What it reads and measures:
 - the distributed cost per node: (sum over ranks of the peak resident memory - the
   ranks' resident memory after the nodes stage, i.e. start-up and the nodes) / nodes, of
   the largest run in a scaling study's runs.json, on the most ranks (2D:
-  postprocess/results/scaling/memory_1000k, 8 ranks; 3D: postprocess/results/scaling/
+  postprocess/results/scaling/memory_1000k_ranklocal, 8 ranks; 3D: postprocess/results/scaling/
   solid_3d, 2 ranks);
 - the start-up: each process's fixed memory where the study measured it
   (baseline.json, postprocess/scaling.py --baseline; then the distributed cost is the
@@ -19,11 +19,13 @@ What it reads and measures:
   to the estimated share by (measured nodes per rank / estimated)^(1/dim) (a
   surface-to-volume ratio), at the bytes per support node of --metrics' holdings;
 - what every rank still holds whole in the nodes stage (docs/architecture.md, "What
-  each rank holds"): the generated coordinates, before it keeps its share (the
-  partition stage holds no whole array since the partition became a sample sort and
-  the ghost layer the nodes in the cells around a rank's region);
+  each rank holds"): nothing for quadtree and octree nodes, made in parts (the
+  generator's peak then counts for the rank's share, times SHARE_IMBALANCE); the
+  other generators' coordinates, before it keeps its share (the partition stage
+  holds no whole array: a sample sort and the ghost layer of ghost_layer.py);
 - the node generator's peak per node, traced now (benchmarks/node_memory.py's
-  measurement: tracemalloc around make_problem) on the largest case of each study.
+  measurement: tracemalloc around make_problem) on the largest case of each study,
+  times the nodes a rank makes.
 """
 
 import argparse
@@ -38,9 +40,13 @@ sys.path.insert(0, ROOT)
 from rpim_par.io.case import load_case  # noqa: E402
 from rpim_par.problem import make_problem  # noqa: E402
 
-STUDIES = {2: "postprocess/results/scaling/memory_1000k/runs.json",
+STUDIES = {2: "postprocess/results/scaling/memory_1000k_ranklocal/runs.json",
            3: "postprocess/results/scaling/solid_3d/runs.json"}
 MB = 2.0**20
+# The largest share of a node generator made in parts against the mean
+# (core/cell_grid.REGIONS_PER_RANK's measurement: 160,111 / 124,971 at 999,767
+# quadtree nodes on 8 ranks).
+SHARE_IMBALANCE = 1.28
 
 
 def largest_run(path, dim):
@@ -100,16 +106,19 @@ def estimate(dim, nodes, ranks):
     share = nodes / ranks
     ghosts = share * extra * (per_rank_measured / share) ** (1.0 / dim)
     support_node_bytes = 8 * dim + 8 + 8 + 8  # coordinates, tree index, solver and case numbers
-    whole = 8 * dim  # the generated coordinates (the partition stage holds no whole array: ghost_layer.py)
     generator = generator_bytes_per_node(run["case_file"])
+    in_parts = load_case(os.path.join(ROOT, run["case_file"])).nodes.generator in ("quadtree", "octree")
+    made = SHARE_IMBALANCE * share if in_parts else nodes  # nodes a rank generates
+    whole = 0 if in_parts else 8 * dim  # the coordinates of a whole node set (no whole array after the nodes stage)
     rows = {"own share (distributed, at the peak)": distributed * share,
             "ghost layer (support nodes beyond the owned)": ghosts * support_node_bytes,
             "start-up (Python, numpy, scipy, MPI, PETSc, the compiled kernels)": startup,
             "whole node set, in the nodes stage (before each rank cuts its share)": whole * nodes,
-            "node generator's peak, in the nodes stage": generator * nodes}
+            "node generator's peak, in the nodes stage": generator * made}
     source = (f"{run['case']} ({n:,} nodes, {r} rank(s)): {distributed / 1e3:.1f} kB per node distributed, "
               f"start-up {startup / MB:.0f} MB, ghost layer {extra:.1%} at {per_rank_measured:,.0f} nodes per rank "
-              f"-> {ghosts:,.0f} nodes; generator {generator:.0f} B per node, whole arrays {whole} B per node")
+              f"-> {ghosts:,.0f} nodes; generator {generator:.0f} B per node "
+              f"{'of its share, made in parts' if in_parts else 'of all nodes, on every rank'}")
     return rows, source
 
 

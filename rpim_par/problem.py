@@ -59,7 +59,7 @@ def make_problem(case):
 class NodeShare:
     """A rank's share of the case's nodes before the partition: points (n, dim) and
     ids (n,), their case indices, or where numbered is False keys that order ties
-    (nodes.lattice_keys: the case order is then the partition's, by Hilbert key and
+    (nodes.tie_keys: the case order is then the partition's, by Hilbert key and
     these keys); total the case's node count."""
 
     points: np.ndarray
@@ -70,15 +70,15 @@ class NodeShare:
 
 def rank_problem(case, rank, nranks):
     """(the Problem without whole-node arrays, this rank's NodeShare; collective).
-    Quadtree nodes are made in parts, each rank its share of the regions
-    (core.nodes.quadtree_share); other node sets are still made whole on every rank
-    and cut into equal ranges of case indices (docs/architecture.md, "What each rank
+    Quadtree and octree nodes are made in parts, each rank its share of the regions
+    (core.nodes.quadtree_share, core.octree.graded_share); other node sets are still
+    made whole on every rank and cut into equal ranges of case indices (docs/architecture.md, "What each rank
     holds").  The node sets and the prescribed DOFs are evaluated on the owned nodes
     after the partition (rank_nodes)."""
     problem = _problem(case)
     spec, dim = case.nodes, problem.dim
-    if spec.generator == "quadtree":
-        pts, keys = comm.collectively(_quadtree_share, case, rank, nranks)
+    if spec.generator in ("quadtree", "octree"):
+        pts, keys = comm.collectively(_tree_share, case, rank, nranks)
         total = comm.sum_over_ranks(len(pts))
         if total < dim + 1:
             raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
@@ -88,12 +88,17 @@ def rank_problem(case, rank, nranks):
     return problem, NodeShare(pts[lo:hi].copy(), np.arange(lo, hi, dtype=np.int64), len(pts))
 
 
-def _quadtree_share(case, rank, nranks):
-    """(points, lattice keys) of this rank's share of the case's quadtree nodes, checked
-    as build_nodes checks a whole node set (its corners are distinct by construction:
-    cells of at least h0 / 2 on a lattice of 1e-9 x the size)."""
-    spec = case.nodes
-    pts, keys = node_gen.quadtree_share(case.geometry, spec.h0[0], spec.slope, spec.focus, spec.h_max, rank, nranks)
+def _tree_share(case, rank, nranks):
+    """(points, tie keys) of this rank's share of the case's quadtree or octree nodes,
+    checked as build_nodes checks a whole node set (the corners are distinct by
+    construction: cells of at least h0 / 2, told apart on a lattice)."""
+    spec, box = case.nodes, case.geometry
+    args = (box, spec.h0[0], spec.slope, spec.focus, spec.h_max, rank, nranks)
+    if spec.generator == "quadtree":
+        pts, keys = node_gen.quadtree_share(*args)
+    else:
+        pts = octree.graded_share(*args)
+        keys = node_gen.tie_keys(box, pts)
     _check_nodes(case, pts)
     return pts, keys
 
@@ -118,8 +123,8 @@ def build_nodes(case, dim=2):
         pts = node_gen.grid(rect, spec.n)
     elif spec.generator == "jittered":
         pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
-    elif spec.generator == "octree":
-        pts = octree.graded_nodes(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max)
+    elif spec.generator == "octree":  # in the order of the parts that ranks make (rank_problem)
+        pts = node_gen.in_curve_order(rect, octree.graded_nodes(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max))
     elif spec.generator == "quadtree":  # in the order of the parts that ranks make (rank_problem)
         pts = node_gen.in_curve_order(rect, node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max))
     elif spec.generator == "expanding":

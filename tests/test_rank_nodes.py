@@ -14,7 +14,7 @@ import sys
 import numpy as np
 from mpi4py import MPI
 from rpim_par import driver
-from rpim_par.core.nodes import lattice_keys
+from rpim_par.core.nodes import tie_keys
 from rpim_par.core.partition import make_partition
 from rpim_par.io.case import load_case
 from rpim_par.problem import make_problem, rank_problem
@@ -32,8 +32,8 @@ checks = {}
 checks["no whole arrays"] = problem.nodes is None and problem.sets is None and problem.prescribed is None
 if share.numbered:  # an equal range of case indices
     checks["a share"] = np.array_equal(share.points, whole.nodes[share.ids]) and len(share.ids) < len(whole.nodes)
-else:  # quadtree corners made in parts, with their lattice keys
-    keys = lattice_keys(case.geometry, whole.nodes)
+else:  # quadtree or octree corners made in parts, with their tie keys
+    keys = tie_keys(case.geometry, whole.nodes)
     at = np.searchsorted(np.sort(keys), share.ids)
     checks["a share"] = (len(share.ids) < len(whole.nodes) and np.array_equal(np.sort(keys)[at], share.ids)
                          and np.array_equal(whole.nodes[np.argsort(keys)[at]], share.points))

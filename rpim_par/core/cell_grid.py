@@ -71,6 +71,25 @@ class CellGrid:
         return count
 
 
+# Regions per rank of rank_regions: many small regions dealt out in turn spread a
+# graded node set's dense part over the ranks.  Measured (indentation_1000k's
+# quadtree, 8 ranks, one process each in turn): 64 per rank, 17,101-46,891 of a mean
+# 31,437 nodes at 251,492 nodes; 256 per rank, 24,478-40,297 (and 97,476-160,111 of
+# 124,971 at 999,767 nodes, 0.11 s at most per rank against 0.74 s for the whole tree).
+REGIONS_PER_RANK = 256
+
+
+def rank_regions(box, rank, nranks):
+    """(CellGrid of REGIONS_PER_RANK x nranks regions over box, mask of this rank's):
+    the regions dealt out to the ranks in turn, in a fixed random order (not in
+    stripes); every region is one rank's."""
+    grid = region_grid(box, REGIONS_PER_RANK * nranks)
+    mask = np.zeros(grid.shape, dtype=bool)
+    dealt = np.random.default_rng(0).permutation(mask.size)
+    mask.flat[dealt[rank::nranks]] = True
+    return grid, mask
+
+
 def region_grid(box, nregions):
     """A CellGrid of about nregions nearly square cells over box (core.geometry.Box)."""
     lengths = box.lengths

@@ -5,9 +5,10 @@ the same order."""
 
 import numpy as np
 
-from .cell_grid import region_grid
+from .cell_grid import rank_regions
 from .ordering import hilbert_keys
 from .spatial import cKDTree
+from .support import tie_order
 
 
 def grid(box, n):
@@ -140,25 +141,11 @@ def quadtree(rectangle, h0, slope, focus, h_max=None, region=None):
 # The lattice on which corners are told apart, in units of the rectangle's size.
 LATTICE = 1e-9
 
-# Regions per rank of quadtree_share: many small regions dealt out in turn spread a
-# graded node set's dense part over the ranks.  Measured (indentation_1000k's
-# quadtree, 8 ranks, one process each in turn): 64 per rank, 17,101-46,891 of a mean
-# 31,437 nodes at 251,492 nodes; 256 per rank, 24,478-40,297 (and 97,476-160,111 of
-# 124,971 at 999,767 nodes, 0.11 s at most per rank against 0.74 s for the whole tree).
-REGIONS_PER_RANK = 256
-
-
 def quadtree_share(rectangle, h0, slope, focus, h_max, rank, nranks):
-    """(this rank's share of quadtree(...)'s corners (n, 2), their lattice_keys):
-    those in the regions (core.cell_grid.region_grid, REGIONS_PER_RANK per rank)
-    dealt to it in turn, in a fixed random order of the regions; every corner is in
-    one rank's share."""
-    grid = region_grid(rectangle, REGIONS_PER_RANK * nranks)
-    mask = np.zeros(grid.shape, dtype=bool)
-    dealt = np.random.default_rng(0).permutation(mask.size)  # in a fixed random order, not in stripes
-    mask.flat[dealt[rank::nranks]] = True
-    pts = quadtree(rectangle, h0, slope, focus, h_max, region=(grid, mask))
-    return pts, lattice_keys(rectangle, pts)
+    """(this rank's share of quadtree(...)'s corners (n, 2), their tie_keys): those
+    in its regions (core.cell_grid.rank_regions); every corner is in one rank's share."""
+    pts = quadtree(rectangle, h0, slope, focus, h_max, region=rank_regions(rectangle, rank, nranks))
+    return pts, tie_keys(rectangle, pts)
 
 
 def lattice_keys(rectangle, points):
@@ -174,12 +161,22 @@ def _lattice_width(rectangle):
     return int(np.ceil((rectangle.y1 - rectangle.y0) / (LATTICE * rectangle.size))) + 2
 
 
-def in_curve_order(rectangle, points):
-    """points (n, 2) in the case order of node sets made in parts (quadtree_share): along
-    the Hilbert curve of their box (core.ordering.hilbert_keys), ties by lattice_keys;
-    the partition's order, so it does not depend on the number of ranks."""
+def tie_keys(box, points):
+    """int64 (n,) keys that order nodes of one Hilbert key (in_curve_order), from their
+    coordinates alone: 2D lattice_keys, 3D core.support.tie_order (the lattice of
+    1e-9 x the size needs more than 63 bits in 3D)."""
+    if points.shape[1] == 2:
+        return lattice_keys(box, points)
+    return tie_order(points).view(np.int64)
+
+
+def in_curve_order(box, points):
+    """points (n, dim) in the case order of node sets made in parts (quadtree_share,
+    octree.graded_share): along the Hilbert curve of their box
+    (core.ordering.hilbert_keys), ties by tie_keys; the partition's order, so it
+    does not depend on the number of ranks."""
     keys = hilbert_keys(points, points.min(axis=0), points.max(axis=0))
-    return points[np.lexsort((lattice_keys(rectangle, points), keys))]
+    return points[np.lexsort((tie_keys(box, points), keys))]
 
 
 def _corner_blocks(leaves):

@@ -11,6 +11,7 @@ import itertools
 
 import numpy as np
 
+from .cell_grid import rank_regions
 from .smoothing import MAX_LEVELS, Leaves, SmoothingCells
 
 
@@ -19,9 +20,10 @@ def _corners(dim):
     return np.array(list(itertools.product((0, 1), repeat=dim)), dtype=np.int64)
 
 
-def graded_leaves(box, h0, slope, focus, h_max=None):
+def graded_leaves(box, h0, slope, focus, h_max=None, region=None):
     """The leaf cells of the tree of graded_nodes: [(lower corners (m, dim), sizes (dim,))]
-    per level."""
+    per level; region (CellGrid, mask) or None: only the cells that meet its cells
+    (and so may have a corner there, graded_nodes), in the whole tree's order."""
     focus = np.atleast_2d(np.asarray(focus, dtype=float))
     lengths = box.lengths
     dim = len(lengths)
@@ -31,8 +33,11 @@ def graded_leaves(box, h0, slope, focus, h_max=None):
     grid = np.stack(np.meshgrid(*[np.arange(c) for c in n], indexing="ij"), axis=-1).reshape(-1, dim)
     lo = np.asarray(box.lower) + grid * size
     offsets = _corners(dim)
+    margin = 4e-9 * box.size  # a corner's lattice point may round across a region's side
     leaves = []
     while len(lo):
+        if region is not None:
+            lo = lo[region[0].boxes_meet(region[1], lo - margin, lo + size + margin)]
         centre = lo + 0.5 * size
         dist = np.min(np.linalg.norm(centre[:, None, :] - focus[None, :, :], axis=2), axis=1)
         target = h0 + slope * np.maximum(dist - 0.5 * np.linalg.norm(size), 0.0)
@@ -53,7 +58,28 @@ def graded_nodes(box, h0, slope, focus, h_max=None):
     return distinct_corners(box, graded_leaves(box, h0, slope, focus, h_max))
 
 
-def distinct_corners(box, leaves):
+def graded_share(box, h0, slope, focus, h_max, rank, nranks):
+    """This rank's share of graded_nodes(...) (n, dim): the corners whose point on the
+    finest lattice lies in its regions (core.cell_grid.rank_regions), with the same
+    coordinates as among all corners; every corner is in one rank's share."""
+    region = rank_regions(box, rank, nranks)
+    return distinct_corners(box, graded_leaves(box, h0, slope, focus, h_max, region), region,
+                            finest_level(box, h0, h_max))
+
+
+def finest_level(box, h0, h_max=None):
+    """The deepest level graded_leaves can reach: its cells are the first no larger than
+    h0 / 2 (a share's tree may stop before it; its lattice keys must not)."""
+    lengths = box.lengths
+    h_top = lengths.min() if h_max is None else min(h_max, lengths.min())
+    size = (lengths / np.maximum(1, np.ceil(lengths / h_top))).max()
+    level = 0
+    while size > 0.5 * h0:
+        size, level = 0.5 * size, level + 1
+    return level
+
+
+def distinct_corners(box, leaves, region=None, finest=None):
     """The distinct corners of graded_leaves' `leaves`, each where it first appears
     (the levels in order, each leaf's corners in _corners order).  A corner is given
     one int64 key, its integer coordinates on the finest level's lattice, and only the
@@ -63,11 +89,11 @@ def distinct_corners(box, leaves):
     corners' coordinates and np.unique over their rows), +99 MB without, and 3.7 -> 0.9 s."""
     dim = box.dim
     offsets = _corners(dim)
-    finest = len(leaves) - 1
+    finest = len(leaves) - 1 if finest is None else finest
     size0, lower = leaves[0][1], np.asarray(box.lower, dtype=float)
     bits = [int(n * 2**finest).bit_length() for n in np.round(box.lengths / size0).astype(np.int64)]
     if sum(bits) > 63:  # a lattice too fine for one int64 key
-        return distinct_corner_rows(box, leaves)
+        return distinct_corner_rows(box, leaves, region)
 
     def keys(level, c):
         corner = (np.round((c - lower) / (size0 / 2**level)).astype(np.int64)[:, None, :] + offsets) << (finest - level)
@@ -76,7 +102,14 @@ def distinct_corners(box, leaves):
             key = (key << bits[a]) | corner[..., a]
         return key.reshape(-1)
 
-    _, first = np.unique(np.concatenate([keys(level, c) for level, (c, _) in enumerate(leaves)]), return_index=True)
+    unique, first = np.unique(np.concatenate([keys(level, c) for level, (c, _) in enumerate(leaves)]),
+                              return_index=True)
+    if region is not None:  # the corners whose lattice point is in the region's cells
+        point = np.empty((len(unique), dim))
+        for a in reversed(range(dim)):
+            point[:, a] = lower[a] + (unique & ((1 << bits[a]) - 1)) * (size0[a] / 2**finest)
+            unique = unique >> bits[a]
+        first = first[region[1].flat[region[0].cells_of(point)]]
     kept = np.sort(first)
     out, start = [], 0
     for c, s in leaves:
@@ -88,13 +121,16 @@ def distinct_corners(box, leaves):
     return np.concatenate(out)
 
 
-def distinct_corner_rows(box, leaves):
+def distinct_corner_rows(box, leaves, region=None):
     """distinct_corners from every corner's coordinates, rounded to 1e-9 of the box
     (the reference, and the way for lattices too fine for an int64 key)."""
     offsets = _corners(box.dim)
     pts = np.concatenate([(c[:, None, :] + offsets[None, :, :] * s).reshape(-1, box.dim) for c, s in leaves if len(c)])
-    key = np.round((pts - np.asarray(box.lower, dtype=float)) / (1e-9 * box.size)).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    unit = 1e-9 * box.size
+    key = np.round((pts - np.asarray(box.lower, dtype=float)) / unit).astype(np.int64)
+    unique, first = np.unique(key, axis=0, return_index=True)
+    if region is not None:
+        first = first[region[1].flat[region[0].cells_of(np.asarray(box.lower) + unique * unit)]]
     return pts[np.sort(first)]
 
 
