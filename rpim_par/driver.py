@@ -15,6 +15,7 @@ import functools
 
 import numpy as np
 
+from .case_nodes import check_distinct
 from .core import assembly, materials, volumetric
 from .core.discretisation import Discretisation
 from .core.node_tree import NodeTree
@@ -23,11 +24,11 @@ from .core.rbf import make_basis
 from .core.shape import interpolate
 from .core.support import find_supports, tie_order
 from . import finite_strain_run
+from .ghost_layer import CoveredTree, held_nodes
 from .io import output
 from .parallel import comm, halo, linalg, metrics
-from .parallel.systems import DisplacementSystem, MixedSystem
-from .ghost_layer import CoveredTree, held_nodes
 from .parallel.hilbert_sort import hilbert_partition
+from .parallel.systems import DisplacementSystem, MixedSystem
 from .problem import owned_loads, rank_problem
 from .rank_integration import rank_integration
 from .rank_nodes import gathered_sets, in_case_order, rank_nodes
@@ -222,7 +223,7 @@ def partitioned(case, problem, share, rank):
     """The partition stage (collective): (this rank's discretisation over its support
     nodes, its RankNodes, the partition's Curve, its integration, VolumetricGroups,
     the number of units over all ranks, the ghost layer's rings).  No rank holds all
-    nodes: the ranks' shares (problem.NodeShare) are sorted along the Hilbert curve
+    nodes: the ranks' shares (case_nodes.NodeShare) are sorted along the Hilbert curve
     across the ranks (parallel.hilbert_sort); each rank then holds its own nodes and
     the others' in the cells around its region (ghost_layer), on which it refines
     its smoothing cells and finds its support nodes; where a query reaches beyond
@@ -237,6 +238,8 @@ def partitioned(case, problem, share, rank):
     rings = 1
     while True:
         held = held_nodes(case, curve, rank, rings, mine, evaluated[len(mine.ids):])
+        if not share.distinct and rings == 1:  # read in parts: coincident nodes are found among the held
+            comm.collectively(check_distinct, case, held.points, held.ids)
         tree = CoveredTree(held, share.total, rp.n_support)
         disc = Discretisation(held.points, held.order, problem.kin, basis, rp.polynomial, _finder(case, tree), tree,
                               held.ids, share.total)

@@ -7,14 +7,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .core import assembly, materials, nodes as node_gen, octree, volumetric
+from .case_nodes import build_nodes, node_share
+from .core import assembly, materials, volumetric
 from .core.exact import BentBar, LameCylinder, LinearField, TimoshenkoCantilever
 from .core.geometry import select_nodes
 from .core.hyperelastic import NeoHookean
 from .core.kinematics import Kinematics, kinematics
-from .core.ordering import balanced_ranges
 from .errors import CaseError
-from .io import node_files
 from .parallel import comm, linalg
 
 
@@ -55,52 +54,12 @@ def make_problem(case):
     return replace(problem, nodes=pts, sets=sets, prescribed=prescribed)
 
 
-@dataclass(frozen=True)
-class NodeShare:
-    """A rank's share of the case's nodes before the partition: points (n, dim) and
-    ids (n,), their case indices, or where numbered is False keys that order ties
-    (nodes.tie_keys: the case order is then the partition's, by Hilbert key and
-    these keys); total the case's node count."""
-
-    points: np.ndarray
-    ids: np.ndarray
-    total: int
-    numbered: bool = True
-
-
 def rank_problem(case, rank, nranks):
-    """(the Problem without whole-node arrays, this rank's NodeShare; collective).
-    Quadtree and octree nodes are made in parts, each rank its share of the regions
-    (core.nodes.quadtree_share, core.octree.graded_share); other node sets are still
-    made whole on every rank and cut into equal ranges of case indices (docs/architecture.md, "What each rank
-    holds").  The node sets and the prescribed DOFs are evaluated on the owned nodes
-    after the partition (rank_nodes)."""
+    """(the Problem without whole-node arrays, this rank's case_nodes.NodeShare;
+    collective).  The node sets and the prescribed DOFs are evaluated on the owned
+    nodes after the partition (rank_nodes)."""
     problem = _problem(case)
-    spec, dim = case.nodes, problem.dim
-    if spec.generator in ("quadtree", "octree"):
-        pts, keys = comm.collectively(_tree_share, case, rank, nranks)
-        total = comm.sum_over_ranks(len(pts))
-        if total < dim + 1:
-            raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
-        return problem, NodeShare(pts, keys, total, numbered=False)
-    pts = build_nodes(case, dim)
-    lo, hi = balanced_ranges(len(pts), nranks)[rank:rank + 2]
-    return problem, NodeShare(pts[lo:hi].copy(), np.arange(lo, hi, dtype=np.int64), len(pts))
-
-
-def _tree_share(case, rank, nranks):
-    """(points, tie keys) of this rank's share of the case's quadtree or octree nodes,
-    checked as build_nodes checks a whole node set (the corners are distinct by
-    construction: cells of at least h0 / 2, told apart on a lattice)."""
-    spec, box = case.nodes, case.geometry
-    args = (box, spec.h0[0], spec.slope, spec.focus, spec.h_max, rank, nranks)
-    if spec.generator == "quadtree":
-        pts, keys = node_gen.quadtree_share(*args)
-    else:
-        pts = octree.graded_share(*args)
-        keys = node_gen.tie_keys(box, pts)
-    _check_nodes(case, pts)
-    return pts, keys
+    return problem, node_share(case, problem.dim, rank, nranks)
 
 
 def _problem(case):
@@ -114,55 +73,6 @@ def _problem(case):
         law = NeoHookean(kin, case.material.E, case.material.nu,
                          None if vol is None else vol.kappa - vol.kappa_cells)
     return Problem(kin, law, vol, projected and case.formulation.solve == "mixed", exact, None, None, None)
-
-
-def build_nodes(case, dim=2):
-    """Node coordinates (N, dim) of the case, in the case's fixed order."""
-    spec, rect = case.nodes, case.geometry
-    if spec.generator == "grid":
-        pts = node_gen.grid(rect, spec.n)
-    elif spec.generator == "jittered":
-        pts = node_gen.jittered(rect, spec.n, spec.jitter, spec.seed)
-    elif spec.generator == "octree":  # in the order of the parts that ranks make (rank_problem)
-        pts = node_gen.in_curve_order(rect, octree.graded_nodes(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max))
-    elif spec.generator == "quadtree":  # in the order of the parts that ranks make (rank_problem)
-        pts = node_gen.in_curve_order(rect, node_gen.quadtree(rect, spec.h0[0], spec.slope, spec.focus, spec.h_max))
-    elif spec.generator == "expanding":
-        pts = node_gen.expanding(rect, spec.h0, spec.fine, spec.growth, spec.toward, spec.jitter, spec.seed)
-    elif spec.generator == "graded":
-        pts = node_gen.graded(rect, spec.n, spec.ratio, spec.toward, spec.jitter, spec.seed)
-    else:
-        try:
-            pts = node_files.read_nodes(spec.file, spec.dataset, dim)
-        except (OSError, ValueError, KeyError, IndexError) as e:
-            raise CaseError(f"{case.path}: [nodes] file {spec.file!r} could not be read ({e})") from None
-    pts = np.ascontiguousarray(pts, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != dim or len(pts) < dim + 1:
-        raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
-    _check_nodes(case, pts)
-    pairs = node_gen.coincident_pairs(pts, 1e-10 * case.geometry.size)
-    if len(pairs):
-        i, j = pairs[0]
-        raise CaseError(
-            f"{case.path}: [nodes] nodes {i} and {j} coincide at {_point(pts[i])}; "
-            "RPIM needs distinct nodes"
-        )
-    return pts
-
-
-def _check_nodes(case, pts):
-    """A CaseError for non-finite coordinates or a node outside [geometry] in pts (n, dim)."""
-    if not np.all(np.isfinite(pts)):
-        raise CaseError(f"{case.path}: [nodes] contains non-finite coordinates")
-    tol = 1e-6 * case.geometry.size
-    outside = ~case.geometry.contains(pts, tol)
-    if np.any(outside):
-        i = int(np.flatnonzero(outside)[0])
-        raise CaseError(f"{case.path}: [nodes] node {i} at {_point(pts[i])} lies outside [geometry]")
-
-
-def _point(p):
-    return "(" + ", ".join(f"{c:.6g}" for c in p) + ")"
 
 
 def node_sets(case, pts):

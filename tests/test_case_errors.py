@@ -82,6 +82,30 @@ def test_coincident_nodes_two_ranks(tmp_path):
     _check(proc, r"\[nodes\] nodes \d+ and \d+ coincide at \(4, -3\)", tmp_path)
 
 
+def _nodes_hdf5(tmp_path, rows, name="nodes.h5"):
+    import h5py
+    import numpy as np
+
+    p = tmp_path / name
+    with h5py.File(p, "w") as f:
+        f["nodes"] = np.asarray(rows, dtype=float)
+    return str(p)
+
+
+def test_coincident_nodes_of_an_hdf5_file_read_in_parts(tmp_path):
+    """Each of 3 ranks reads its rows of an HDF5 node file; the coincident pair (rows 6
+    and 65, read by ranks 0 and 2) is found among the nodes they hold."""
+    rows = [(x * 4.0, y * 3.0 - 6.0) for x in range(13) for y in range(5)] + [(4.0, -3.0)]
+    path = _case(tmp_path, nodes={"generator": "file", "file": _nodes_hdf5(tmp_path, rows)},
+                 **{"quadrature.cells": [12, 4]})
+    _check(run_cli(path, 3, timeout=60), r"\[nodes\] nodes 6 and 65 coincide at \(4, -3\)", tmp_path)
+
+
+def test_a_short_hdf5_node_dataset(tmp_path):
+    path = _case(tmp_path, nodes={"generator": "file", "file": _nodes_hdf5(tmp_path, [(0.0, 0.0), (1.0, 0.0)])})
+    _check(run_cli(path, 2, timeout=60), r"\[nodes\] must give at least 3 points", tmp_path)
+
+
 def test_invalid_toml(tmp_path):
     p = tmp_path / "case.toml"
     p.write_text("name = 'x'\n[geometry\n")

@@ -1,9 +1,10 @@
 """The node generators made in parts (issue #14): the ranks' shares of a quadtree's
 (core.nodes.quadtree_share) and an octree's (core.octree.graded_share) corners are
 the whole tree's corners, each in one share, with the same coordinates to the bit,
-on 1 to 8 parts and for strongly graded and coarse trees; and in_curve_order puts
-the whole set in the order in which the distributed partition numbers the shares
-(the case order, the same on any number of ranks)."""
+on 1 to 8 parts and for strongly graded and coarse trees; in_curve_order puts the
+whole set in the order in which the distributed partition numbers the shares (the
+case order, the same on any number of ranks); and a range of a tensor grid (grid,
+jittered, graded, expanding) is those rows of the whole, jitter included."""
 
 import numpy as np
 import pytest
@@ -45,3 +46,22 @@ def test_the_case_order_is_the_partition_order(tree):
     whole, _ = _whole_and_shares(tree, 1)
     ordered = nodes.in_curve_order(TREES[tree][0], whole)
     assert np.array_equal(make_partition(ordered, 3).order, np.arange(len(ordered)))
+
+
+TENSORS = {"grid 2D": ("grid", (Rectangle(0, 3, -1, 1), (7, 5))),
+           "grid 3D": ("grid", (Box((0.0, 0.0, 0.0), (2.0, 1.0, 3.0)), (4, 3, 5))),
+           "jittered 2D": ("jittered", (Rectangle(0, 3, -1, 1), (9, 6), 0.3, 4)),
+           "jittered 3D": ("jittered", (Box((0.0, 0.0, 0.0), (2.0, 1.0, 3.0)), (4, 5, 3), 0.4, 2)),
+           "graded": ("graded", (Rectangle(0, 3, -1, 1), (8, 7), (3.0, 4.0), ("right", "top"), 0.2, 3)),
+           "expanding": ("expanding", (Rectangle(0, 3, -1, 1), (0.1, 0.2), (0.5, 0.4), (1.3, 1.2), ("left",), 0.25, 9))}
+
+
+@pytest.mark.parametrize("name", sorted(TENSORS))
+def test_a_range_of_a_tensor_grid_is_those_rows_of_the_whole(name):
+    """Each rank makes an equal range of a tensor grid's nodes (problem.rank_problem):
+    the jittered offsets of a range are the seeded generator's draws for those nodes."""
+    fn, args = TENSORS[name]
+    whole = getattr(nodes, fn)(*args)
+    cuts = [0, 1, 7, len(whole) // 2, len(whole) - 1, len(whole)]
+    parts = [getattr(nodes, fn)(*args, rows=(lo, hi)) for lo, hi in zip(cuts[:-1], cuts[1:])]
+    assert np.array_equal(np.concatenate(parts), whole)

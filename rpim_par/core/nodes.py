@@ -1,7 +1,8 @@
 """Node-set generators on a box (core.geometry.Box; grid and jittered in 2D and 3D,
 the graded ones in 2D; node files are read by io/node_files.py).
 Every generator is deterministic (seeded), so all ranks build the same node set in
-the same order."""
+the same order; the tensor grids (grid, jittered, graded, expanding) also any range
+of it (rows), the trees (quadtree, octree) a rank's share of the regions."""
 
 import numpy as np
 
@@ -11,19 +12,46 @@ from .spatial import cKDTree
 from .support import tie_order
 
 
-def grid(box, n):
-    """Regular n[0] x n[1] (x n[2]) grid; x varies fastest, then y (then z)."""
-    axes = [np.linspace(lo, hi, count) for lo, hi, count in zip(box.lower, box.upper, n)]
-    mesh = np.meshgrid(*axes[::-1], indexing="ij")[::-1]  # last axis slowest
-    return np.column_stack([g.ravel() for g in mesh])
+def tensor_rows(axes, rows=None):
+    """Nodes rows[0]..rows[1]-1 (default all) of the tensor grid of `axes` (each
+    (n_a,) coordinates), x varying fastest, then y (then z): (count, dim)."""
+    counts = [len(a) for a in axes]
+    lo, hi = (0, int(np.prod(counts))) if rows is None else rows
+    i = np.arange(lo, hi, dtype=np.int64)
+    out = np.empty((hi - lo, len(axes)))
+    for a, axis in enumerate(axes):
+        out[:, a] = axis[i % counts[a]]
+        i = i // counts[a]
+    return out
 
 
-def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0):
+def tensor_count(axes):
+    """The number of nodes of the tensor grid of `axes`."""
+    return int(np.prod([len(a) for a in axes]))
+
+
+def grid_axes(box, n):
+    """The axes of the regular n[0] x n[1] (x n[2]) grid."""
+    return [np.linspace(lo, hi, count) for lo, hi, count in zip(box.lower, box.upper, n)]
+
+
+def grid(box, n, rows=None):
+    """Regular n[0] x n[1] (x n[2]) grid; x varies fastest, then y (then z); rows
+    (lo, hi): only nodes lo..hi-1 of it (tensor_rows)."""
+    return tensor_rows(grid_axes(box, n), rows)
+
+
+def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0, rows=None):
     """Tensor grid whose spacing shrinks geometrically toward the sides named in
     `toward` (e.g. ('right', 'top')): along axis i the spacing next to that side is
     1/ratio[i] times the spacing at the opposite side.  With jitter > 0 every node
     moves by up to `jitter` times its smaller adjacent spacing (boundary nodes
-    along their side only, corners not at all)."""
+    along their side only, corners not at all); rows as grid's."""
+    return _jittered_rows(graded_axes(rectangle, n, ratio, toward), rectangle, jitter, seed, rows)
+
+
+def graded_axes(rectangle, n, ratio, toward):
+    """The axes of graded's tensor grid."""
     axes = []
     for axis, (lo, hi) in enumerate(((rectangle.x0, rectangle.x1), (rectangle.y0, rectangle.y1))):
         count, r = n[axis], ratio[axis]
@@ -36,17 +64,26 @@ def graded(rectangle, n, ratio, toward, jitter=0.0, seed=0):
             if low_side in toward:
                 t = 1.0 - t[::-1]
         axes.append(lo + (hi - lo) * t)
-    gx, gy = np.meshgrid(axes[0], axes[1], indexing="xy")
-    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    return axes
+
+
+def _jittered_rows(axes, box, jitter, seed, rows):
+    """tensor_rows(axes, rows), each moved by up to jitter times its smaller adjacent
+    spacing (_perturb) where jitter > 0."""
+    pts = tensor_rows(axes, rows)
     if jitter > 0.0:
-        pts = _perturb(pts, _local_spacing(axes), rectangle, jitter, seed)
+        pts = _perturb(pts, _local_spacing(axes, rows), box, jitter, seed, 0 if rows is None else rows[0])
     return pts
 
 
-def _perturb(pts, spacing, box, jitter, seed):
-    """Move points by uniform offsets of up to jitter * spacing (npoints, dim); points
-    on a side move only along it."""
+def _perturb(pts, spacing, box, jitter, seed, first=0):
+    """Move points by uniform offsets of up to jitter * spacing (npoints, dim) or
+    (dim,); points on a side move only along it.  pts are the nodes first, first + 1,
+    ... of a node set: their offsets are the seeded generator's draws for them (it is
+    advanced past the earlier nodes' dim draws each), so a part of the set moves as
+    it does in the whole."""
     rng = np.random.default_rng(seed)
+    rng.bit_generator.advance(int(first) * pts.shape[1])  # one 64-bit draw per uniform double
     offset = rng.uniform(-jitter, jitter, size=pts.shape) * spacing
     tol = 1e-12 * box.size
     for axis in range(pts.shape[1]):
@@ -74,10 +111,16 @@ def expanding_axis(lo, hi, h0, fine, growth, from_high):
     return hi - t[::-1] if from_high else x
 
 
-def expanding(rectangle, h0, fine, growth, toward, jitter=0.0, seed=0):
+def expanding(rectangle, h0, fine, growth, toward, jitter=0.0, seed=0, rows=None):
     """Tensor grid fine (spacing h0[i]) within fine[i] of the sides in `toward`, coarsening
     geometrically (factor growth[i]) away from them; enlarging the rectangle adds
-    coarse nodes and keeps the fine region unchanged."""
+    coarse nodes and keeps the fine region unchanged; jitter as graded's, rows as
+    grid's."""
+    return _jittered_rows(expanding_axes(rectangle, h0, fine, growth, toward), rectangle, jitter, seed, rows)
+
+
+def expanding_axes(rectangle, h0, fine, growth, toward):
+    """The axes of expanding's tensor grid."""
     axes = []
     for axis, (lo, hi) in enumerate(((rectangle.x0, rectangle.x1), (rectangle.y0, rectangle.y1))):
         high = ("right", "top")[axis] in toward
@@ -87,21 +130,17 @@ def expanding(rectangle, h0, fine, growth, toward, jitter=0.0, seed=0):
             axes.append(np.linspace(lo, hi, n))
         else:
             axes.append(expanding_axis(lo, hi, h0[axis], fine[axis], growth[axis], from_high=high))
-    gx, gy = np.meshgrid(axes[0], axes[1], indexing="xy")
-    pts = np.column_stack([gx.ravel(), gy.ravel()])
-    if jitter > 0.0:
-        pts = _perturb(pts, _local_spacing(axes), rectangle, jitter, seed)
-    return pts
+    return axes
 
 
-def _local_spacing(axes):
-    """(npoints, 2) smaller adjacent spacing of each tensor-grid node."""
+def _local_spacing(axes, rows=None):
+    """(count, dim) smaller adjacent spacing of each tensor-grid node (rows as
+    tensor_rows')."""
     spacing = []
     for a in axes:
         h = np.diff(a)
         spacing.append(np.minimum(np.concatenate([[h[0]], h]), np.concatenate([h, [h[-1]]])))
-    hx, hy = np.meshgrid(spacing[0], spacing[1], indexing="xy")
-    return np.column_stack([hx.ravel(), hy.ravel()])
+    return tensor_rows(spacing, rows)
 
 
 def quadtree(rectangle, h0, slope, focus, h_max=None, region=None):
@@ -221,13 +260,13 @@ def _distinct_corners(rectangle, leaves, region=None):
     return np.concatenate(out)
 
 
-def jittered(box, n, jitter, seed):
+def jittered(box, n, jitter, seed, rows=None):
     """Regular grid with every node moved by a uniform random offset of up to
     `jitter` times the local spacing; boundary nodes move only along their side
-    and corners stay put, so the boundary is still sampled exactly."""
-    pts = grid(box, n)
+    and corners stay put, so the boundary is still sampled exactly; rows as grid's."""
+    pts = grid(box, n, rows)
     h = box.lengths / (np.asarray(n) - 1)
-    return _perturb(pts, np.tile(h, (len(pts), 1)), box, jitter, seed)
+    return _perturb(pts, h, box, jitter, seed, 0 if rows is None else rows[0])
 
 
 def coincident_pairs(nodes, tol):

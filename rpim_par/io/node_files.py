@@ -1,5 +1,6 @@
 """Node files: CSV (two or three numeric columns, an optional header line) or an HDF5
-dataset, read as float64 coordinates (N, dim)."""
+dataset, read as float64 coordinates (N, dim); an HDF5 dataset also by a range of
+rows (each rank its share)."""
 
 import numpy as np
 
@@ -17,12 +18,25 @@ def read_csv(path, dim=2):
     return data[:, :dim].astype(float)
 
 
-def read_hdf5(path, dataset, dim=2):
-    """Nodes (N, dim) from an HDF5 dataset of shape (N, >= dim)."""
+def read_hdf5(path, dataset, dim=2, rows=None):
+    """Nodes (N, dim) from an HDF5 dataset of shape (N, >= dim); rows (lo, hi): only
+    its rows lo..hi-1, read as such (a rank's share)."""
     import h5py
 
     with h5py.File(path, "r") as f:
-        return np.asarray(f[dataset][...], dtype=float)[:, :dim]
+        data = f[dataset]
+        if data.ndim != 2:
+            raise ValueError(f"dataset {dataset!r} has shape {data.shape}, not (N, {dim})")
+        part = data[...] if rows is None else data[rows[0]:rows[1]]
+        return np.asarray(part, dtype=float)[:, :dim]
+
+
+def hdf5_rows(path, dataset):
+    """The number of rows (nodes) of an HDF5 dataset."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return int(f[dataset].shape[0])
 
 
 def read_nodes(path, dataset="nodes", dim=2):
