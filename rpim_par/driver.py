@@ -24,7 +24,7 @@ from .core.rbf import make_basis
 from .core.shape import interpolate
 from .core.support import find_supports, tie_order
 from . import finite_strain_run
-from .ghost_layer import CoveredTree, held_nodes
+from .ghost_layer import CoveredTree, held_nodes, initial_rings
 from .io import output
 from .parallel import comm, halo, linalg, metrics
 from .parallel.hilbert_sort import hilbert_partition
@@ -68,19 +68,20 @@ def restricted(case, disc, ids):
 
 def rank_discretisation(case, disc, integration, points, owned):
     """This rank's discretisation: the nodes its supports can reach (support_nodes;
-    `points` its owned nodes and, on rank 0, the probes; owned their case ids), their
-    tree; the tree over all nodes is freed with `disc` (kept when it is the tree over
-    the support nodes: one rank, small cases)."""
+    `points` a list: its owned nodes and, on rank 0, the probes; owned their
+    positions), their tree; the tree over all nodes is freed with `disc` (kept when it
+    is the tree over the support nodes: one rank, small cases)."""
     ids = support_nodes(case, disc, integration, points, owned)
     return disc if len(ids) == len(disc.nodes) else restricted(case, disc, ids)
 
 
 def evaluated_nodes(case, owned_points, rank):
-    """Points outside the integration where this rank evaluates shape functions: its
-    owned nodes owned_points (n, dim) (stress recovery), on rank 0 then the probes."""
+    """[points (n, dim), ...] outside the integration where this rank evaluates shape
+    functions: its owned nodes owned_points (stress recovery), on rank 0 also the
+    probes (apart: a block of support_nodes mixing both would span the body)."""
     if rank == 0 and case.output.probes:
-        return np.concatenate([owned_points, np.asarray(case.output.probes, dtype=float)])
-    return owned_points
+        return [owned_points, np.asarray(case.output.probes, dtype=float)]
+    return [owned_points]
 
 
 def linear_system(problem, ranges, rank, groups, formulation):
@@ -177,8 +178,7 @@ def run(case, output_dir=None, log=None, measure=False):
         disc, mine, curve, integration, groups, n_units, rings = partitioned(case, problem, share, rank)
         del share
         system = linear_system(problem, curve.ranges, rank, groups, case.formulation)
-    if rings > 1:
-        say(f"partition: ghost layer widened to {rings} rings of cells")
+    say(f"partition: a ghost layer of {rings} ring(s) of cells")
     if problem.finite_strain:
         return finite_strain_run.run(case, problem, disc, mine, integration, groups, system, timings,
                                      say, output_dir, lambda dofs, vals: gathered_reactions(case, mine, dofs, vals, dim))
@@ -226,8 +226,9 @@ def partitioned(case, problem, share, rank):
     nodes: the ranks' shares (case_nodes.NodeShare) are sorted along the Hilbert curve
     across the ranks (parallel.hilbert_sort); each rank then holds its own nodes and
     the others' in the cells around its region (ghost_layer), on which it refines
-    its smoothing cells and finds its support nodes; where a query reaches beyond
-    them, on any rank, every rank doubles the rings and does it again."""
+    its smoothing cells and finds its support nodes; where a ball reaches beyond
+    them, on any rank, every rank widens the layer (at least twice the rings, as
+    many as the widest ball needs) and does it again."""
     rp = case.rpim
     points, ids, curve = hilbert_partition(share.points, share.ids)
     if not share.numbered:  # the case order is the partition's
@@ -235,11 +236,12 @@ def partitioned(case, problem, share, rank):
     mine = rank_nodes(case, problem, points, ids, curve.ranges[rank], share.total)
     evaluated = evaluated_nodes(case, mine.points, rank)
     basis = make_basis(rp.basis, alpha_c=rp.alpha_c, q=rp.q, eta=rp.eta)
-    rings = 1
+    rings, checked = initial_rings(case, share.total), share.distinct
     while True:
-        held = held_nodes(case, curve, rank, rings, mine, evaluated[len(mine.ids):])
-        if not share.distinct and rings == 1:  # read in parts: coincident nodes are found among the held
+        held = held_nodes(case, curve, rank, rings, mine, np.concatenate(evaluated[1:] or [mine.points[:0]]))
+        if not checked:  # read in parts: coincident nodes are found among the held ones, once
             comm.collectively(check_distinct, case, held.points, held.ids)
+            checked = True
         tree = CoveredTree(held, share.total, rp.n_support)
         disc = Discretisation(held.points, held.order, problem.kin, basis, rp.polynomial, _finder(case, tree), tree,
                               held.ids, share.total)
@@ -249,7 +251,7 @@ def partitioned(case, problem, share, rank):
         if not comm.max_over_ranks(tree.escaped):
             tree.settle()
             return disc, mine, curve, integration, groups, n_units, rings
-        rings *= 2
+        rings = max(2 * rings, comm.max_over_ranks(tree.rings_needed()))
 
 
 def case_fields(problem, mine, u_owned, sigma_owned):

@@ -17,7 +17,7 @@ import numpy as np
 
 from .core.cell_grid import CellGrid
 from .core.node_tree import NodeTree
-from .core.support import spacing_neighbours
+from .core.support import characteristic_length, spacing_neighbours
 from .parallel.cell_exchange import points_in_cells
 
 
@@ -44,6 +44,33 @@ def region_grid(case):
     return CellGrid(lower, box.lengths / cells, tuple(int(n) for n in cells))
 
 
+def initial_rings(case, total):
+    """Rings of cells that should hold the supports of a rank's points: the ball of
+    core.support.support_reach about a unit of half-diagonal a (a subcell's without
+    refinement, about h with it, none for Gauss points), with the k-th neighbour at
+    the radius that holds k nodes at the mean nodal spacing h of `total` nodes in the
+    box, 1.5 times that for jittered and graded nodes.  A first guess only: the checks
+    widen the layer where it is short (driver.partitioned).  Measured on 2 ranks:
+    cantilever_100k, 12 rings, one pass of the partition stage, 3.0 s (2.5 s with the
+    tree over all nodes; 5.3-5.9 s in two passes from 1 ring, widened to 14);
+    scaling/indentation_1000k, 1 ring; the shipped small cases 2-14, one pass."""
+    rp, qs, box = case.rpim, case.quadrature, case.geometry
+    grid = region_grid(case)
+    dim = len(grid.shape)
+    h = (float(np.prod(box.lengths)) / max(total, 1)) ** (1.0 / dim)
+    ball = (np.pi, 4.0 * np.pi / 3.0)[dim - 2]  # the unit ball's volume
+
+    def d(k):  # the radius that holds k nodes at spacing h
+        return h * (k / ball) ** (1.0 / dim)
+
+    a = 0.0 if qs.scheme == "gauss" else (0.5 * float(np.linalg.norm(grid.size)) if qs.refine_to is None else h)
+    reach = d(rp.n_support) + 2 * a
+    if rp.support == "radius":
+        k_near = spacing_neighbours(dim)
+        reach = max(reach, rp.alpha_s * characteristic_length(1.0, k_near, dim) * (d(k_near) + a) + a)
+    return max(1, int(np.ceil(1.5 * reach / grid.size.min())))
+
+
 def held_nodes(case, curve, rank, rings, mine, probes=None):
     """The HeldNodes of `rank` (RankNodes `mine`) with the region grown by `rings`
     cells; probes (m, dim) points whose supports the rank also evaluates
@@ -65,10 +92,13 @@ def held_nodes(case, curve, rank, rings, mine, probes=None):
 
 
 class CoveredTree(NodeTree):
-    """NodeTree over HeldNodes that checks its queries: `escaped` becomes True when a
-    k-nearest query's ball or a ball given to `cover` reaches a cell whose nodes are
-    not all held (or when fewer nodes are held than a query may ask for);
-    total_nodes is the problem's node count.  `settle()` ends the checks."""
+    """NodeTree over HeldNodes: `escaped` becomes True when a ball given to `cover`
+    (the smoothing refinement's k-nearest balls, rank_integration.smoothing_cells;
+    the support balls, support_nodes) reaches a cell whose nodes are not all held,
+    or when fewer nodes are held than a query may ask for; total_nodes is the
+    problem's node count.  A query itself is not checked: on a subset of the nodes a
+    k-th distance can only come out larger, which makes a support ball safe (it holds
+    more), and what must be exact is covered.  `settle()` ends the checks."""
 
     def __init__(self, held, total, n_support):
         super().__init__(held.points)
@@ -76,13 +106,7 @@ class CoveredTree(NodeTree):
         self.checking = not held.complete
         wanted = 4 * max(n_support, spacing_neighbours(held.points.shape[1]))  # k + margins of any query
         self.escaped = self.checking and self.n < min(self.total_nodes, wanted)
-
-    def query(self, x, k=1, **options):
-        dist, index = super().query(x, k=k, **options)
-        x = np.asarray(x, dtype=float)
-        if self.checking and x.ndim == 2 and len(x):
-            self.cover(x, np.asarray(dist).reshape(len(x), -1)[:, -1])
-        return dist, index
+        self.reach = 0.0  # the largest radius of a ball that reached out
 
     def holds(self, centres, radii):
         """bool (n,): whether each ball (centres (n, dim), radii (n,)) lies in the held
@@ -92,9 +116,18 @@ class CoveredTree(NodeTree):
         return self.grid.balls_inside(self.mask, centres, radii)
 
     def cover(self, centres, radii):
-        """Record whether the balls (centres (n, dim), radii (n,)) lie in the held cells."""
-        if self.checking and not self.escaped and len(centres):
-            self.escaped = not bool(np.all(self.holds(centres, radii)))
+        """Record whether the balls (centres (n, dim), radii (n,)) lie in the held cells,
+        and the largest radius of those that do not."""
+        if self.checking and len(centres):
+            out = ~self.holds(centres, radii)
+            if out.any():
+                self.escaped = True
+                self.reach = max(self.reach, float(np.max(np.asarray(radii)[out])))
+
+    def rings_needed(self):
+        """Rings of cells that would hold every ball that reached out (its centre in
+        the rank's cells or the probes'), or 0."""
+        return int(np.ceil(self.reach / self.grid.size.min())) + 1 if self.escaped else 0
 
     def settle(self):
         """Stop checking (the partition stage is over)."""

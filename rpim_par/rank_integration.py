@@ -95,6 +95,7 @@ def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
     if refine_to is None:
         return leaves(case.geometry, qs.cells, qs.subcells, roots=roots)
     tree = tree or NodeTree(pts)
+    cover = getattr(tree, "cover", lambda centres, radii: None)
     dim = pts.shape[1]
     k = min(spacing_neighbours(dim), getattr(tree, "total_nodes", tree.n))
     box = case.geometry
@@ -110,6 +111,7 @@ def smoothing_cells(case, pts, tree=None, refine_to=None, roots=None):
         order = np.argsort(hilbert_keys(centres, np.asarray(box.lower, float), np.asarray(box.upper, float)))
         d_k = np.empty(len(centres))
         d_k[order] = tree.query(centres[order], k=k)[0].reshape(len(centres), -1)[:, -1]
+        cover(centres, d_k)  # in the partition stage: the held nodes must hold these balls (ghost_layer)
         return refine_to * characteristic_length(d_k, k, dim)
 
     return leaves(case.geometry, qs.cells, 1, target, roots)

@@ -80,11 +80,12 @@ def _cover(case, tree, boxes, balls, radii):
 def support_nodes(case, disc, integration, points, owned):
     """Sorted ids (into disc's nodes) of every node that a support of this rank can
     hold: of its integration units, of its share of the boundary loads' points and of
-    `points` (npoints, dim): its owned nodes, and on rank 0 the probes (the driver's);
+    `points` (a list of (npoints, dim)): its owned nodes, and on rank 0 the probes
+    (the driver's);
     owned: the positions (into disc's nodes) of its owned nodes, which are kept.  Only the balls that reach
     a node of another rank are searched, on a tree over those nodes near the rank."""
     rp = case.rpim
-    boxes = [unit_boxes(integration), (points, points)]
+    boxes = [unit_boxes(integration)] + [(p, p) for p in points]
     for side in sorted({t.side for t in case.tractions}):
         quad = integration.boundary(side)
         boxes.append((quad.points, quad.points))

@@ -50,9 +50,16 @@ def test_cells_of_clips_points_beyond_the_box_to_its_edge_cells():
     assert list(cells) == [0, 5, 7 * 5 - 1]
 
 
-def test_a_query_that_leaves_the_held_cells_is_flagged():
-    """Nodes on a lattice; the left half of the cells held: a query near the cut
-    reaches beyond it, one deep inside does not."""
+def _covered(tree, point, k=8):
+    """tree.cover the ball of a k-nearest query at point (as the refinement does)."""
+    d, _ = tree.query(np.array([point]), k=k)
+    tree.cover(np.array([point]), d[:, -1])
+
+
+def test_a_ball_that_leaves_the_held_cells_is_flagged():
+    """Nodes on a lattice; the left half of the cells held: the ball of a query near
+    the cut reaches beyond it, one deep inside does not; reach and rings_needed say
+    how far."""
     grid = CellGrid(np.zeros(2), np.array([1.0, 1.0]), (8, 8))
     x = (np.arange(32) + 0.5) / 4.0
     nodes = np.array([(a, b) for a in x for b in x])
@@ -61,12 +68,12 @@ def test_a_query_that_leaves_the_held_cells_is_flagged():
     held = nodes[nodes[:, 0] < 4.0]
     tree = CoveredTree(HeldNodes(held, np.arange(len(held)), np.arange(len(held)), grid, mask, False),
                        len(nodes), 8)
-    tree.query(np.array([[1.5, 4.0]]), k=8)
-    assert not tree.escaped
-    tree.query(np.array([[3.9, 4.0]]), k=8)
-    assert tree.escaped
+    _covered(tree, [1.5, 4.0])
+    assert not tree.escaped and tree.rings_needed() == 0
+    _covered(tree, [3.9, 4.0])
+    assert tree.escaped and 0 < tree.reach < 1.0 and tree.rings_needed() == 2
     settled = CoveredTree(HeldNodes(held, np.arange(len(held)), np.arange(len(held)), grid, mask, False),
                           len(nodes), 8)
     settled.settle()
-    settled.query(np.array([[3.9, 4.0]]), k=8)
+    _covered(settled, [3.9, 4.0])
     assert not settled.escaped

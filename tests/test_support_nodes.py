@@ -23,6 +23,8 @@ from rpim_par.support_nodes import unit_boxes
 comm = MPI.COMM_WORLD
 rank = comm.rank
 case = load_case(sys.argv[1])
+if len(sys.argv) > 2:  # a ghost layer too thin to start with: the checks must widen it
+    driver.initial_rings = lambda case, total: int(sys.argv[2])
 whole = make_problem(case)
 disc, part = driver.discretisation(case, whole, comm.size)  # the tree over all nodes
 problem, share = rank_problem(case, rank, comm.size)
@@ -60,3 +62,16 @@ def test_a_rank_tree_over_its_support_nodes_finds_every_support(case):
         assert int(npoints) > 100
         if case.startswith("scaling"):  # its share (1/3) and a ghost layer, not all nodes
             assert int(held) < 0.45 * int(total)
+
+
+@pytest.mark.parametrize("case", ["cantilever", "indentation_projected", "indentation_3d"])
+def test_a_ghost_layer_too_thin_to_start_with_is_widened_until_every_support_is_found(case):
+    """From 1 ring of cells: the cantilever's radius-rule supports span several cells
+    (the support balls reach out), the refined smoothing cells' spacing queries reach
+    beyond the cells they refine (the refinement's balls): the stage is done again on
+    a wider layer, and the supports are the tree over all nodes' again."""
+    rows = script_rows(SCRIPT, 3, [f"{CASES}/{case}.toml", "1"])
+    print(case, rows)
+    assert all(same == "True" for _, _, _, _, same, _ in rows)
+    assert all(int(rings) > 1 for *_, rings in rows)
+
