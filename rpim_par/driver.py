@@ -175,10 +175,10 @@ def run(case, output_dir=None, log=None, measure=False):
         dim = problem.dim
     say(f"nodes: {share.total}  DOFs: {dim * share.total}  ranks: {nranks}")
     with stage("partition"):
-        disc, mine, curve, integration, groups, n_units, rings = partitioned(case, problem, share, rank)
+        disc, mine, curve, integration, groups, n_units, layer = partitioned(case, problem, share, rank)
         del share
         system = linear_system(problem, curve.ranges, rank, groups, case.formulation)
-    say(f"partition: a ghost layer of {rings} ring(s) of cells")
+    say(f"partition: a ghost layer of {layer['ghost_rings']} ring(s) of cells")
     if problem.finite_strain:
         return finite_strain_run.run(case, problem, disc, mine, integration, groups, system, timings,
                                      say, output_dir, lambda dofs, vals: gathered_reactions(case, mine, dofs, vals, dim))
@@ -200,7 +200,7 @@ def run(case, output_dir=None, log=None, measure=False):
         sinfo = system.solve()
     say(f"KSP {sinfo['ksp_type']}+{sinfo['pc_type']}: {sinfo['iterations']} iterations, "
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
-    performance = performance_figures(problem, disc, mine, integration, system, ksp) if measure else {}
+    performance = performance_figures(problem, disc, mine, integration, system, ksp, layer) if measure else {}
     with stage("stress_recovery"):
         sigma_owned, cells = recover_stress(problem, disc, mine.points, system, groups, vol_rows, vol_weights)
         fields = case_fields(problem, mine, system.owned_displacement(), sigma_owned)  # rank 0 writes them
@@ -222,7 +222,8 @@ def run(case, output_dir=None, log=None, measure=False):
 def partitioned(case, problem, share, rank):
     """The partition stage (collective): (this rank's discretisation over its support
     nodes, its RankNodes, the partition's Curve, its integration, VolumetricGroups,
-    the number of units over all ranks, the ghost layer's rings).  No rank holds all
+    the number of units over all ranks, {"ghost_rings", "held_nodes"} of the ghost
+    layer it ended with).  No rank holds all
     nodes: the ranks' shares (case_nodes.NodeShare) are sorted along the Hilbert curve
     across the ranks (parallel.hilbert_sort); each rank then holds its own nodes and
     the others' in the cells around its region (ghost_layer), on which it refines
@@ -250,7 +251,8 @@ def partitioned(case, problem, share, rank):
         disc = rank_discretisation(case, disc, integration, evaluated, np.searchsorted(held.ids, mine.ids))
         if not comm.max_over_ranks(tree.escaped):
             tree.settle()
-            return disc, mine, curve, integration, groups, n_units, rings
+            return disc, mine, curve, integration, groups, n_units, {"ghost_rings": rings,
+                                                                     "held_nodes": len(held.ids)}
         rings = max(2 * rings, comm.max_over_ranks(tree.rings_needed()))
 
 
@@ -266,17 +268,19 @@ def case_fields(problem, mine, u_owned, sigma_owned):
             "von_mises": materials.von_mises(problem.kin.stored_stress, stress)}
 
 
-def performance_figures(problem, disc, mine, integration, system, ksp):
+def performance_figures(problem, disc, mine, integration, system, ksp, layer):
     """--metrics' figures measured outside the timed stages (collective): one
-    stiffness MatMult, the bytes per solver iteration, what each rank holds."""
+    stiffness MatMult, the bytes per solver iteration, what each rank holds (layer:
+    its ghost layer in the partition stage, partitioned's)."""
     return {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
-            "holdings": holdings(problem, disc, mine, integration, system)}
+            "holdings": holdings(problem, disc, mine, integration, system, layer)}
 
 
-def holdings(problem, disc, mine, integration, system):
+def holdings(problem, disc, mine, integration, system, layer):
     """What each rank holds after the partition stage (parallel.metrics.rank_holdings;
     collective): its owned nodes, its support nodes with their k-d tree, its
-    integration's cells or points, and its matrix."""
+    integration's cells or points, and its matrix; and in the partition stage its
+    held nodes and the ghost layer's rings (`layer`)."""
     tree = disc.tree
     cells = getattr(integration, "cells", None)
     own = ([getattr(cells, f.name) for f in dataclasses.fields(cells)] if dataclasses.is_dataclass(cells) else
@@ -286,7 +290,7 @@ def holdings(problem, disc, mine, integration, system):
               [tree.data, tree.indices, disc.order, disc.ids], "integration (own)": own}
     ghost_dofs = system.A.getAttr(linalg.OFF_RANK_COLUMNS) or 0
     return metrics.rank_holdings(len(mine.ids), ghost_dofs // problem.dim, len(integration),
-                                 arrays, system.A, len(disc.nodes))
+                                 arrays, system.A, len(disc.nodes), layer)
 
 
 def gathered_reactions(case, mine, dofs, values, dim):

@@ -39,6 +39,8 @@ def test_metrics_file_matches_the_run(tmp_path):
     assert all(24 * h["owned_nodes"] <= h["bytes"][owned_bytes] < 32 * h["owned_nodes"] for h in held)
     # the nodes its supports can reach: its own and some of the other rank's, at most all
     assert all(h["owned_nodes"] < h["support_nodes"] <= 697 for h in held)
+    # in the partition stage: its own nodes and the others' in the cells around its region
+    assert all(h["support_nodes"] <= h["held_nodes"] <= 697 and h["ghost_rings"] >= 1 for h in held)
     assert sum(h["bytes"]["matrix"] for h in held) >= 12 * m["nonzeros"]
     assert all(len(v) == 2 and 0 < min(v) for v in m["resident_after_stage_mb"].values())
     # the pages shared with the other processes (libraries): part of each rank's peak

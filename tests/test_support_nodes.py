@@ -28,7 +28,7 @@ if len(sys.argv) > 2:  # a ghost layer too thin to start with: the checks must w
 whole = make_problem(case)
 disc, part = driver.discretisation(case, whole, comm.size)  # the tree over all nodes
 problem, share = rank_problem(case, rank, comm.size)
-local, mine, curve, integration, groups, n_units, rings = driver.partitioned(case, problem, share, rank)
+local, mine, curve, integration, groups, n_units, layer = driver.partitioned(case, problem, share, rank)
 lower, upper = unit_boxes(integration)
 rng = np.random.default_rng(rank)
 dim = lower.shape[1]
@@ -39,7 +39,7 @@ points = np.concatenate(corners + [0.5 * (lower + upper), lower + rng.uniform(si
 want, got = disc.find(points), local.find(points)
 same = (np.array_equal(local.case_index(got.index), want.index) and np.array_equal(got.count, want.count)
         and np.array_equal(got.radius, want.radius) and np.array_equal(got.dc, want.dc))
-rows = comm.gather((rank, len(points), len(local.nodes), len(disc.nodes), bool(same), rings))
+rows = comm.gather((rank, len(points), len(local.nodes), len(disc.nodes), bool(same), layer["ghost_rings"]))
 if rank == 0:
     for row in rows:
         print(*row)
