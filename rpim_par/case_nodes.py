@@ -73,7 +73,7 @@ def _file_share(case, dim, rows):
     pts = np.ascontiguousarray(_file_call(case, node_files.read_hdf5, case.nodes.file, case.nodes.dataset, dim,
                                           rows), dtype=float)
     if pts.ndim != 2 or pts.shape[1] != dim:
-        raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
+        raise _too_few(case, dim)
     _check_nodes(case, pts)
     return pts
 
@@ -97,10 +97,15 @@ def _tensor_share(case, dim, rows):
     return pts
 
 
+def _too_few(case, dim):
+    """The CaseError of a node set too small for dim, or of the wrong shape."""
+    return CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
+
+
 def _check_count(case, total, dim):
     """A CaseError if a node set of `total` nodes is too small for dim."""
     if total < dim + 1:
-        raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
+        raise _too_few(case, dim)
 
 
 def _tree_share(case, rank, nranks):
@@ -154,7 +159,7 @@ def build_nodes(case, dim=2, rows=None):
     if rows is not None:
         return pts
     if pts.ndim != 2 or pts.shape[1] != dim or len(pts) < dim + 1:
-        raise CaseError(f"{case.path}: [nodes] must give at least {dim + 1} points with {dim} coordinates each")
+        raise _too_few(case, dim)
     _check_nodes(case, pts)
     check_distinct(case, pts, np.arange(len(pts)))
     return pts

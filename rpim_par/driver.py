@@ -249,11 +249,12 @@ def partitioned(case, problem, share, rank):
         integration, groups, n_units = rank_integration(case, held.points, tree, curve, rank,
                                                         problem.vol is not None)
         disc = rank_discretisation(case, disc, integration, evaluated, np.searchsorted(held.ids, mine.ids))
-        if not comm.max_over_ranks(tree.escaped):
+        needed = comm.max_over_ranks(tree.rings_needed())  # 0: every ball in the held cells, on every rank
+        if needed == 0:
             tree.settle()
             return disc, mine, curve, integration, groups, n_units, {"ghost_rings": rings,
                                                                      "held_nodes": len(held.ids)}
-        rings = max(2 * rings, comm.max_over_ranks(tree.rings_needed()))
+        rings = max(2 * rings, needed)
 
 
 def case_fields(problem, mine, u_owned, sigma_owned):

@@ -31,15 +31,7 @@ class CellGrid:
     def dilated(self, mask, rings):
         """mask with every cell within `rings` cells of one of its cells (diagonals
         included) added."""
-        out = np.asarray(mask, dtype=bool).reshape(self.shape)
-        for _ in range(int(rings)):
-            grown = out.copy()
-            for offset in itertools.product((-1, 0, 1), repeat=len(self.shape)):
-                src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(offset, self.shape))
-                dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(offset, self.shape))
-                grown[dst] |= out[src]
-            out = grown
-        return out
+        return dilated(np.asarray(mask, dtype=bool).reshape(self.shape), rings)
 
     def balls_inside(self, mask, centres, radii):
         """bool (n,): whether every cell that the bounding box of the ball (centre,
@@ -88,6 +80,20 @@ def rank_regions(box, rank, nranks):
     dealt = np.random.default_rng(0).permutation(mask.size)
     mask.flat[dealt[rank::nranks]] = True
     return grid, mask
+
+
+def dilated(mask, rings=1):
+    """The bool array mask (any dimension) with every cell within `rings` cells of
+    one of its cells (diagonals included) added."""
+    out = mask
+    for _ in range(int(rings)):
+        grown = out.copy()
+        for offset in itertools.product((-1, 0, 1), repeat=mask.ndim):
+            src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(offset, mask.shape))
+            dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(offset, mask.shape))
+            grown[dst] |= out[src]
+        out = grown
+    return out
 
 
 def region_grid(box, nregions):

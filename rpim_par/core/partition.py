@@ -14,6 +14,7 @@ import numpy as np
 
 import itertools
 
+from .cell_grid import dilated
 from .ordering import balanced_ranges, bits_per_axis, hilbert_keys, lattice_hilbert_keys
 
 
@@ -65,13 +66,7 @@ class Curve:
             valid = np.all(c <= last, axis=1)
             key = lattice_hilbert_keys(c << shift) >> width << width  # the start of its key range
             hit |= valid & (key < k_hi) & (key + (1 << width) > k_lo)
-        hit = hit.reshape(tuple(grid))
-        ring = hit.copy()  # and the cells next to them (diagonals included)
-        for offset in itertools.product((-1, 0, 1), repeat=dim):
-            src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(offset, grid))
-            dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(offset, grid))
-            ring[dst] |= hit[src]
-        return ring
+        return dilated(hit.reshape(tuple(grid)))  # and the cells next to them (diagonals included)
 
 
 @dataclass(frozen=True)
