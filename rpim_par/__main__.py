@@ -158,7 +158,7 @@ def main(argv=None):
 
         case = prepare(case_path, memory_check)
         log = None if quiet else report.progress
-        results = driver.run(case, output_dir=output, log=log, measure=metrics_path is not None)
+        results = driver.run(case, output_dir=output, log=log, measure=metrics_path is not None, gather_fields=False)
         if is_root and not quiet:
             report.summary(results)
         if is_root and metrics_path is not None:

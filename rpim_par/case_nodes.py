@@ -34,8 +34,9 @@ def node_share(case, dim, rank, nranks):
     nodes are made in parts, each rank its share of the regions
     (core.nodes.quadtree_share, core.octree.graded_share); tensor grids by an equal
     range of case indices each (TENSOR_GENERATORS), and an HDF5 node file by such
-    ranges of rows; a CSV node file is still read whole on every rank and cut into
-    such ranges (docs/architecture.md, "What each rank holds")."""
+    ranges of rows, a CSV node file by such ranges of its data rows (each rank reads
+    the file through and keeps its own: docs/architecture.md, "What each rank
+    holds")."""
     spec = case.nodes
     if spec.generator in ("quadtree", "octree"):
         pts, keys = comm.collectively(_tree_share, case, rank, nranks)
@@ -48,15 +49,14 @@ def node_share(case, dim, rank, nranks):
         lo, hi = balanced_ranges(total, nranks)[rank:rank + 2]
         pts = comm.collectively(_tensor_share, case, dim, (lo, hi))
         return NodeShare(pts, np.arange(lo, hi, dtype=np.int64), total)
-    if not spec.file.endswith(".csv"):  # an HDF5 node file: this rank's rows
+    if spec.file.endswith(".csv"):  # a node file: this rank's rows
+        total = comm.collectively(_file_call, case, node_files.csv_rows, spec.file, dim)
+    else:
         total = comm.collectively(_file_call, case, node_files.hdf5_rows, spec.file, spec.dataset)
-        _check_count(case, total, dim)
-        lo, hi = balanced_ranges(total, nranks)[rank:rank + 2]
-        pts = comm.collectively(_file_share, case, dim, (lo, hi))
-        return NodeShare(pts, np.arange(lo, hi, dtype=np.int64), total, distinct=False)
-    pts = build_nodes(case, dim)  # a CSV file, read whole
-    lo, hi = balanced_ranges(len(pts), nranks)[rank:rank + 2]
-    return NodeShare(pts[lo:hi].copy(), np.arange(lo, hi, dtype=np.int64), len(pts))
+    _check_count(case, total, dim)
+    lo, hi = balanced_ranges(total, nranks)[rank:rank + 2]
+    pts = comm.collectively(_file_share, case, dim, (lo, hi))
+    return NodeShare(pts, np.arange(lo, hi, dtype=np.int64), total, distinct=False)
 
 
 def _file_call(case, fn, *args):
@@ -68,10 +68,14 @@ def _file_call(case, fn, *args):
 
 
 def _file_share(case, dim, rows):
-    """The rows rows[0]..rows[1]-1 of the case's HDF5 node file, checked as build_nodes
+    """The rows rows[0]..rows[1]-1 of the case's node file, checked as build_nodes
     checks a whole node set but for coincident nodes (check_distinct, later)."""
-    pts = np.ascontiguousarray(_file_call(case, node_files.read_hdf5, case.nodes.file, case.nodes.dataset, dim,
-                                          rows), dtype=float)
+    spec = case.nodes
+    if spec.file.endswith(".csv"):
+        pts = _file_call(case, node_files.read_csv, spec.file, dim, rows)
+    else:
+        pts = _file_call(case, node_files.read_hdf5, spec.file, spec.dataset, dim, rows)
+    pts = np.ascontiguousarray(pts, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != dim:
         raise _too_few(case, dim)
     _check_nodes(case, pts)

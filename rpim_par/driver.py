@@ -25,13 +25,14 @@ from .core.shape import interpolate
 from .core.support import find_supports, tie_order
 from . import finite_strain_run
 from .ghost_layer import CoveredTree, held_nodes, initial_rings
-from .io import output
+from . import result_files
+from .nodal_fields import NodalFields
 from .parallel import comm, halo, linalg, metrics
 from .parallel.hilbert_sort import hilbert_partition
 from .parallel.systems import DisplacementSystem, MixedSystem
 from .problem import owned_loads, rank_problem
 from .rank_integration import rank_integration
-from .rank_nodes import gathered_sets, in_case_order, rank_nodes
+from .rank_nodes import gathered_sets, rank_nodes
 from .support_nodes import support_nodes
 
 
@@ -146,23 +147,26 @@ def recover_stress(problem, disc, points, system, groups, vol_rows, vol_weights)
     """Stored stress (len(points), k) at the owned nodes `points` from the nodal
     strain; in the projected formulation the pressure comes from the volumetric cells,
     interpolated to the nodes (from the cells near the owned nodes only:
-    parallel.halo).  Returns (stress, (cell centres, cell pressures) of all ranks on
-    rank 0, or None)."""
+    parallel.halo).  Returns (stress, NodalFields of the cells' centres and
+    pressures in rank order, or None)."""
     law = problem.law
     eps = nodal_strain(problem.kin, disc, points, system)
     if problem.vol is None:
         return law.stored_stress(law.evaluate(eps)[0]), None
     p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights)
     p_nodes = volumetric.nodal_pressure(points, *halo.nearby_cells(groups.centres, p_cells, points, 4))
-    cells = (linalg.gather_rows_to_zero(groups.centres), linalg.gather_rows_to_zero(p_cells))  # rank 0 writes them
+    cells = NodalFields.in_rank_order({"centres": groups.centres, "pressure": p_cells})
     return volumetric.recovered_stress(problem.vol, law, eps, p_nodes), cells
 
 
-def run(case, output_dir=None, log=None, measure=False):
+def run(case, output_dir=None, log=None, measure=False, gather_fields=True):
     """Run `case` (an io.case.Case) on all ranks of COMM_WORLD; returns the results
-    dict on every rank (fields only on rank 0).  `log(msg)` prints progress on rank 0.
-    measure: also time one stiffness MatMult and model the bytes per solver
-    iteration (parallel.metrics), outside the timed stages."""
+    dict on every rank.  `log(msg)` prints progress on rank 0.  measure: also time
+    one stiffness MatMult and model the bytes per solver iteration
+    (parallel.metrics), outside the timed stages.  gather_fields: rank 0's dict also
+    holds the whole nodal fields ("fields", and "cell_centres", "cell_pressure" of
+    the projected formulation), gathered after the output (the command line does
+    not gather them: no rank then holds a whole field but for a VTU file)."""
     rank, nranks = comm.rank(), comm.size()
     say = (lambda msg: log(msg)) if (log is not None and rank == 0) else (lambda msg: None)
     timings = {}
@@ -181,7 +185,8 @@ def run(case, output_dir=None, log=None, measure=False):
     say(f"partition: a ghost layer of {layer['ghost_rings']} ring(s) of cells")
     if problem.finite_strain:
         return finite_strain_run.run(case, problem, disc, mine, integration, groups, system, timings,
-                                     say, output_dir, lambda dofs, vals: gathered_reactions(case, mine, dofs, vals, dim))
+                                     say, output_dir, lambda dofs, vals: gathered_reactions(case, mine, dofs, vals, dim),
+                                     gather_fields)
     dof_rows = (dim * curve.ranges[rank], dim * curve.ranges[rank + 1])
     with stage("support_search"):  # (smoothing cells search per chunk, inside the kernel)
         integration.prepare(disc)
@@ -203,17 +208,23 @@ def run(case, output_dir=None, log=None, measure=False):
     performance = performance_figures(problem, disc, mine, integration, system, ksp, layer) if measure else {}
     with stage("stress_recovery"):
         sigma_owned, cells = recover_stress(problem, disc, mine.points, system, groups, vol_rows, vol_weights)
-        fields = case_fields(problem, mine, system.owned_displacement(), sigma_owned)  # rank 0 writes them
+        fields = case_fields(problem, mine, system.owned_displacement(), sigma_owned)
         reactions = gathered_reactions(case, mine, *system.reactions(f_owned), dim)
     results = _results(case, problem, disc, mine, integration, n_units, n_evaluations, minfo, sinfo, ksp,
-                       reactions, fields, cells)
+                       reactions, fields)
     results.update(timings=timings, **performance)
     factor = case.output.symmetry_factor
     if factor != 1.0:  # a symmetric part of the body: its reactions scaled to the whole body
         results["symmetry_factor"] = factor
         results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     with stage("output"):
-        results["files"] = output.write(case, results, output_dir) if rank == 0 else []
+        results["files"] = result_files.write(case, results, fields, cells, output_dir=output_dir)
+    if gather_fields:
+        results["fields"] = fields.gathered()
+        if cells is not None:
+            whole = cells.gathered()
+            if rank == 0:
+                results["cell_centres"], results["cell_pressure"] = whole["centres"], whole["pressure"]
     results.update(metrics.memory_figures())
     system.destroy()
     return results
@@ -258,15 +269,12 @@ def partitioned(case, problem, share, rank):
 
 
 def case_fields(problem, mine, u_owned, sigma_owned):
-    """Rank 0: the nodal fields of every node in case order (coordinates,
-    displacement, stress, von Mises) from every rank's owned rows; others: None
-    (collective)."""
-    gathered = in_case_order(mine, mine.points, np.asarray(u_owned).reshape(len(mine.ids), -1), sigma_owned)
-    if gathered is None:
-        return None
-    coordinates, u, stress = gathered
-    return {"coordinates": coordinates, "displacement": u, "stress": stress,
-            "von_mises": materials.von_mises(problem.kin.stored_stress, stress)}
+    """NodalFields (coordinates, displacement, stress, von_mises) of every node, each
+    rank holding one range of the case order, from its owned nodes' displacements and
+    stresses (collective)."""
+    return NodalFields.in_case_order(mine.ids, {
+        "coordinates": mine.points, "displacement": np.asarray(u_owned).reshape(len(mine.ids), -1),
+        "stress": sigma_owned, "von_mises": materials.von_mises(problem.kin.stored_stress, sigma_owned)})
 
 
 def performance_figures(problem, disc, mine, integration, system, ksp, layer):
@@ -302,9 +310,10 @@ def gathered_reactions(case, mine, dofs, values, dim):
 
 
 def _results(case, problem, disc, mine, integration, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
-             fields, cells):
-    """The results dict of a run (the nodal fields, sets, errors and probes on rank 0;
-    collective: the sets are gathered)."""
+             fields):
+    """The results dict of a run (the sets, errors and probes on rank 0; collective:
+    the sets are gathered, the errors summed over the ranks' rows of `fields`, the
+    probes' support nodes' displacements sent to rank 0)."""
     rank = comm.rank()
     results = {
         "case": case.name, "n_nodes": mine.total, "n_dofs": problem.dim * mine.total, "n_ranks": comm.size(),
@@ -313,24 +322,32 @@ def _results(case, problem, disc, mine, integration, n_units, n_evaluations, min
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "rtol": float(ksp.getTolerances()[0]),
         "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": gathered_sets(mine),
-        "stress_components": problem.kin.stored_stress, "fields": fields,
+        "stress_components": problem.kin.stored_stress,
     }
-    if cells is not None and rank == 0:
-        results["cell_centres"], results["cell_pressure"] = cells
-    if rank == 0 and problem.exact is not None:
-        results.update(_errors(problem.kin, problem.exact, fields["coordinates"], fields["displacement"],
-                               fields["stress"]))
-    if rank == 0 and case.output.probes:
-        results.update(_probes(case, disc, fields["displacement"]))
+    if problem.exact is not None:
+        errors = _errors(problem.kin, problem.exact, *(fields.rows[k] for k in ("coordinates", "displacement", "stress")))
+        if rank == 0:
+            results.update(errors)
+    if case.output.probes:
+        results.update(_probes(case, disc, fields))
     return results
 
 
-def _probes(case, disc, u):
-    """Displacements interpolated at the [output] probes (rank 0)."""
+def _probes(case, disc, fields):
+    """Rank 0: {"probes", "probe_displacement"}, the displacements interpolated at the
+    [output] probes from their support nodes' (sent by the ranks holding them);
+    others: {} (collective)."""
+    if comm.rank() != 0:
+        fields.rows_at("displacement", None)
+        return {}
     probes = np.asarray(case.output.probes, dtype=float)
     sup = disc.find(probes)
     sf = disc.shape_functions(probes, sup)
-    return {"probes": probes, "probe_displacement": interpolate(sf.phi, disc.case_index(sup.index), u)}
+    nodes = disc.case_index(sup.index)  # (nprobes, n): -1 pads a short support
+    used = np.unique(nodes[nodes >= 0])
+    u = fields.rows_at("displacement", used)
+    local = np.where(nodes >= 0, np.searchsorted(used, nodes), -1)
+    return {"probes": probes, "probe_displacement": interpolate(sf.phi, local, u)}
 
 
 def _reactions(case, mine, r_dofs, r_vals, dim):
@@ -351,13 +368,13 @@ def _reactions(case, mine, r_dofs, r_vals, dim):
 
 def _errors(kin, exact, pts, u, stress):
     """Relative nodal (discrete l2) errors of displacement and in-plane stress (the
-    Voigt components without the hoop stress)."""
+    Voigt components without the hoop stress) over every rank's rows pts, u, stress
+    (collective: the squared norms are summed over the ranks)."""
     ue = exact.displacement(pts)
     se = exact.stress(pts)
     names = [n for i, n in enumerate(kin.strains) if i != kin.hoop]
     got = stress[:, [kin.stored_stress.index(n) for n in names]]
     want = se[:, [kin.strains.index(n) for n in names]]
-    return {
-        "error_displacement": float(np.linalg.norm(u - ue) / np.linalg.norm(ue)),
-        "error_stress": float(np.linalg.norm(got - want) / np.linalg.norm(want)),
-    }
+    squares = np.array([np.sum((u - ue) ** 2), np.sum(ue ** 2), np.sum((got - want) ** 2), np.sum(want ** 2)])
+    du, uu, ds, ss = comm.sum_over_ranks(squares)
+    return {"error_displacement": float(np.sqrt(du / uu)), "error_stress": float(np.sqrt(ds / ss))}

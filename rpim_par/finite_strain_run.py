@@ -11,40 +11,41 @@ from .core.contact import SideWallContact
 from .core.hyperelastic import NeoHookean, voigt_stress
 from .core.volumetric import nodal_pressure
 from . import errors
-from .io import output
+from . import result_files
+from .nodal_fields import NodalFields
 from .parallel import comm, halo, linalg, load_steps, metrics, newton
 from .problem import owned_loads
-from .rank_nodes import gathered_sets, in_case_order
+from .rank_nodes import gathered_sets
 
 
 class StepRecorder:
     """Per converged step: the load factor, the reactions of every constrained set and
-    (rank 0) the nodal fields; on_step is the callback of load_steps.solve_steps."""
+    the nodal fields (NodalFields, each rank holding a range of the case order, in
+    self.fields); on_step is the callback of load_steps.solve_steps."""
 
     def __init__(self, case, problem, disc, mine, nl, groups, reactions_of):
         self.case, self.problem, self.disc, self.mine, self.nl = case, problem, disc, mine, nl
         self.groups, self.reactions_of = groups, reactions_of
-        self.coordinates = (in_case_order(mine, mine.points) or [None])[0]  # rank 0 writes them with every step
+        self.coordinates = NodalFields.in_case_order(mine.ids, {"coordinates": mine.points})  # shared by the steps
         self.sup = disc.find(mine.points)
         self.sf = disc.shape_functions(mine.points, self.sup)
         nl.need_displacements(problem.kin.dofs(disc.order[self.sup.index[self.sup.index >= 0]]))
         self.iso = NeoHookean(problem.kin, problem.law.E, problem.law.nu, kappa_points=0.0)
-        self.steps = []
+        self.steps, self.fields = [], []
 
     def on_step(self, t, X, info):
         u_solver, q = self.nl.split(X)  # set at the DOFs of this rank's supports
         u = u_solver.reshape(-1, self.problem.dim)[self.disc.order]  # the discretisation's nodes
         dim = self.problem.dim
-        fields = in_case_order(self.mine, self._stress(u, u_solver, q),  # rank 0 writes them
-                               self.nl.owned_displacement(X).reshape(-1, dim))
+        stress = self._stress(u, u_solver, q)
+        fields = NodalFields.in_case_order(self.mine.ids, {
+            "displacement": self.nl.owned_displacement(X).reshape(-1, dim), "stress": stress,
+            "von_mises": materials.von_mises(self.problem.kin.stored_stress, stress)})
         step = dict(info, reactions=self.reactions_of(X))
         if self.nl.contact is not None:  # active candidates, total forces on them, largest penetration
             step["contact"] = self.nl.contact_report(X)
-        if fields is not None:
-            stress, u_all = fields
-            step["fields"] = {"coordinates": self.coordinates, "displacement": u_all, "stress": stress,
-                              "von_mises": materials.von_mises(self.problem.kin.stored_stress, stress)}
         self.steps.append(step)
+        self.fields.append(self.coordinates.with_rows(fields))
 
     def _stress(self, u, u_solver, q):
         """Stored Cauchy stress components at the owned nodes: from the nodal F; in the
@@ -72,10 +73,11 @@ def _add_contact(case, problem, mine, nl):
     nl.add_contact(contact, problem.kin.dofs(mine.first + at))
 
 
-def run(case, problem, disc, mine, integration, groups, system, timings, say, output_dir, reactions_from):
+def run(case, problem, disc, mine, integration, groups, system, timings, say, output_dir, reactions_from,
+        gather_fields):
     """The finite-strain part of driver.run from the system on (mine: the rank's
-    RankNodes); returns the results dict."""
-    rank = comm.rank()
+    RankNodes); returns the results dict (gather_fields: as driver.run's, for every
+    step)."""
     with comm.Stage("shape_functions", timings):
         chunks = assembly.cache_chunks(disc, integration, events=comm.event, gradient=True,
                                        volume_rows=groups is not None)
@@ -108,12 +110,17 @@ def run(case, problem, disc, mine, integration, groups, system, timings, say, ou
     except errors.SolverError as e:  # keep the converged steps (marked incomplete), then fail
         if not recorder.steps:
             raise
-        failure, history = e, [{k: v for k, v in s.items() if k != "fields"} for s in recorder.steps]
+        failure, history = e, recorder.steps
         say(f"writing the {len(recorder.steps)} converged steps (incomplete: {e})")
     results = _results(case, problem, mine, integration, minfo, nl, snes, history, recorder.steps, timings)
     results["incomplete"] = None if failure is None else str(failure)
     with comm.Stage("output", timings):
-        results["files"] = output.write(case, results, output_dir) if rank == 0 else []
+        results["files"] = result_files.write(case, results, recorder.fields[-1], steps=recorder.fields,
+                                              output_dir=output_dir)
+    if gather_fields:
+        for step, fields in zip(recorder.steps, recorder.fields):
+            step["fields"] = fields.gathered()
+        results["fields"] = recorder.steps[-1]["fields"]
     results.update(metrics.memory_figures())
     if failure is not None:
         raise failure
@@ -124,8 +131,7 @@ def run(case, problem, disc, mine, integration, groups, system, timings, say, ou
 
 
 def _results(case, problem, mine, integration, minfo, nl, snes, history, steps, timings):
-    """The results dict of a finite-strain run (the last converged step's fields and
-    the sets on rank 0; collective)."""
+    """The results dict of a finite-strain run (the sets on rank 0; collective)."""
     last = steps[-1]
     return {
         "case": case.name, "n_nodes": mine.total, "n_dofs": problem.dim * mine.total,
@@ -136,5 +142,5 @@ def _results(case, problem, mine, integration, minfo, nl, snes, history, steps, 
         "ksp_type": snes.getKSP().getType(), "pc_type": snes.getKSP().getPC().getType(),
         "reactions": last["reactions"], "timings": timings, "rtol": float(case.nonlinear.rtol),
         "formulation": case.formulation.type, "law": case.material.law, "sets": gathered_sets(mine),
-        "stress_components": problem.kin.stored_stress, "fields": last.get("fields"), "steps": steps,
+        "stress_components": problem.kin.stored_stress, "steps": steps,
     }

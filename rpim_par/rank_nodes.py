@@ -1,9 +1,9 @@
 """What a rank keeps of the problem's nodes after the partition stage (issue #14,
 docs/architecture.md "What each rank holds"): the nodes it owns, in solver order,
 their members of each node set and its constrained DOFs, evaluated on the owned
-nodes alone after the partition (parallel.hilbert_sort); only rank 0 gathers, for
-what it writes, every node's case index and coordinates (in_case_order,
-gathered_sets)."""
+nodes alone after the partition (parallel.hilbert_sort); rank 0 gathers the
+members of the sets for what it writes (gathered_sets); the nodal fields stay in
+parts (rpim_par.nodal_fields)."""
 
 from dataclasses import dataclass
 
@@ -42,21 +42,6 @@ def rank_nodes(case, problem, points, ids, first, total):
     check_sets(case, dict(zip(sets, sizes)))
     dofs, values = comm.collectively(prescribed_dofs, case, points, sets, problem.exact, problem.dim, ids)
     return RankNodes(ids, points, int(first), int(total), sets, (problem.dim * int(first) + dofs, values))
-
-
-def in_case_order(nodes, *owned_rows):
-    """Rank 0: for each of `owned_rows` (each (n_owned, ...), a rank's owned nodes'
-    rows) every rank's rows as one array in the case's node order (total, ...), a
-    list; other ranks: None (collective; the case indices are gathered once)."""
-    node_of = linalg.gather_rows_to_zero(nodes.ids)
-    gathered = [linalg.gather_rows_to_zero(rows) for rows in owned_rows]
-    if node_of is None:
-        return None
-    out = []
-    for rows in gathered:
-        out.append(np.empty_like(rows))
-        out[-1][node_of] = rows
-    return out
 
 
 def gathered_sets(nodes):

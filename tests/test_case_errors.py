@@ -119,3 +119,10 @@ def test_missing_case_file(tmp_path):
 def test_help():
     proc = run_cli("--help", 1, timeout=60)
     assert proc.returncode == 0 and "usage: python -m rpim_par CASE.toml" in proc.stdout
+
+
+def test_xdmf_without_hdf5(tmp_path):
+    data = variant(BASE)
+    data["output"] = {"directory": str(tmp_path / "out"), "hdf5": False, "xdmf": True}
+    proc = run_cli(write_case(tmp_path, data), 1, timeout=60)
+    _check(proc, r"case\.toml: \[output\] xdmf = true needs hdf5 = true", tmp_path)

@@ -90,6 +90,45 @@ def test_vtu_opens_in_pyvista_with_the_fields(cantilever_runs):
     assert not any(name.endswith(".tmp") or ".tmp" in name for name in os.listdir(d))
 
 
+def test_xdmf_opens_in_vtk_with_the_hdf5_fields(cantilever_runs):
+    """The .xdmf beside the HDF5 file (written on 2 ranks, each holding a range of the
+    case order) reads in VTK's XDMF reader as the nodes in case order, the
+    displacement padded to a 3-vector, each stress component and von Mises."""
+    import h5py
+    from vtk import vtkXdmfReader
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    from rpim_par.case_nodes import build_nodes
+    from rpim_par.io.case import load_case
+
+    d = cantilever_runs[2][0]
+    reader = vtkXdmfReader()
+    reader.SetFileName(str(d / "cantilever.xdmf"))
+    reader.Update()
+    grid = reader.GetOutputDataObject(0)
+    data = grid.GetPointData()
+    read = {data.GetArrayName(i): vtk_to_numpy(data.GetArray(i)) for i in range(data.GetNumberOfArrays())}
+    with h5py.File(d / "cantilever.h5") as f:
+        x, u, stress, vm = (f[k][()] for k in ("nodes/coordinates", "fields/displacement", "fields/stress",
+                                                "fields/von_mises"))
+    assert np.array_equal(x, build_nodes(load_case(f"{CASES}/cantilever.toml")))  # the case order
+    assert np.array_equal(vtk_to_numpy(grid.GetPoints().GetData())[:, :2], x)
+    assert np.array_equal(read["displacement"], np.column_stack([u, np.zeros(len(u))]))
+    for k, name in enumerate(("xx", "yy", "xy")):
+        assert np.array_equal(read[f"stress_{name}"], stress[:, k])
+    assert np.array_equal(read["von_mises"], vm)
+
+
+def test_a_result_file_that_cannot_be_written_fails_on_every_rank_and_leaves_nothing(tmp_path):
+    (tmp_path / "cantilever.h5").mkdir()  # the rename onto it fails after the fields were streamed
+    proc = run_cli(f"{CASES}/cantilever.toml", 2, ["--output", str(tmp_path)])
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "cannot write results" in lines[0]
+    assert sorted(os.listdir(tmp_path)) == ["cantilever.h5"]  # no temporary file, nothing else
+
+
 def test_command_line_options_win_over_the_case_file(tmp_path):
     proc = run_cli(f"{CASES}/cantilever.toml", 2,
                    ["--output", str(tmp_path), "-rpim_ksp_type", "gmres", "-rpim_pc_type", "gamg",

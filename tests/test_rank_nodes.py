@@ -18,7 +18,8 @@ from rpim_par.core.nodes import tie_keys
 from rpim_par.core.partition import make_partition
 from rpim_par.io.case import load_case
 from rpim_par.problem import make_problem, rank_problem
-from rpim_par.rank_nodes import gathered_sets, in_case_order
+from rpim_par.nodal_fields import NodalFields
+from rpim_par.rank_nodes import gathered_sets
 
 comm = MPI.COMM_WORLD
 rank, size = comm.rank, comm.size
@@ -53,8 +54,11 @@ sort = np.argsort(solver)
 all_dofs = np.concatenate(comm.allgather(mine.constrained[0]))
 all_values = np.concatenate(comm.allgather(mine.constrained[1]))
 checks["constraints"] = np.array_equal(all_dofs, solver[sort]) and np.array_equal(all_values, values[sort])
-gathered = in_case_order(mine, mine.points)
-coordinates = None if gathered is None else gathered[0]
+fields = NodalFields.in_case_order(mine.ids, {"coordinates": mine.points})
+checks["a range of the case order"] = np.array_equal(fields.rows["coordinates"],
+                                                     whole.nodes[fields.starts[rank]:fields.starts[rank + 1]])
+gathered = fields.gathered()
+coordinates = None if gathered is None else gathered["coordinates"]
 sets = gathered_sets(mine)
 if rank == 0:
     checks["coordinates on rank 0"] = np.array_equal(coordinates, whole.nodes)

@@ -5,6 +5,7 @@ the key, e.g. "cases/x.toml: [material] E must be > 0 (got -1.0)".
 The full list of keys, with defaults, is in README.md ("Case file reference").
 """
 
+import dataclasses
 import os
 
 from ..core import polynomial, rbf, volumetric
@@ -381,11 +382,15 @@ def _output(r, name, dim=2):
         directory=r.get("directory", str, os.path.join("output", name)),
         vtk=r.get("vtk", bool, True),
         hdf5=r.get("hdf5", bool, True),
+        xdmf=r.get("xdmf", bool, None),
         probes=r.get("probes", ("list", ("list", float, dim), None), ()),
         symmetry_factor=r.get("symmetry_factor", float, 1.0),
         mirror=r.get("mirror", ("list", str, None), ()) if dim == 3 else (),
     )
     r.done()
+    if spec.xdmf and not spec.hdf5:
+        r.fail("[output] xdmf = true needs hdf5 = true (the XDMF file describes the HDF5 file's fields)")
+    spec = dataclasses.replace(spec, xdmf=spec.hdf5 if spec.xdmf is None else spec.xdmf)
     for side in spec.mirror:
         if side not in sides(dim):
             r.fail(f"[output] mirror entries must be sides {sides(dim)} (got {side!r})")

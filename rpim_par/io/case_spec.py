@@ -135,6 +135,7 @@ class OutputSpec:
     directory: str = None
     vtk: bool = True
     hdf5: bool = True
+    xdmf: bool = True  # <name>.xdmf beside the HDF5 file (default: when hdf5 is true)
     probes: tuple = ()
     symmetry_factor: float = 1.0  # the full body's reactions = this x the model's (e.g. 4 for a quarter)
     mirror: tuple = ()  # 3D: sides that are symmetry planes; <name>_full.vtu holds the body reflected across them

@@ -1,6 +1,13 @@
 """Result files of a run (written on rank 0 only, each atomically: temporary name, then rename).
 
+results["fields"] (and results["cells"], each step's "fields") are views of fields
+that the ranks hold in parts (rpim_par.nodal_fields.RankZeroView): the HDF5 file is
+filled range by range (rank 0 holds its own rows and one other rank's at a time);
+fields[name] gathers the whole field, which the VTU files need (their cells join
+every node).
+
 <dir>/<name>.h5   HDF5 in the layout of docs/architecture.md ("HDF5 result layout")
+<dir>/<name>.xdmf the HDF5 file's fields described for ParaView ([output] xdmf, io.xdmf)
 <dir>/<name>.vtu  the same point fields for ParaView / pyvista (io.vtk: 3D through
                   pyvista, on hexahedra for grid and octree nodes, io.vtk_cells)
 axisymmetric models also get, so that the full section is seen as in the paper:
@@ -18,7 +25,7 @@ import os
 import numpy as np
 
 from ..errors import CaseError
-from . import vtk, vtk_cells
+from . import vtk, vtk_cells, xdmf
 
 
 def _atomic(path, writer):
@@ -47,11 +54,26 @@ def write(case, results, output_dir=None):
             path = os.path.join(directory, f"{case.name}.h5")
             _atomic(path, lambda p: write_hdf5(p, case, results))
             written.append(path)
+            if case.output.xdmf:
+                described = os.path.join(directory, f"{case.name}.xdmf")
+                _atomic(described, lambda p: xdmf.write_xdmf(p, path, case.name, _dataset_shapes(results),
+                                                             results["stress_components"]))
+                written.append(described)
         if case.output.vtk:
             written += _write_vtk_files(case, results, directory)
     except OSError as e:
         raise CaseError(f"{case.path}: cannot write results to {directory!r} ({e.strerror})") from None
     return written
+
+
+def _dataset_shapes(results):
+    """{HDF5 dataset path: shape} of the nodal fields and cells that write_hdf5 writes."""
+    f, cells = results["fields"], results.get("cells")
+    shapes = {"/nodes/coordinates": f.shape("coordinates"),
+              **{f"/fields/{name}": f.shape(name) for name in ("displacement", "stress", "von_mises")}}
+    if cells is not None:
+        shapes.update({f"/cells/{name}": cells.shape(name) for name in ("centres", "pressure")})
+    return shapes
 
 
 def _write_vtk_files(case, results, directory):
@@ -158,20 +180,20 @@ def write_hdf5(path, case, results):
     f = results["fields"]
     with h5py.File(path, "w") as h5:
         nodes = h5.create_group("nodes")
-        nodes.create_dataset("coordinates", data=f["coordinates"])
+        _streamed(nodes, "coordinates", f)
         sets = nodes.create_group("sets")
         for name, ids in results["sets"].items():
             sets.create_dataset(name, data=np.asarray(ids, dtype=np.int64))
         fields = h5.create_group("fields")
-        fields.create_dataset("displacement", data=f["displacement"])
-        st = fields.create_dataset("stress", data=f["stress"])
+        _streamed(fields, "displacement", f)
+        st = _streamed(fields, "stress", f)
         st.attrs["components"] = np.array(results["stress_components"], dtype="S")
         st.attrs["order"] = "Voigt: " + ", ".join(results["stress_components"])
-        fields.create_dataset("von_mises", data=f["von_mises"])
-        if "cell_pressure" in results:  # projected formulation: the pressure of each background cell
+        _streamed(fields, "von_mises", f)
+        if results.get("cells") is not None:  # projected formulation: the pressure of each background cell
             cg = h5.create_group("cells")
-            cg.create_dataset("centres", data=results["cell_centres"])
-            cg.create_dataset("pressure", data=results["cell_pressure"])
+            _streamed(cg, "centres", results["cells"])
+            _streamed(cg, "pressure", results["cells"])
         res = h5.create_group("results")
         a = res.attrs
         a["case"] = case.name
@@ -201,6 +223,14 @@ def write_hdf5(path, case, results):
         if "probes" in results:
             res.create_dataset("probes", data=results["probes"])
             res.create_dataset("probe_displacement", data=results["probe_displacement"])
+
+
+def _streamed(group, name, source):
+    """Dataset `name` of `group` filled range by range from `source` (a
+    nodal_fields.RankZeroView: .shape, .dtype, .fill(name, target)); returns it."""
+    dataset = group.create_dataset(name, shape=source.shape(name), dtype=source.dtype(name))
+    source.fill(name, dataset)
+    return dataset
 
 
 def _write_steps(h5, case, results):

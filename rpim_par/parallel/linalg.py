@@ -34,8 +34,9 @@ def entries_to_owners(indices, values, ranges):
 def to_owners(rows, columns, ranges):
     """Entry i of rows (m,) and of each array in columns goes to the rank whose offsets
     ranges (nranks + 1,) hold rows[i]; returns (rows, *columns) that all ranks sent
-    this rank, in rank order (collective; arrays of int32, int64 or float64).  Entries
-    already in the order of their owners are sent without a copy."""
+    this rank, in rank order (collective; arrays of int32, int64 or float64, each
+    (m,) or (m, k): a row travels whole).  Entries already in the order of their
+    owners are sent without a copy."""
     arrays = [rows, *columns]
     dest = np.searchsorted(ranges, rows, side="right") - 1
     if np.any(dest[1:] < dest[:-1]):
@@ -52,8 +53,10 @@ def to_owners(rows, columns, ranges):
     for arr in arrays:
         arr = np.ascontiguousarray(arr)
         mpi_type = MPI_TYPES[arr.dtype.type]
-        got = np.empty(int(recv_counts.sum()), dtype=arr.dtype)
-        COMM.Alltoallv([arr, send_counts, send_displ, mpi_type], [got, recv_counts, recv_displ, mpi_type])
+        width = int(np.prod(arr.shape[1:], dtype=np.int64))  # values per row
+        got = np.empty((int(recv_counts.sum()), *arr.shape[1:]), dtype=arr.dtype)
+        COMM.Alltoallv([arr, width * send_counts, width * send_displ, mpi_type],
+                       [got, width * recv_counts, width * recv_displ, mpi_type])
         out.append(got)
     return tuple(out)
 
