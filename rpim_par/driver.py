@@ -199,18 +199,20 @@ def run(case, output_dir=None, log=None, measure=False, gather_fields=True):
     with stage("boundary_conditions"):
         f_owned = owned_loads(case, disc, integration, problem.exact, dim * curve.ranges)
         system.constrain(f_owned, *mine.constrained)
+    scheme, integration_held = integration.scheme, (len(integration), integration_bytes(integration))
+    del integration  # not needed past the loads: GAMG's set-up, the run's peak, goes without its cells
     with stage("solver_setup"):  # rigid-body modes also in axisymmetry (see linalg)
         ksp = system.make_solver(lambda like: linalg.rigid_body_modes(like, mine.points))
     with stage("solve"):
         sinfo = system.solve()
     say(f"KSP {sinfo['ksp_type']}+{sinfo['pc_type']}: {sinfo['iterations']} iterations, "
         f"{sinfo['converged_reason']}, residual norm {sinfo['residual_norm']:.3e}")
-    performance = performance_figures(problem, disc, mine, integration, system, ksp, layer) if measure else {}
+    performance = performance_figures(problem, disc, mine, integration_held, system, ksp, layer) if measure else {}
     with stage("stress_recovery"):
         sigma_owned, cells = recover_stress(problem, disc, mine.points, system, groups, vol_rows, vol_weights)
         fields = case_fields(problem, mine, system.owned_displacement(), sigma_owned)
         reactions = gathered_reactions(case, mine, *system.reactions(f_owned), dim)
-    results = _results(case, problem, disc, mine, integration, n_units, n_evaluations, minfo, sinfo, ksp,
+    results = _results(case, problem, disc, mine, scheme, n_units, n_evaluations, minfo, sinfo, ksp,
                        reactions, fields)
     results.update(timings=timings, **performance)
     factor = case.output.symmetry_factor
@@ -277,28 +279,36 @@ def case_fields(problem, mine, u_owned, sigma_owned):
         "stress": sigma_owned, "von_mises": materials.von_mises(problem.kin.stored_stress, sigma_owned)})
 
 
-def performance_figures(problem, disc, mine, integration, system, ksp, layer):
-    """--metrics' figures measured outside the timed stages (collective): one
-    stiffness MatMult, the bytes per solver iteration, what each rank holds (layer:
-    its ghost layer in the partition stage, partitioned's)."""
-    return {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
-            "holdings": holdings(problem, disc, mine, integration, system, layer)}
-
-
-def holdings(problem, disc, mine, integration, system, layer):
-    """What each rank holds after the partition stage (parallel.metrics.rank_holdings;
-    collective): its owned nodes, its support nodes with their k-d tree, its
-    integration's cells or points, and its matrix; and in the partition stage its
-    held nodes and the ghost layer's rings (`layer`)."""
-    tree = disc.tree
+def integration_bytes(integration):
+    """The bytes of an integration's cells (smoothing) or points and weights (Gauss)."""
     cells = getattr(integration, "cells", None)
     own = ([getattr(cells, f.name) for f in dataclasses.fields(cells)] if dataclasses.is_dataclass(cells) else
            [integration.quad.points, integration.quad.weights])
+    return int(sum(a.nbytes for a in own if a is not None))
+
+
+def performance_figures(problem, disc, mine, integration_held, system, ksp, layer):
+    """--metrics' figures measured outside the timed stages (collective): one
+    stiffness MatMult, the bytes per solver iteration, what each rank holds
+    (integration_held: its integration's units and bytes, which it held until the
+    loads; layer: its ghost layer in the partition stage, partitioned's)."""
+    return {"matvec": metrics.matvec_throughput(system.A), "solve_model": metrics.solve_model(ksp),
+            "holdings": holdings(problem, disc, mine, integration_held, system, layer)}
+
+
+def holdings(problem, disc, mine, integration_held, system, layer):
+    """What each rank holds after the partition stage (parallel.metrics.rank_holdings;
+    collective): its owned nodes, its support nodes with their k-d tree, its
+    integration's cells or points (units, bytes: integration_held), and its matrix;
+    and in the partition stage its held nodes and the ghost layer's rings
+    (`layer`)."""
+    tree = disc.tree
+    units, integration_size = integration_held
     arrays = {"owned nodes (case numbers, points, set members)": [mine.ids, mine.points, *mine.sets.values()],
               "support nodes and their k-d tree (points, index, solver and case numbers)":
-              [tree.data, tree.indices, disc.order, disc.ids], "integration (own)": own}
+              [tree.data, tree.indices, disc.order, disc.ids], "integration (own)": integration_size}
     ghost_dofs = system.A.getAttr(linalg.OFF_RANK_COLUMNS) or 0
-    return metrics.rank_holdings(len(mine.ids), ghost_dofs // problem.dim, len(integration),
+    return metrics.rank_holdings(len(mine.ids), ghost_dofs // problem.dim, units,
                                  arrays, system.A, len(disc.nodes), layer)
 
 
@@ -309,7 +319,7 @@ def gathered_reactions(case, mine, dofs, values, dim):
     return dict(zip(names, comm.sum_over_ranks(totals)))
 
 
-def _results(case, problem, disc, mine, integration, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
+def _results(case, problem, disc, mine, scheme, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
              fields):
     """The results dict of a run (the sets, errors and probes on rank 0; collective:
     the sets are gathered, the errors summed over the ranks' rows of `fields`, the
@@ -318,7 +328,7 @@ def _results(case, problem, disc, mine, integration, n_units, n_evaluations, min
     results = {
         "case": case.name, "n_nodes": mine.total, "n_dofs": problem.dim * mine.total, "n_ranks": comm.size(),
         "n_quadrature_points": int(n_units), "n_evaluation_points": int(n_evaluations),
-        "integration": integration.scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
+        "integration": scheme, "nonzeros": minfo["nonzeros"], "mallocs": minfo["mallocs"],
         **{k: sinfo[k] for k in ("iterations", "residual_norm", "converged_reason", "ksp_type", "pc_type")},
         "reactions": reactions, "rtol": float(ksp.getTolerances()[0]),
         "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": gathered_sets(mine),

@@ -55,14 +55,15 @@ def rank_holdings(owned_nodes, ghost_nodes, units, arrays, A, support_nodes=None
     off-rank columns / dim: in the mixed u-p matrix pressures count too), its
     integration units, the nodes its supports can reach (its k-d tree's), and the
     bytes of its big structures: `arrays` {name: list of
-    numpy arrays} and the matrix A (its allocated nonzeros' values and column indices,
+    numpy arrays, or their bytes already counted} and the matrix A (its allocated nonzeros' values and column indices,
     and two row starts per row: the diagonal and off-diagonal blocks); counts: more
     {name: int} (the driver's: the nodes held in the partition stage, the ghost
     layer's rings)."""
     int_bytes = np.dtype(init().IntType).itemsize
     mine = {"owned_nodes": int(owned_nodes), "ghost_nodes": int(ghost_nodes), "integration_units": int(units),
             "support_nodes": None if support_nodes is None else int(support_nodes),
-            "bytes": {name: int(sum(a.nbytes for a in parts if a is not None)) for name, parts in arrays.items()}}
+            "bytes": {name: int(parts if isinstance(parts, int) else sum(a.nbytes for a in parts if a is not None))
+                      for name, parts in arrays.items()}}
     mine.update({name: int(v) for name, v in (counts or {}).items()})
     info = A.getInfo(A.InfoType.LOCAL)  # a matrix on split arrays reports none allocated: its used are
     allocated = max(info["nz_allocated"], info["nz_used"])
