@@ -222,11 +222,7 @@ def run(case, output_dir=None, log=None, measure=False, gather_fields=True):
     with stage("output"):
         results["files"] = result_files.write(case, results, fields, cells, output_dir=output_dir)
     if gather_fields:
-        results["fields"] = fields.gathered()
-        if cells is not None:
-            whole = cells.gathered()
-            if rank == 0:
-                results["cell_centres"], results["cell_pressure"] = whole["centres"], whole["pressure"]
+        results.update(gathered_fields(fields, cells))
     results.update(metrics.memory_figures())
     system.destroy()
     return results
@@ -277,6 +273,17 @@ def case_fields(problem, mine, u_owned, sigma_owned):
     return NodalFields.in_case_order(mine.ids, {
         "coordinates": mine.points, "displacement": np.asarray(u_owned).reshape(len(mine.ids), -1),
         "stress": sigma_owned, "von_mises": materials.von_mises(problem.kin.stored_stress, sigma_owned)})
+
+
+def gathered_fields(fields, cells):
+    """{"fields": rank 0's whole nodal fields (None on the others), and for the cells
+    of the projected formulation "cell_centres", "cell_pressure" on rank 0}
+    (collective)."""
+    out = {"fields": fields.gathered()}
+    whole = None if cells is None else cells.gathered()
+    if whole is not None:
+        out["cell_centres"], out["cell_pressure"] = whole["centres"], whole["pressure"]
+    return out
 
 
 def integration_bytes(integration):

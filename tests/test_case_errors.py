@@ -126,3 +126,17 @@ def test_xdmf_without_hdf5(tmp_path):
     data["output"] = {"directory": str(tmp_path / "out"), "hdf5": False, "xdmf": True}
     proc = run_cli(write_case(tmp_path, data), 1, timeout=60)
     _check(proc, r"case\.toml: \[output\] xdmf = true needs hdf5 = true", tmp_path)
+
+
+@pytest.mark.mpi
+def test_a_bad_row_of_a_csv_node_file_read_in_parts(tmp_path):
+    """The bad row lies in rank 1's share of the rows: the sentence names its line
+    in the file, on every rank."""
+    rows = [f"{x * 4.0},{y * 3.0 - 6.0}" for x in range(13) for y in range(5)]
+    rows[50] = "4.0,abc"
+    p = tmp_path / "nodes.csv"
+    p.write_text("x,y\n" + "\n".join(rows) + "\n")
+    path = _case(tmp_path, nodes={"generator": "file", "file": str(p)}, **{"quadrature.cells": [12, 4]})
+    proc = run_cli(path, 2, timeout=60)
+    _check(proc, r"\[nodes\] file '.*nodes\.csv' could not be read \(line 52: '4\.0,abc' is not 2 numbers\)",
+           tmp_path)

@@ -128,18 +128,25 @@ def test_one_three_and_four_ranks_agree(tmp_path, tmp_path_factory, name, make, 
             assert np.allclose(attrs[key], attrs1[key], rtol=1e-8, atol=1e-10 * np.abs(attrs1[key]).max()), key
 
 
-def test_an_hdf5_node_file_read_in_parts_gives_the_generated_nodes_results(tmp_path, tmp_path_factory):
-    """The cantilever's jittered nodes written to an HDF5 file: read by 3 ranks, each
-    its rows (problem.rank_problem), the displacements are those of the generator on
-    3 ranks, bit for bit (the same nodes, case order and partition)."""
+@pytest.mark.parametrize("suffix", ["h5", "csv"])
+def test_a_node_file_read_in_parts_gives_the_generated_nodes_results(tmp_path, tmp_path_factory, suffix):
+    """The cantilever's jittered nodes written to an HDF5 or a CSV file (a header, a
+    comment and a blank line among the rows): read by 3 ranks, each its rows
+    (case_nodes.node_share), the displacements are those of the generator on 3
+    ranks, bit for bit (the same nodes, case order and partition)."""
     from rpim_par.io.case import load_case
     from rpim_par.problem import make_problem
 
     data = variant(load_toml("cantilever.toml"), **{"output.vtk": False})
     generated = write_case(tmp_path, data, "generated.toml")
-    path = tmp_path / "nodes.h5"
-    with h5py.File(path, "w") as f:
-        f["nodes"] = make_problem(load_case(generated)).nodes
+    path = tmp_path / f"nodes.{suffix}"
+    nodes = make_problem(load_case(generated)).nodes
+    if suffix == "h5":
+        with h5py.File(path, "w") as f:
+            f["nodes"] = nodes
+    else:
+        rows = [f"{x!r},{y!r}" for x, y in nodes.tolist()]
+        path.write_text("x,y\n" + "\n".join(rows[:300] + ["# a comment", ""] + rows[300:]) + "\n")
     from_file = write_case(tmp_path, variant(data, nodes={"generator": "file", "file": str(path)}), "file.toml")
     u = {}
     for name, case_path in (("generated", generated), ("file", from_file)):
