@@ -37,30 +37,32 @@ class StepRecorder:
         u_solver, q = self.nl.split(X)  # set at the DOFs of this rank's supports
         u = u_solver.reshape(-1, self.problem.dim)[self.disc.order]  # the discretisation's nodes
         dim = self.problem.dim
-        stress = self._stress(u, u_solver, q)
+        stress, inverted = self._stress(u, u_solver, q)
         fields = NodalFields.in_case_order(self.mine.ids, {
             "displacement": self.nl.owned_displacement(X).reshape(-1, dim), "stress": stress,
             "von_mises": materials.von_mises(self.problem.kin.stored_stress, stress)})
-        step = dict(info, reactions=self.reactions_of(X))
+        step = dict(info, reactions=self.reactions_of(X), inverted_nodes=int(comm.sum_over_ranks(inverted)))
         if self.nl.contact is not None:  # active candidates, total forces on them, largest penetration
             step["contact"] = self.nl.contact_report(X)
         self.steps.append(step)
         self.fields.append(self.coordinates.with_rows(fields))
 
     def _stress(self, u, u_solver, q):
-        """Stored Cauchy stress components at the owned nodes: from the nodal F; in the
+        """(stored Cauchy stress components at the owned nodes, the number of them whose
+        nodal F has det F <= 0: their stress is NaN): from the nodal F; in the
         projected formulation the pressure from the volumetric cells (kappa (theta - 1)
         at convergence), interpolated to the nodes."""
         kin, law = self.problem.kin, self.problem.law
         x = self.mine.points
         F = finite_strain.nodal_deformation(kin, self.sf.grad, self.sf.phi, self.sup.index, u, x[:, 0])
+        inverted = int(np.count_nonzero(~(np.linalg.det(F) > 0)))
         if self.groups is None:
-            return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0]))
+            return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0])), inverted
         theta, _, _ = finite_strain.cell_dilatation(kin, self.nl.chunks, u_solver, self.groups.of_unit, len(self.groups))
         p_cells = law.kappa_points * (theta - 1.0) + self.nl.condense * (theta - 1.0) + (0.0 if q is None else q)
         p_nodes = nodal_pressure(x, *halo.nearby_cells(self.groups.centres, p_cells, x, 4))
         sigma = self.iso.cauchy(F, self.iso.evaluate(F)[0]) + p_nodes[:, None, None] * np.eye(3)
-        return voigt_stress(kin, sigma)
+        return voigt_stress(kin, sigma), inverted
 
 
 def _add_contact(case, problem, mine, nl):
@@ -143,4 +145,5 @@ def _results(case, problem, mine, integration, minfo, nl, snes, history, steps, 
         "reactions": last["reactions"], "timings": timings, "rtol": float(case.nonlinear.rtol),
         "formulation": case.formulation.type, "law": case.material.law, "sets": gathered_sets(mine),
         "stress_components": problem.kin.stored_stress, "steps": steps,
+        "inverted_nodes": last["inverted_nodes"],
     }

@@ -350,7 +350,10 @@ def test_the_shipped_contact_case_takes_the_first_touch_in_a_few_newton_steps(tm
         its = np.array(f["steps/newton_iterations"])
         active = np.array(f["steps/contact_active"])
         pen = np.array(f["steps/contact_penetration"])
-    print("Newton iterations per step", its, "active", active, "penetration", pen)
+        inverted = np.array(f["steps/inverted_nodes"])
+        nan_rows = int(np.isnan(np.array(f["fields/stress"])).any(axis=1).sum())
+    print("Newton iterations per step", its, "active", active, "penetration", pen, "inverted", inverted)
+    assert inverted[-1] == nan_rows  # every NaN stress is a node counted as inverted, and only those
     assert len(its) == 12 and active[-1] >= 1
     assert its.max() <= 5 and pen.max() < 5e-4
 

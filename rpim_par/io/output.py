@@ -236,7 +236,8 @@ def _streamed(group, name, source):
 def _write_steps(h5, case, results):
     """/steps of a finite-strain run: load_factor (n,), displacement (n,) the applied
     prescribed displacement (the largest prescribed value times t), reaction_<set> (n, dim),
-    newton_iterations (n,); /results attrs law, newton_iterations."""
+    newton_iterations (n,), inverted_nodes (n,) (nodes whose nodal F has det F <= 0:
+    their stress is NaN); /results attrs law, newton_iterations."""
     steps = results["steps"]
     g = h5.create_group("steps")
     t = np.array([s["t"] for s in steps])
@@ -247,6 +248,7 @@ def _write_steps(h5, case, results):
     for name in steps[-1]["reactions"]:
         g.create_dataset(f"reaction_{name}", data=np.array([s["reactions"][name] for s in steps]))
     g.create_dataset("newton_iterations", data=np.array([s["newton_iterations"] for s in steps], dtype=np.int64))
+    g.create_dataset("inverted_nodes", data=np.array([s["inverted_nodes"] for s in steps], dtype=np.int64))
     if "contact" in steps[-1]:  # contact: active nodes, total radial / axial force on them (N), penetration (mm)
         for key, kind in (("active", np.int64), ("radial_force", float), ("axial_force", float),
                           ("penetration", float)):
