@@ -342,7 +342,8 @@ def _results(case, problem, disc, mine, scheme, n_units, n_evaluations, minfo, s
         "stress_components": problem.kin.stored_stress,
     }
     if problem.exact is not None:
-        errors = _errors(problem.kin, problem.exact, *(fields.rows[k] for k in ("coordinates", "displacement", "stress")))
+        rows = fields.rows
+        errors = _errors(problem.kin, problem.exact, rows["coordinates"], rows["displacement"], rows["stress"])
         if rank == 0:
             results.update(errors)
     if case.output.probes:

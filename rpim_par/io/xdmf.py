@@ -46,7 +46,8 @@ def write_xdmf(path, h5path, name, shapes, components):
     h5name = os.path.basename(h5path)
     n, dim = shapes["/nodes/coordinates"]
     stress = shapes["/fields/stress"]
-    nodal = [_attribute("displacement", "Vector", _item(h5name, "/fields/displacement", shapes["/fields/displacement"])),
+    displacement = _item(h5name, "/fields/displacement", shapes["/fields/displacement"])
+    nodal = [_attribute("displacement", "Vector", displacement),
              *(_attribute(f"stress_{c}", "Scalar", _column(h5name, "/fields/stress", stress, k))
                for k, c in enumerate(components)),
              _attribute("von_mises", "Scalar", _item(h5name, "/fields/von_mises", shapes["/fields/von_mises"]))]
