@@ -23,8 +23,9 @@ class StepRecorder:
     the nodal fields (NodalFields, each rank holding a range of the case order, in
     self.fields); on_step is the callback of load_steps.solve_steps."""
 
-    def __init__(self, case, problem, disc, mine, nl, groups, reactions_of):
+    def __init__(self, case, problem, disc, mine, nl, groups, reactions_of, unit_centres):
         self.case, self.problem, self.disc, self.mine, self.nl = case, problem, disc, mine, nl
+        self.unit_centres = unit_centres  # (nunits, dim): where this rank's integration units are
         self.groups, self.reactions_of = groups, reactions_of
         self.coordinates = NodalFields.in_case_order(mine.ids, {"coordinates": mine.points})  # shared by the steps
         self.sup = disc.find(mine.points)
@@ -49,13 +50,18 @@ class StepRecorder:
 
     def _stress(self, u, u_solver, q):
         """(stored Cauchy stress components at the owned nodes, the number of them whose
-        nodal F has det F <= 0: their stress is NaN): from the nodal F; in the
-        projected formulation the pressure from the volumetric cells (kappa (theta - 1)
-        at convergence), interpolated to the nodes."""
+        nodal F has det F <= 0): from the nodal F, or at those nodes from the
+        inverse-distance average of the F of the 4 nearest integration units (which
+        the Newton solve keeps at det F > 0; collective); in the projected
+        formulation the pressure from the volumetric cells (kappa (theta - 1) at
+        convergence), interpolated to the nodes."""
         kin, law = self.problem.kin, self.problem.law
         x = self.mine.points
         F = finite_strain.nodal_deformation(kin, self.sf.grad, self.sf.phi, self.sup.index, u, x[:, 0])
-        inverted = int(np.count_nonzero(~(np.linalg.det(F) > 0)))
+        bad = ~(np.linalg.det(F) > 0)
+        inverted = int(np.count_nonzero(bad))
+        if comm.sum_over_ranks(inverted):
+            F[bad] = self._from_units(u_solver, x[bad])
         if self.groups is None:
             return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0])), inverted
         theta, _, _ = finite_strain.cell_dilatation(kin, self.nl.chunks, u_solver, self.groups.of_unit, len(self.groups))
@@ -63,6 +69,16 @@ class StepRecorder:
         p_nodes = nodal_pressure(x, *halo.nearby_cells(self.groups.centres, p_cells, x, 4))
         sigma = self.iso.cauchy(F, self.iso.evaluate(F)[0]) + p_nodes[:, None, None] * np.eye(3)
         return voigt_stress(kin, sigma), inverted
+
+    def _from_units(self, u_solver, points):
+        """F (npoints, 3, 3) at points: the inverse-distance average of the F of the 4
+        nearest integration units of any rank (collective)."""
+        u1 = np.append(u_solver, 0.0)
+        F_units = np.empty((len(self.unit_centres), 3, 3))
+        for ch in self.nl.chunks:
+            F_units[ch.units] = finite_strain.deformation(self.problem.kin, ch, u1)
+        centres, values = halo.nearby_cells(self.unit_centres, F_units.reshape(-1, 9), points, 4)
+        return nodal_pressure(points, centres, values, 4).reshape(-1, 3, 3)
 
 
 def _add_contact(case, problem, mine, nl):
@@ -104,7 +120,7 @@ def run(case, problem, disc, mine, integration, groups, system, timings, say, ou
         R.destroy()
         return reactions_from(nl.constrained, vals)
 
-    recorder = StepRecorder(case, problem, disc, mine, nl, groups, reactions_of)
+    recorder = StepRecorder(case, problem, disc, mine, nl, groups, reactions_of, integration.locations)
     failure = None
     try:
         with comm.Stage("solve", timings):

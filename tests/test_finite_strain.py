@@ -351,11 +351,30 @@ def test_the_shipped_contact_case_takes_the_first_touch_in_a_few_newton_steps(tm
         active = np.array(f["steps/contact_active"])
         pen = np.array(f["steps/contact_penetration"])
         inverted = np.array(f["steps/inverted_nodes"])
-        nan_rows = int(np.isnan(np.array(f["fields/stress"])).any(axis=1).sum())
+        stress = np.array(f["fields/stress"])
     print("Newton iterations per step", its, "active", active, "penetration", pen, "inverted", inverted)
-    assert inverted[-1] == nan_rows  # every NaN stress is a node counted as inverted, and only those
+    assert np.all(np.isfinite(stress)) and len(inverted) == 12
     assert len(its) == 12 and active[-1] >= 1
     assert its.max() <= 5 and pen.max() < 5e-4
+
+
+def test_the_shipped_contact_case_has_a_finite_stress_where_the_nodal_gradient_inverts(tmp_path):
+    """cases/indentation_neohookean_contact.toml as shipped, 2 ranks: at 10 mm the
+    nodal F of a few bonded nodes by the punch edge has det F <= 0; they are counted,
+    the summary says so, and their stress comes from the nearest integration units'
+    F, so no stress is NaN; the force is the README's 0.8371952 N."""
+    data = load_toml("indentation_neohookean_contact.toml")
+    data["output"] = {"vtk": False}
+    proc = run_cli(write_case(tmp_path, data), 2, ["--output", str(tmp_path / "o")], timeout=400)
+    assert proc.returncode == 0, proc.stderr
+    assert "node(s) have det F <= 0" in proc.stdout
+    with h5py.File(tmp_path / "o" / "indentation_neohookean_contact.h5", "r") as f:
+        inverted = np.array(f["steps/inverted_nodes"])
+        stress = np.array(f["fields/stress"])
+        force = f["results"].attrs["reaction_contact"][1]
+    print("inverted nodes per step", inverted, "force", force)
+    assert inverted[-1] >= 1 and np.all(np.isfinite(stress))
+    assert abs(force + 0.8371952) < 1e-6
 
 
 def test_the_force_is_proportional_to_the_modulus(tmp_path):

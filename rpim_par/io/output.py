@@ -237,7 +237,8 @@ def _write_steps(h5, case, results):
     """/steps of a finite-strain run: load_factor (n,), displacement (n,) the applied
     prescribed displacement (the largest prescribed value times t), reaction_<set> (n, dim),
     newton_iterations (n,), inverted_nodes (n,) (nodes whose nodal F has det F <= 0:
-    their stress is NaN); /results attrs law, newton_iterations."""
+    their stress is from the nearest integration units' F); /results attrs law,
+    newton_iterations."""
     steps = results["steps"]
     g = h5.create_group("steps")
     t = np.array([s["t"] for s in steps])

@@ -40,8 +40,8 @@ def summary(results):
         lines.append(f"displacement at ({where}): " + "  ".join(f"u{a} = {v: .6e}" for a, v in zip("xyz", u)))
     if results.get("inverted_nodes"):
         lines.append(f"warning: {results['inverted_nodes']} node(s) have det F <= 0 in the deformation gradient "
-                     "evaluated at the node (the integration points have det F > 0): their stress is NaN in the "
-                     "output; the nodal gradient is not resolved there (refine the nodes near them)")
+                     "evaluated at the node: their stress is taken from the 4 nearest integration units' F "
+                     "instead (the nodal gradient is not resolved there: refine the nodes near them)")
     for path in results.get("files", ()):
         lines.append(f"wrote {path}")
     print("\n".join(lines), flush=True)
