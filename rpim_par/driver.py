@@ -162,11 +162,9 @@ def recover_stress(problem, disc, points, system, groups, vol_rows, vol_weights)
 def run(case, output_dir=None, log=None, measure=False, gather_fields=True):
     """Run `case` (an io.case.Case) on all ranks of COMM_WORLD; returns the results
     dict on every rank.  `log(msg)` prints progress on rank 0.  measure: also time
-    one stiffness MatMult and model the bytes per solver iteration
-    (parallel.metrics), outside the timed stages.  gather_fields: rank 0's dict also
-    holds the whole nodal fields ("fields", and "cell_centres", "cell_pressure" of
-    the projected formulation), gathered after the output (the command line does
-    not gather them: no rank then holds a whole field but for a VTU file)."""
+    one MatMult and model the bytes per solver iteration (parallel.metrics).
+    gather_fields: rank 0's dict also holds the whole nodal fields, gathered after
+    the output (gathered_fields; the command line does not gather them)."""
     rank, nranks = comm.rank(), comm.size()
     say = (lambda msg: log(msg)) if (log is not None and rank == 0) else (lambda msg: None)
     timings = {}
@@ -215,14 +213,9 @@ def run(case, output_dir=None, log=None, measure=False, gather_fields=True):
     results = _results(case, problem, disc, mine, scheme, n_units, n_evaluations, minfo, sinfo, ksp,
                        reactions, fields)
     results.update(timings=timings, **performance)
-    factor = case.output.symmetry_factor
-    if factor != 1.0:  # a symmetric part of the body: its reactions scaled to the whole body
-        results["symmetry_factor"] = factor
-        results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     with stage("output"):
         results["files"] = result_files.write(case, results, fields, cells, output_dir=output_dir)
-    if gather_fields:
-        results.update(gathered_fields(fields, cells))
+    results.update(gathered_fields(fields, cells) if gather_fields else {})
     results.update(metrics.memory_figures())
     system.destroy()
     return results
@@ -328,7 +321,8 @@ def gathered_reactions(case, mine, dofs, values, dim):
 
 def _results(case, problem, disc, mine, scheme, n_units, n_evaluations, minfo, sinfo, ksp, reactions,
              fields):
-    """The results dict of a run (the sets, errors and probes on rank 0; collective:
+    """The results dict of a run (with a symmetry factor also the whole body's
+    reactions; the sets, errors and probes on rank 0; collective:
     the sets are gathered, the errors summed over the ranks' rows of `fields`, the
     probes' support nodes' displacements sent to rank 0)."""
     rank = comm.rank()
@@ -341,6 +335,10 @@ def _results(case, problem, disc, mine, scheme, n_units, n_evaluations, minfo, s
         "formulation": case.formulation.type, "nu": float(problem.law.nu), "sets": gathered_sets(mine),
         "stress_components": problem.kin.stored_stress,
     }
+    factor = case.output.symmetry_factor
+    if factor != 1.0:  # a symmetric part of the body: its reactions scaled to the whole body
+        results["symmetry_factor"] = factor
+        results["reactions_full"] = {k: factor * np.asarray(v) for k, v in reactions.items()}
     if problem.exact is not None:
         rows = fields.rows
         errors = _errors(problem.kin, problem.exact, rows["coordinates"], rows["displacement"], rows["stress"])

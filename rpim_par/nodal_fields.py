@@ -57,10 +57,6 @@ class NodalFields:
         """These fields and those of `other` (held in the same ranges) together."""
         return NodalFields({**self.rows, **other.rows}, self.starts)
 
-    @property
-    def names(self):
-        return list(self.rows)
-
     def shape(self, name):
         """The whole field's shape (total, ...)."""
         return (int(self.starts[-1]), *self.rows[name].shape[1:])
