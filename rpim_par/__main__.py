@@ -35,6 +35,10 @@ Any other option goes to PETSc; the solver objects use the prefix 'rpim_'
 options are applied to the solver as well, e.g. -ksp_monitor, -ksp_view,
 and -log_view prints PETSc's profile by stage.
 
+Memory: each rank hands every freed block of 1 MB or more back to the system
+(core/allocator.compact_heap); RPIM_PAR_HEAP=glibc keeps glibc's own malloc
+settings, and so does any MALLOC_*_ or GLIBC_TUNABLES variable of your own.
+
 exit codes: 0 ok, 1 internal error, 2 invalid case, 3 numerical failure,
 4 solver failure
 """
@@ -142,6 +146,9 @@ def prepare(case_path, memory_check=True):
 
 
 def main(argv=None):
+    from .core.allocator import compact_heap
+
+    compact_heap()  # before anything large is allocated (RPIM_PAR_HEAP=glibc: not)
     argv = sys.argv[1:] if argv is None else argv
     case_path, output, quiet, metrics_path, memory_check, petsc_args = parse(argv)
 

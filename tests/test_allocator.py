@@ -34,3 +34,45 @@ def test_release_range_frees_the_middle_and_keeps_both_ends():
     assert np.array_equal(a[:10_000_000], np.arange(10_000_000, dtype=float))
     assert np.array_equal(a[30_000_000:], np.arange(30_000_000, 40_000_000, dtype=float))
     assert a[20_000_000] == 0.0
+
+
+# A fresh process (compact_heap sets the process's malloc): a 16 MB block freed,
+# then an 8 MB one allocated.  mallinfo2's hblks counts the blocks that have their
+# own mapping: glibc's adaptive threshold has risen to 16 MB, so the 8 MB block
+# comes from the heap (no new mapping); with compact_heap it is mapped (one more)
+# and goes back to the system when freed.
+_PROBE = """
+import ctypes, ctypes.util, sys
+import numpy as np
+from rpim_par.core import allocator
+set_up = allocator.compact_heap()
+class Info(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in
+                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+libc = ctypes.CDLL(ctypes.util.find_library("c"))
+libc.mallinfo2.restype = Info
+big = np.ones(2 * 2**20)  # 16 MB
+del big
+before = libc.mallinfo2().hblks
+mid = np.ones(2**20)  # 8 MB
+print(set_up, libc.mallinfo2().hblks - before)
+"""
+
+
+def _probe(extra_env):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in allocator.GLIBC_VARIABLES + (allocator.HEAP_VARIABLE,)}
+    out = subprocess.run([sys.executable, "-c", _PROBE], env={**env, **extra_env}, capture_output=True, text=True,
+                         check=True).stdout.split()
+    return out[0] == "True", int(out[1])
+
+
+@pytest.mark.skipif(not hasattr(allocator._libc() or None, "mallinfo2"), reason="not glibc >= 2.33")
+def test_compact_heap_maps_every_large_block_and_leaves_a_users_setting_alone():
+    # (set up, new mappings for the 8 MB block)
+    assert _probe({}) == (True, 1)
+    assert _probe({"RPIM_PAR_HEAP": "glibc"}) == (False, 0)  # glibc's adaptive threshold
+    assert _probe({"MALLOC_MMAP_THRESHOLD_": str(64 << 20)}) == (False, 0)  # the user's own threshold kept

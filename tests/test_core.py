@@ -205,3 +205,15 @@ def test_nodal_pressure_takes_every_cell_at_the_kth_distance():
     nearby = np.flatnonzero(d < 2.0)
     for c, p in ((centres, pressure), (centres[shuffle], pressure[shuffle]), (centres[nearby], pressure[nearby])):
         assert nodal_pressure(point, c, p)[0] == pytest.approx(want, rel=1e-14)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hilbert_keys_do_not_depend_on_the_blocks(monkeypatch, dim):
+    from rpim_par.core import ordering
+
+    rng = np.random.default_rng(dim)
+    pts = rng.uniform(-1.0, 2.0, (5000, dim))
+    lower, upper = np.full(dim, -1.0), np.full(dim, 2.0)
+    whole = hilbert_keys(pts, lower, upper)  # 5,000 points: one block
+    monkeypatch.setattr(ordering, "KEY_BLOCK", 7)  # 715 blocks, the last one of 2 points
+    np.testing.assert_array_equal(hilbert_keys(pts, lower, upper), whole)

@@ -235,6 +235,34 @@ def test_a_load_that_cannot_be_rescued_ends_in_exit_4(tmp_path):
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
 
+
+def test_a_run_that_fails_after_converged_steps_writes_them_marked_incomplete(tmp_path):
+    """The grid patch squeezed to nothing in 20 steps, 2 ranks: the first steps
+    converge, then the compression is too much (measured: step 6, at t = 0.3, fails
+    and its cut-back too).  Exit 4 with one line naming the step; the HDF5 file holds
+    the converged steps, their fields finite (held in parts, written range by range),
+    with complete = False and the reason."""
+    data = variant(PATCH, **{"nodes": {"generator": "grid", "n": [11, 11]},
+                             "sets": {"left": {"side": "left"}, "right": {"side": "right"}},
+                             "displacement": [{"set": "left", "ux": 0.0, "uy": 0.0}, {"set": "right", "ux": -1.0}],
+                             "traction": [], "nonlinear": {**PATCH["nonlinear"], "steps": 20, "max_cutbacks": 1}})
+    proc = run_cli(write_case(tmp_path, data), 2, ["--output", str(tmp_path / "o")])
+    assert proc.returncode == 4, proc.stderr
+    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+    assert len(lines) == 1 and "did not converge" in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert "converged steps (incomplete: " in proc.stdout
+    with h5py.File(tmp_path / "o" / "fs_patch.h5", "r") as f:
+        assert not f["results"].attrs["complete"] and "did not converge" in f["results"].attrs["incomplete"]
+        loads = np.array(f["steps/load_factor"])
+        x, u = np.array(f["nodes/coordinates"]), np.array(f["fields/displacement"])
+        stress = np.array(f["fields/stress"])
+    assert 1 <= len(loads) < 20 and np.all(np.diff(loads) > 0)
+    np.testing.assert_allclose(loads, 0.05 * np.arange(1, len(loads) + 1))  # no cut-back before the failure
+    assert len(u) == 121 and np.all(np.isfinite(u)) and np.all(np.isfinite(stress))
+    right = np.isclose(x[:, 0], 1.0)
+    np.testing.assert_allclose(u[right, 0], -loads[-1], atol=1e-12)  # the last converged step's fields
+
+
 TUBE = {
     "name": "fs_tube",
     "model": "axisymmetric",

@@ -9,17 +9,35 @@ that csr_from_pieces has placed stay resident beside the CSR rows and PETSc's co
 where much has just been freed; `release_tail` drops the unused end of a buffer
 allocated to an upper bound (the CSR rows before duplicates are summed).
 Measured (cases/scaling_3d/punch3d_0086k.toml, 2 ranks, rank 0's peak): 1,387 MB
-without, 969 MB with both (benchmarks/memory_release.py reruns the comparison).  A
-fixed mmap threshold (mallopt) would do it everywhere, but cost 8-10% of the 2D
-assembly time in page faults (indentation_0200k: shape functions and local matrices
-4.5 s against 3.4 s).
+without, 969 MB with both (benchmarks/memory_release.py reruns the comparison).
+`compact_heap` (the command line's default) fixes the mmap threshold at 1 MB for the
+whole process, so this holds everywhere: every block of 1 MB or more goes back when
+freed.  What it first cost in page faults came mostly from two things, both removed:
+the Hilbert keys' whole-array temporaries (now by blocks, core/ordering.KEY_BLOCK)
+and the heap's top handed back at every small free (the trim threshold, fixed with
+it).  What is left: the matrix's arrays are faulted in afresh (with glibc's own
+settings they can reuse freed heap), 0.4-0.9 s of the assembly at 10^6 nodes.
 """
 
 import ctypes
 import ctypes.util
 import mmap
+import os
 
 MADV_DONTNEED = 4  # madvise advice (Linux): the pages are dropped, read back as zeros
+
+# glibc's mallopt parameters (malloc.h) and the settings of compact_heap (bytes):
+# blocks of MMAP_THRESHOLD or more get their own mapping, returned when freed (glibc's
+# own threshold starts at 128 kB and rises to each large block freed, up to 32 MB);
+# the heap keeps up to TRIM_THRESHOLD free at its top (glibc's default 128 kB,
+# raised to twice the mmap threshold when that moves), so that the small temporaries
+# of numpy's loops are not handed back and faulted in again at every step.
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD = 1 << 20
+TRIM_THRESHOLD = 32 << 20
+# the user's own malloc settings (environment): compact_heap leaves them alone
+GLIBC_VARIABLES = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "GLIBC_TUNABLES")
+HEAP_VARIABLE = "RPIM_PAR_HEAP"  # "glibc": keep glibc's adaptive thresholds
 
 _LIBC = None
 
@@ -32,6 +50,25 @@ def _libc():
         except OSError:
             _LIBC = False
     return _LIBC
+
+
+def compact_heap(environ=os.environ):
+    """Fix glibc's mmap threshold at MMAP_THRESHOLD and its trim threshold at
+    TRIM_THRESHOLD for the rest of the process (call it first thing: blocks already
+    in the heap stay there).  Then every block of 1 MB or more is returned to the
+    system when freed, whatever was freed before it, and a rank's peak no longer
+    holds what earlier stages freed.  True if set; False where the C library has no
+    mallopt, or when the environment sets glibc's malloc itself or HEAP_VARIABLE is
+    "glibc" (nothing changes).  Measured: benchmarks/heap_settings.py (README,
+    "Memory per rank")."""
+    if environ.get(HEAP_VARIABLE, "").strip().lower() == "glibc" or any(v in environ for v in GLIBC_VARIABLES):
+        return False
+    libc = _libc()
+    mallopt = getattr(libc, "mallopt", None) if libc else None
+    if mallopt is None:
+        return False
+    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
 
 
 def release_free_heap():

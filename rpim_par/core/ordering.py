@@ -27,11 +27,28 @@ def hilbert_keys(points, lower, upper):
     return lattice_hilbert_keys(q)
 
 
+# Points per block of lattice_hilbert_keys: its ~10 temporaries per bit level are
+# then 128 kB each, kept in cache and served by the heap however malloc is set up
+# (whole-array temporaries of 10^6 points are 8 MB each: with the mmap threshold
+# fixed at 1 MB, core/allocator.compact_heap, every one was mapped and faulted in
+# afresh, 1.0 of the 3.2 GB faulted in a 1-rank run of scaling/indentation_0200k).
+# Measured, 10^6 random lattice points, best of 3 (glibc's default malloc): 2D 0.129
+# s whole, 0.068 s by blocks; 3D 0.242 / 0.133 s; with compact_heap's settings 0.070
+# / 0.140 s by blocks.
+KEY_BLOCK = 16384
+
+
 def lattice_hilbert_keys(q):
     """Hilbert keys (npoints,) of integer lattice points q (npoints, dim), each axis
-    in [0, 2^bits_per_axis(dim)): hilbert_keys after its quantisation."""
+    in [0, 2^bits_per_axis(dim)): hilbert_keys after its quantisation (by blocks of
+    KEY_BLOCK points; the keys do not depend on the blocks)."""
+    q = np.asarray(q, dtype=np.int64)
     bits = bits_per_axis(q.shape[1])
-    return _interleave(_axes_to_transpose(q, bits), bits)
+    keys = np.empty(len(q), dtype=np.int64)
+    for start in range(0, len(q), KEY_BLOCK):
+        block = q[start:start + KEY_BLOCK]
+        keys[start:start + len(block)] = _interleave(_axes_to_transpose(block, bits), bits)
+    return keys
 
 
 def _axes_to_transpose(q, bits):
