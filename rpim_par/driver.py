@@ -154,7 +154,7 @@ def recover_stress(problem, disc, points, system, groups, vol_rows, vol_weights)
     if problem.vol is None:
         return law.stored_stress(law.evaluate(eps)[0]), None
     p_cells = system.cell_pressure(problem.vol, vol_rows, vol_weights)
-    p_nodes = volumetric.nodal_pressure(points, *halo.nearby_cells(groups.centres, p_cells, points, 4))
+    p_nodes = volumetric.nearest_cells_average(points, *halo.nearby_cells(groups.centres, p_cells, points, 4))
     cells = NodalFields.in_rank_order({"centres": groups.centres, "pressure": p_cells})
     return volumetric.recovered_stress(problem.vol, law, eps, p_nodes), cells
 

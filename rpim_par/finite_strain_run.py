@@ -9,7 +9,7 @@ import numpy as np
 from .core import assembly, finite_strain, materials
 from .core.contact import SideWallContact
 from .core.hyperelastic import NeoHookean, voigt_stress
-from .core.volumetric import nodal_pressure
+from .core.volumetric import nearest_cells_average
 from . import errors
 from . import result_files
 from .nodal_fields import NodalFields
@@ -66,7 +66,7 @@ class StepRecorder:
             return voigt_stress(kin, law.cauchy(F, law.evaluate(F)[0])), inverted
         theta, _, _ = finite_strain.cell_dilatation(kin, self.nl.chunks, u_solver, self.groups.of_unit, len(self.groups))
         p_cells = law.kappa_points * (theta - 1.0) + self.nl.condense * (theta - 1.0) + (0.0 if q is None else q)
-        p_nodes = nodal_pressure(x, *halo.nearby_cells(self.groups.centres, p_cells, x, 4))
+        p_nodes = nearest_cells_average(x, *halo.nearby_cells(self.groups.centres, p_cells, x, 4))
         sigma = self.iso.cauchy(F, self.iso.evaluate(F)[0]) + p_nodes[:, None, None] * np.eye(3)
         return voigt_stress(kin, sigma), inverted
 
@@ -78,7 +78,7 @@ class StepRecorder:
         for ch in self.nl.chunks:
             F_units[ch.units] = finite_strain.deformation(self.problem.kin, ch, u1)
         centres, values = halo.nearby_cells(self.unit_centres, F_units.reshape(-1, 9), points, 4)
-        return nodal_pressure(points, centres, values, 4).reshape(-1, 3, 3)
+        return nearest_cells_average(points, centres, values, 4).reshape(-1, 3, 3)
 
 
 def _add_contact(case, problem, mine, nl):

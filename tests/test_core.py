@@ -185,12 +185,12 @@ def test_owned_rows_sum_equals_the_global_sum():
     np.testing.assert_allclose(acc.owned_csr().toarray(), full[3:7], atol=1e-14)
 
 
-def test_nodal_pressure_takes_every_cell_at_the_kth_distance():
+def test_nearest_cells_average_takes_every_cell_at_the_kth_distance():
     """A point at the middle of a cell edge on a grid of cell centres has two cells at
     distance 0.5 and four tied at the next distance: the average takes all six, so it
     does not depend on the order of the cells, nor on far cells given or not (what the
     halo exchange relies on: parallel.halo.nearby_cells)."""
-    from rpim_par.core.volumetric import nodal_pressure
+    from rpim_par.core.volumetric import nearest_cells_average
 
     g = np.arange(6) + 0.5
     centres = np.column_stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")])
@@ -204,7 +204,7 @@ def test_nodal_pressure_takes_every_cell_at_the_kth_distance():
     shuffle = np.random.default_rng(1).permutation(len(centres))
     nearby = np.flatnonzero(d < 2.0)
     for c, p in ((centres, pressure), (centres[shuffle], pressure[shuffle]), (centres[nearby], pressure[nearby])):
-        assert nodal_pressure(point, c, p)[0] == pytest.approx(want, rel=1e-14)
+        assert nearest_cells_average(point, c, p)[0] == pytest.approx(want, rel=1e-14)
 
 
 @pytest.mark.parametrize("dim", [2, 3])

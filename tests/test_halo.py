@@ -11,7 +11,7 @@ from helpers import MPIEXEC
 SCRIPT = r"""
 import numpy as np
 from mpi4py import MPI
-from rpim_par.core.volumetric import nodal_pressure
+from rpim_par.core.volumetric import nearest_cells_average
 from rpim_par.parallel.halo import nearby_cells
 
 comm = MPI.COMM_WORLD
@@ -29,8 +29,8 @@ targets = np.vstack([np.column_stack([rng.uniform(2 * r, 2 * r + 2, 50), rng.uni
 near_c, near_v = nearby_cells(centres, values, targets, 4)
 all_c = np.concatenate(comm.allgather(centres))
 all_v = np.concatenate(comm.allgather(values))
-got = nodal_pressure(targets, near_c, near_v)
-want = nodal_pressure(targets, all_c, all_v)
+got = nearest_cells_average(targets, near_c, near_v)
+want = nearest_cells_average(targets, all_c, all_v)
 rows = comm.gather((r, len(near_c), len(all_c), float(np.max(np.abs(got - want)))))
 if r == 0:
     for row in rows:

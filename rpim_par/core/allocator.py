@@ -16,7 +16,7 @@ freed.  What it first cost in page faults came mostly from two things, both remo
 the Hilbert keys' whole-array temporaries (now by blocks, core/ordering.KEY_BLOCK)
 and the heap's top handed back at every small free (the trim threshold, fixed with
 it).  What is left: the matrix's arrays are faulted in afresh (with glibc's own
-settings they can reuse freed heap), 0.4-0.9 s of the assembly at 10^6 nodes.
+settings they can reuse freed heap), 0.8-0.9 s of the assembly at 10^6 nodes on 2 ranks.
 """
 
 import ctypes

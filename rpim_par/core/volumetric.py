@@ -125,16 +125,17 @@ def background_cell_centres(box, cells):
     return np.column_stack([box.lower[a] + (g.ravel() + 0.5) * h[a] for a, g in enumerate(grids)])
 
 
-def nodal_pressure(points, centres, pressure, k=4):
-    """Pressure at points (npoints, dim): inverse-distance average of the values of
-    the k nearest cells (centres (ncells, dim), pressure (ncells,), or any values
-    (ncells, m): then (npoints, m)), every cell at the k-th distance included, so
+def nearest_cells_average(points, centres, values, k=4):
+    """Values at points (npoints, dim): the inverse-distance average of the values of
+    the k nearest cells (centres (ncells, dim), values (ncells,) or (ncells, m): then
+    (npoints, m); the nodal pressure of the projected formulation, the nodal F where
+    a node's own gradient inverts), every cell at the k-th distance included, so
     that the average does not depend on how a k-d tree breaks ties, nor on which
     other cells are given (halo.nearby_cells)."""
     from .spatial import cKDTree
 
     if len(points) == 0:
-        return np.zeros((0, *np.shape(pressure)[1:]))
+        return np.zeros((0, *np.shape(values)[1:]))
     k = min(k, len(centres))
     tree = cKDTree(centres)
     width = min(k + 2 ** points.shape[1], len(centres))
@@ -147,6 +148,6 @@ def nodal_pressure(points, centres, pressure, k=4):
         width = min(2 * width, len(centres))
     w = 1.0 / np.maximum(dist, 1e-12 * max(1.0, float(kth.max(initial=0.0))))
     w = np.where(dist <= kth, w, 0.0)
-    values = pressure[idx]  # (npoints, width, ...)
-    w = w.reshape(w.shape + (1,) * (values.ndim - 2))
-    return np.sum(w * values, axis=1) / np.sum(w, axis=1)
+    near = values[idx]  # (npoints, width, ...)
+    w = w.reshape(w.shape + (1,) * (near.ndim - 2))
+    return np.sum(w * near, axis=1) / np.sum(w, axis=1)
