@@ -15,6 +15,7 @@ their sum, the wall time and the seconds of the main stages."""
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -38,9 +39,13 @@ def run(case, ranks, env_extra, metrics):
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
     env_args = [a for k, v in env_extra.items() for a in ("-env", k, v)]
     out = tempfile.mkdtemp(prefix="rpim_heap_")
-    subprocess.run([mpiexec, "-n", str(ranks), *env_args, sys.executable, "-m", "rpim_par", case, "--quiet",
-                    "--output", out, "--metrics", metrics], check=True, cwd=ROOT)
-    return json.load(open(metrics))
+    try:
+        subprocess.run([mpiexec, "-n", str(ranks), *env_args, sys.executable, "-m", "rpim_par", case, "--quiet",
+                        "--output", out, "--metrics", metrics], check=True, cwd=ROOT)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)  # the result files: only the metrics are read
+    with open(metrics) as f:
+        return json.load(f)
 
 
 def main():

@@ -8,7 +8,7 @@ What it reads and measures:
   ranks' resident memory after the nodes stage, i.e. start-up and the nodes) / nodes, of
   the largest run in a scaling study's runs.json, on the most ranks (2D:
   postprocess/results/scaling/memory_1000k_compact_heap, 8 ranks; 3D: postprocess/results/scaling/
-  solid_3d, 2 ranks);
+  solid_3d_compact_heap, 2 ranks);
 - the start-up: each process's fixed memory where the study measured it
   (baseline.json, postprocess/scaling.py --baseline; then the distributed cost is the
   summed peak less the ranks' fixed parts, per node), else the resident memory after
@@ -41,7 +41,7 @@ from rpim_par.io.case import load_case  # noqa: E402
 from rpim_par.problem import make_problem  # noqa: E402
 
 STUDIES = {2: "postprocess/results/scaling/memory_1000k_compact_heap/runs.json",
-           3: "postprocess/results/scaling/solid_3d/runs.json"}
+           3: "postprocess/results/scaling/solid_3d_compact_heap/runs.json"}
 MB = 2.0**20
 # The largest share of a node generator made in parts against the mean
 # (core/cell_grid.REGIONS_PER_RANK's measurement: 160,111 / 124,971 at 999,767
