@@ -104,7 +104,9 @@ GAMG_DEFAULTS_2D = {**GAMG_DEFAULTS, "pc_gamg_aggressive_square_graph": False, "
 # products afresh.  Measured, scaling/indentation_0200k on 2 ranks: resident memory
 # added by the GAMG set-up 411 / 420 -> 207 / 189 MB per rank, peak 961 / 956 ->
 # 785 / 809 MB, set-up 3.2 / 3.1 s, the same 29 iterations and force to 1e-9.
-# (-matptap_via allatonce also saves memory, +180 MB, but its set-up took 18.4 s.)
+# (-matptap_via allatonce also saves memory, +180 MB, but its set-up took 18.4 s;
+# at 10^6 nodes on 2 ranks allatonce_merged: peaks 1,805 / 1,819 against 1,955 /
+# 1,953 MB, set-up 18.8 against 5.6 s, README "Memory per rank": an option only.)
 # Set only when a GAMG preconditioner is configured (otherwise PETSc reports them unused).
 UNPREFIXED_DEFAULTS = {"mat_product_clear": True}
 
