@@ -12,6 +12,7 @@ its largest and after; then the run's peak and the events open at that moment.
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -119,9 +120,11 @@ def main():
     if comm.rank == 0:
         sampler = subprocess.Popen([sys.executable, "-c", SAMPLER, str(os.getpid()), samples])
     code = cli.main(argv + ["--quiet", "--output", os.path.join(folder, "out"), "-log_trace", trace])
+    comm.Barrier()
     if comm.rank == 0:
         sampler.kill()
         sampler.wait()
+        shutil.rmtree(os.path.join(folder, "out"), ignore_errors=True)  # the result files: not needed here
         report(samples, events_of(trace + ".0"), stamp[0], min_seconds)
         print(f"(samples and traces in {folder})")
     return code
