@@ -95,12 +95,15 @@ def parse(argv):
 
 def write_metrics(path, results):
     """The run's figures as JSON (rank 0), written atomically."""
+    from .core import allocator
+
     keys = ("case", "n_ranks", "n_nodes", "n_dofs", "n_quadrature_points", "n_evaluation_points",
             "nonzeros", "iterations", "converged_reason", "ksp_type", "pc_type", "rtol", "nu", "formulation", "timings",
             "peak_rss_mb", "peak_after_stage_mb", "resident_after_stage_mb", "shared_mb", "holdings", "matvec",
             "solve_model")
     out = {k: results[k] for k in keys if k in results}
     out["wall_seconds"] = time.perf_counter() - _T0
+    out["heap"] = allocator.heap_setting()
     out["reactions"] = {k: [float(x) for x in v] for k, v in results["reactions"].items()}
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w") as f:

@@ -45,6 +45,19 @@ def test_metrics_file_matches_the_run(tmp_path):
     assert all(len(v) == 2 and 0 < min(v) for v in m["resident_after_stage_mb"].values())
     # the pages shared with the other processes (libraries): part of each rank's peak
     assert len(m["shared_mb"]) == 2 and all(10 < s < p for s, p in zip(m["shared_mb"], m["peak_rss_mb"]))
+    assert m["heap"] == "compact (mmap threshold 1 MB, trim threshold 32 MB)"  # the command line's default
+
+
+@pytest.mark.parametrize("variable,value,heap", [("RPIM_PAR_HEAP", "glibc", "glibc's defaults (RPIM_PAR_HEAP=glibc)"),
+                                                 ("MALLOC_MMAP_THRESHOLD_", "4194304",
+                                                  "the environment's (MALLOC_MMAP_THRESHOLD_)")])
+def test_metrics_name_the_heap_settings_a_user_chose(tmp_path, monkeypatch, variable, value, heap):
+    monkeypatch.setenv(variable, value)
+    path = tmp_path / "m.json"
+    proc = run_cli(os.path.join(CASES, "cantilever.toml"), 1, ["--output", str(tmp_path), "--quiet", "--metrics",
+                                                                str(path)])
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(path.read_text())["heap"] == heap
 
 
 def test_metrics_in_a_missing_directory_is_refused(tmp_path):

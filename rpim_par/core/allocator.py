@@ -40,6 +40,7 @@ GLIBC_VARIABLES = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "GLIBC_TU
 HEAP_VARIABLE = "RPIM_PAR_HEAP"  # "glibc": keep glibc's adaptive thresholds
 
 _LIBC = None
+_HEAP = "glibc's defaults"  # what compact_heap did in this process (heap_setting)
 
 
 def _libc():
@@ -61,14 +62,27 @@ def compact_heap(environ=os.environ):
     mallopt, or when the environment sets glibc's malloc itself or HEAP_VARIABLE is
     "glibc" (nothing changes).  Measured: benchmarks/heap_settings.py (README,
     "Memory per rank")."""
-    if environ.get(HEAP_VARIABLE, "").strip().lower() == "glibc" or any(v in environ for v in GLIBC_VARIABLES):
+    global _HEAP
+    own = [v for v in GLIBC_VARIABLES if v in environ]
+    if environ.get(HEAP_VARIABLE, "").strip().lower() == "glibc" or own:
+        _HEAP = f"the environment's ({', '.join(own)})" if own else f"glibc's defaults ({HEAP_VARIABLE}=glibc)"
         return False
     libc = _libc()
     mallopt = getattr(libc, "mallopt", None) if libc else None
     if mallopt is None:
+        _HEAP = "the C library's (no mallopt)"
         return False
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
-    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    done = bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    if done:
+        _HEAP = f"compact (mmap threshold {MMAP_THRESHOLD >> 20} MB, trim threshold {TRIM_THRESHOLD >> 20} MB)"
+    return done
+
+
+def heap_setting():
+    """The malloc settings of this process, in words: "compact (...)" after
+    compact_heap, else whose they are (for --metrics and the scaling studies)."""
+    return _HEAP
 
 
 def release_free_heap():
