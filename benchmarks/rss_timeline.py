@@ -82,9 +82,9 @@ def report(samples, events, stamp, min_seconds):
               f"{rss[(t >= t0) & (t <= t1)].max(initial=at(t0)):.0f} largest, {at(t1):.0f} after")
         for (depth, a, _, name), (_, b, _, _) in _spans(events):
             if t0 <= a and b <= t1 and b - a >= min_seconds and depth > 0:
-                inside = rss[(t >= a) & (t <= b)]
+                top = rss[(t >= a) & (t <= b)].max(initial=at(a))
                 print(f"  {'  ' * depth}{name:24s} {a:7.2f}-{b:7.2f} s  before {at(a):5.0f}  largest "
-                      f"{inside.max(initial=at(a)):5.0f} (+{inside.max(initial=at(a)) - at(a):4.0f})  after {at(b):5.0f}")
+                      f"{top:5.0f} (+{top - at(a):4.0f})  after {at(b):5.0f}")
     k = int(rss.argmax())
     open_now = [name for (_, a, _, name), (_, b, _, _) in _spans(events) if a <= t[k] <= b]
     print(f"peak {rss[k]:.0f} MB at {t[k]:.2f} s, inside: {' > '.join(open_now) or '(no PETSc event)'}")

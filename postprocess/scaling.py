@@ -558,7 +558,8 @@ def write_targets(path, rows, runs, bandwidth):
     if not bandwidth.get("ranks"):
         lines.append("- not measured (no bandwidth.json)")
     lines += ["", "Peak memory: the sum of `peak_rss_mb` over ranks, read as MiB (1 GiB = 1024 MiB)."]
-    heaps = sorted({r.get("heap", "not recorded in the metrics (before commit 3df0a93 of 2026-12-24)") for r in runs if r["status"] == "ok"})
+    unrecorded = "not recorded in the metrics (before commit 3df0a93 of 2026-12-24)"
+    heaps = sorted({r.get("heap", unrecorded) for r in runs if r["status"] == "ok"})
     lines.append("malloc settings of the runs (core/allocator.heap_setting): " + "; ".join(heaps) + ".")
     lines += memory_by_stage(runs)
     failed = [f"`{r['case_file']}` on {r['ranks']} rank(s) (exit {r.get('returncode')})"
