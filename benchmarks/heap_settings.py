@@ -35,17 +35,19 @@ SETTINGS = {
 STAGES = ("partition", "shape_functions", "assembly", "solver_setup", "solve")
 
 
-def run(case, ranks, env_extra, metrics):
+def run(case, ranks, env_extra):
+    """The --metrics of one run of `case` on `ranks` ranks, env_extra set on every rank."""
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
     env_args = [a for k, v in env_extra.items() for a in ("-env", k, v)]
-    out = tempfile.mkdtemp(prefix="rpim_heap_")
+    folder = tempfile.mkdtemp(prefix="rpim_heap_")
+    metrics = os.path.join(folder, "metrics.json")
     try:
         subprocess.run([mpiexec, "-n", str(ranks), *env_args, sys.executable, "-m", "rpim_par", case, "--quiet",
-                        "--output", out, "--metrics", metrics], check=True, cwd=ROOT)
+                        "--output", os.path.join(folder, "out"), "--metrics", metrics], check=True, cwd=ROOT)
+        with open(metrics) as f:
+            return json.load(f)
     finally:
-        shutil.rmtree(out, ignore_errors=True)  # the result files: only the metrics are read
-    with open(metrics) as f:
-        return json.load(f)
+        shutil.rmtree(folder, ignore_errors=True)  # the result files and the metrics: read above
 
 
 def main():
@@ -55,11 +57,10 @@ def main():
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     args = ap.parse_args()
-    metrics = os.path.join(tempfile.mkdtemp(prefix="rpim_heap_"), "metrics.json")
     print(f"{args.case}, {args.ranks} rank(s); peaks MB per rank, their sum; seconds: wall, " + ", ".join(STAGES))
     for r in range(args.rounds):
         for name in args.settings:
-            m = run(args.case, args.ranks, SETTINGS[name], metrics)
+            m = run(args.case, args.ranks, SETTINGS[name])
             peaks = m["peak_rss_mb"]
             stages = " ".join(f"{m['timings'].get(s, float('nan')):.2f}" for s in STAGES)
             print(f"round {r + 1}  {name:20s} peaks {' '.join(f'{p:,.0f}' for p in peaks)}  sum {sum(peaks):,.0f}  "

@@ -10,6 +10,7 @@ KSPSolve) longer than --min-seconds, nested as they ran, its resident size befor
 its largest and after; then the run's peak and the events open at that moment.
 """
 
+import argparse
 import os
 import re
 import shutil
@@ -105,12 +106,10 @@ def _spans(events):
 
 
 def main():
-    argv = sys.argv[1:]
-    min_seconds = 0.05
-    if "--min-seconds" in argv:
-        i = argv.index("--min-seconds")
-        min_seconds = float(argv[i + 1])
-        del argv[i:i + 2]
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--min-seconds", type=float, default=0.05, help="the shortest event shown")
+    args, argv = ap.parse_known_args()  # the rest goes to rpim_par (case, options, PETSc options)
+    min_seconds = args.min_seconds
     comm = MPI.COMM_WORLD
     folder = comm.bcast(tempfile.mkdtemp(prefix="rpim_timeline_") if comm.rank == 0 else None)
     samples, trace = os.path.join(folder, "rss.txt"), os.path.join(folder, "trace")
